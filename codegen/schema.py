@@ -1,0 +1,249 @@
+"""The vehicle-parameter schema: every key with type, unit, allowed range and doc.
+
+A profile is a TOML file (params/<vehicle>.toml). `load_params` validates it
+and returns read-only attribute access, `p.vehicle.mass`, `p.ground_effect.R`.
+A number may also be written with its unit as a string, "0.3 m/s"; the unit
+must then be the declared one. Anything wrong is refused with a ParamError
+naming the key, the value and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+PARAMS_DIR = Path(__file__).resolve().parent.parent / "params"
+
+
+class ParamError(ValueError):
+    """A profile key is missing, unknown, of the wrong type or unit, or out of range."""
+
+
+@dataclass(frozen=True)
+class Field:
+    section: str
+    name: str
+    kind: type  # float, int, bool or str
+    unit: str
+    lo: float | None
+    hi: float | None
+    doc: str
+    choices: tuple[str, ...] = ()
+
+
+def _f(section, name, unit, lo, hi, doc):
+    return Field(section, name, float, unit, lo, hi, doc)
+
+
+def _i(section, name, unit, lo, hi, doc):
+    return Field(section, name, int, unit, lo, hi, doc)
+
+
+def _s(section, name, choices, doc):
+    return Field(section, name, str, "", None, None, doc, tuple(choices))
+
+
+def _b(section, name, doc):
+    return Field(section, name, bool, "", None, None, doc)
+
+
+FIELDS: tuple[Field, ...] = (
+    Field("vehicle", "name", str, "", None, None, "profile name"),
+    _f("vehicle", "mass", "kg", 0.05, 20.0, "take-off mass"),
+    _f("vehicle", "rotor_radius", "m", 0.01, 1.0, "hardware rotor radius"),
+    _i("vehicle", "n_rotors", "", 4, 4, "number of rotors (quadrotor)"),
+    _f("vehicle", "rpm_max", "rpm", 1000.0, 50000.0, "maximum rotor speed"),
+    _f("vehicle", "k_over_m", "(m/s^2)/(rad/s)^2", 1e-8, 1e-3, "rotor thrust gain per unit mass k_i/m (Eq 10)"),
+    _f("vehicle", "kd_x", "N s^2/m", 0.0, 10.0, "horizontal drag x per unit mass (Eq 13)"),
+    _f("vehicle", "kd_y", "N s^2/m", 0.0, 10.0, "horizontal drag y per unit mass (Eq 14)"),
+    _f("vehicle", "kd_z", "N s^2/m", 0.0, 10.0, "vertical drag per unit mass (Eq 12)"),
+    _f("vehicle", "arm_x", "m", 0.0, 2.0, "rotor distance to the body x axis d_i,x (Eq 15)"),
+    _f("vehicle", "arm_y", "m", 0.0, 2.0, "rotor distance to the body y axis d_i,y (Eq 16)"),
+    _f("vehicle", "ixx_over_m", "m^2", 1e-6, 10.0, "roll inertia per unit mass (Eq 6, 15)"),
+    _f("vehicle", "iyy_over_m", "m^2", 1e-6, 10.0, "pitch inertia per unit mass (Eq 6, 16)"),
+    _f("vehicle", "izz_over_m", "m^2", 1e-6, 10.0, "yaw inertia per unit mass (Eq 6)"),
+    _f("vehicle", "l_over_izz", "1/(rad/s)^2/s^2", 0.0, 1e-2, "rotor torque gain l_i/Izz (Eq 17)"),
+    _f("vehicle", "actuator_cutoff", "Hz", 1.0, 100.0, "2nd-order Butterworth actuator dynamics"),
+    _f("ground_effect", "R", "m", 0.01, 0.5, "rotor radius of the Eq 18 fit"),
+    _f("ground_effect", "d", "m", 0.01, 2.0, "distance between adjacent rotors (Eq 18)"),
+    _f("ground_effect", "b", "m", 0.01, 3.0, "distance between opposite rotors (Eq 18)"),
+    _f("ground_effect", "Kb", "", 0.0, 5.0, "body-lift coefficient (Eq 18)"),
+    _f("ground_effect", "e", "N/kg", -2.0, 2.0, "bias of the force estimate (Eq 18)"),
+    _f("ground_effect", "z_min", "m", 0.005, 0.2, "heights below this are clamped (pole of Eq 18)"),
+    _s("guidance", "variant", ("paparazzi", "authors"), "inner vertical loop: Paparazzi guidance_v or the authors' replica"),
+    _f("guidance", "hover_kp", "", 0.0, 2000.0, "GUIDANCE_V_HOVER_KP"),
+    _f("guidance", "hover_kd", "", 0.0, 5000.0, "GUIDANCE_V_HOVER_KD"),
+    _f("guidance", "hover_ki", "", 0.0, 1000.0, "GUIDANCE_V_HOVER_KI"),
+    _f("guidance", "nominal_throttle", "", 0.05, 0.95, "GUIDANCE_V_NOMINAL_HOVER_THROTTLE"),
+    _b("guidance", "adapt_throttle", "GUIDANCE_V_ADAPT_THROTTLE_ENABLED"),
+    _f("guidance", "ref_tau", "s", 0.01, 5.0, "climb-mode reference model time constant"),
+    _f("guidance", "descent_speed", "m/s", 0.01, 3.0, "flight-plan descent speed"),
+    _f("guidance", "authors_tau", "s", 0.01, 5.0, "authors' replica: reference time constant"),
+    _f("guidance", "authors_kd", "", 0.0, 10.0, "authors' replica: D gain (5*600/2^16)"),
+    _f("guidance", "authors_vz_min", "m/s", -5.0, 0.0, "authors' replica: lowest speed reference (up positive)"),
+    _f("guidance", "authors_vz_max", "m/s", 0.0, 5.0, "authors' replica: highest speed reference"),
+    _f("guidance", "authors_speed_filter", "Hz", 1.0, 100.0, "authors' replica: 2nd-order filter on measured speed"),
+    _f("filters", "imu_cutoff", "Hz", 0.1, 100.0, "4th-order Butterworth on IMU, speed, attitude and rotor signals"),
+    _f("filters", "noise_cutoff", "Hz", 0.1, 100.0, "2nd-order Butterworth on the simulated state noise"),
+    _f("filters", "noise_mean", "N/kg", -5.0, 5.0, "mean of the unfiltered state noise"),
+    _f("filters", "noise_sigma", "N/kg", 0.0, 100.0, "std of the unfiltered state noise"),
+    _i("episode", "freq", "Hz", 512, 512, "control-loop and agent frequency"),
+    _f("episode", "start_height", "m", 0.2, 10.0, "episode start point height"),
+    _f("episode", "z_term", "m", 0.0, 1.0, "crash / safety-controller height (Eq 19)"),
+    _f("episode", "z_ge", "m", 0.0, 2.0, "edge of the ground-effect region (Eq 20)"),
+    _f("episode", "z_expl_min", "m", 0.0, 10.0, "exploring-start height lower bound"),
+    _f("episode", "z_expl_max", "m", 0.0, 10.0, "exploring-start height upper bound"),
+    _f("episode", "timeout", "s", 0.5, 600.0, "episode time limit"),
+    _i("episode", "hover_ticks", "ticks", 1, 100000, "hover action length"),
+    _i("episode", "save_ticks", "ticks", 1, 100000, "save action length"),
+    _s("episode", "save_form", ("full_thrust", "throttle", "climb"), "what a save commands"),
+    _f("episode", "save_throttle", "", 0.0, 1.0, "throttle of save_form = throttle"),
+    _f("episode", "save_climb_speed", "m/s", 0.0, 5.0, "climb speed of save_form = climb"),
+    _f("episode", "init_hover_time", "s", 0.1, 60.0, "rotor-gain initialisation hover (Eq 10)"),
+    _f("rewards", "crash", "", -1e6, 0.0, "added on a crash (Eq 19)"),
+    _f("rewards", "save_high", "", -1e6, 0.0, "save above z_ge (Eq 20)"),
+    _f("rewards", "save_low", "", -1e6, 0.0, "save at z_term, scaled linearly to 0 at z_ge (Eq 20)"),
+    _f("rewards", "hover_high", "", -1e6, 0.0, "hover above z_ge (Eq 20)"),
+    _f("rewards", "hover_low", "", -1e6, 0.0, "hover at or below z_ge (Eq 20)"),
+    _f("state", "bin_first_centre", "N/kg", -20.0, 5.0, "centre of the lowest F_ext,z/m bin"),
+    _f("state", "bin_width", "N/kg", 0.001, 10.0, "bin width"),
+    _i("state", "n_bins", "", 2, 64, "number of F_ext,z/m bins"),
+    _f("learning", "lambda_", "", 0.0, 1.0, "trace decay lambda (Eq 3)"),
+    _f("learning", "gamma", "", 0.0, 1.0, "discount (Eq 4)"),
+    _f("learning", "eps_step", "", 0.0, 1.0, "per-tick eps-greedy probability"),
+    _f("learning", "alpha0", "", 0.0, 1.0, "initial learning rate (Eq 21)"),
+    _f("learning", "eps_episode0", "", 0.0, 1.0, "initial episode-long exploration probability"),
+    _s("learning", "alpha_k", ("n_episodes", "half"), "K of Eq 21: N_episodes (paper) or N/2 (authors)"),
+    _f("learning", "trace_min", "", 0.0, 1.0, "traces below this are pruned"),
+)
+
+SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(f.section for f in FIELDS))
+
+
+class Section:
+    """Read-only attribute view of one profile section."""
+
+    def __init__(self, name: str, values: Mapping[str, Any]):
+        object.__setattr__(self, "_name", name)
+        object.__setattr__(self, "_values", MappingProxyType(dict(values)))
+
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return self._values[key]
+        except KeyError:
+            raise AttributeError(f"[{self._name}] has no key {key!r}") from None
+
+    def __setattr__(self, key, value):
+        raise AttributeError("profiles are read-only; use Params.replace")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self._values)
+
+    def __repr__(self) -> str:
+        return f"Section({self._name}, {dict(self._values)})"
+
+
+class Params:
+    """A validated vehicle profile."""
+
+    def __init__(self, data: Mapping[str, Mapping[str, Any]], source: str = "<dict>"):
+        clean = validate(data, source)
+        self.source = source
+        self._data = clean
+        for sec in SECTIONS:
+            setattr(self, sec, Section(sec, clean[sec]))
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {s: dict(v) for s, v in self._data.items()}
+
+    def replace(self, **changes: Any) -> "Params":
+        """A copy with keys changed, given as section__key=value (validated again)."""
+        data = self.to_dict()
+        for k, v in changes.items():
+            sec, _, key = k.partition("__")
+            if sec not in data or not key:
+                raise ParamError(f"replace(): {k!r} is not section__key")
+            data[sec][key] = v
+        return Params(data, self.source + " (modified)")
+
+
+def _unit_value(f: Field, raw: Any, where: str) -> Any:
+    if isinstance(raw, str) and f.kind in (int, float):
+        num, _, unit = raw.strip().partition(" ")
+        if unit.strip() != f.unit:
+            raise ParamError(f"{where} = {raw!r}: wrong unit {unit.strip()!r}; this key is in {f.unit or 'no unit'!r}")
+        try:
+            return float(num) if f.kind is float else int(num)
+        except ValueError:
+            raise ParamError(f"{where} = {raw!r}: not a number") from None
+    return raw
+
+
+def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> dict[str, dict[str, Any]]:
+    """Check every key of a profile against FIELDS; return clean typed values."""
+    out: dict[str, dict[str, Any]] = {}
+    for sec in data:
+        if sec not in SECTIONS:
+            raise ParamError(f"{source}: unknown section [{sec}]; known: {', '.join(SECTIONS)}")
+    known = {(f.section, f.name) for f in FIELDS}
+    for sec, vals in data.items():
+        for key in vals:
+            if (sec, key) not in known:
+                raise ParamError(f"{source}: unknown key {sec}.{key}; remove it or check the spelling")
+    for f in FIELDS:
+        where = f"{source}: {f.section}.{f.name}"
+        if f.name not in data.get(f.section, {}):
+            rng = f" ({f.lo}..{f.hi} {f.unit})".rstrip() if f.lo is not None else ""
+            raise ParamError(f"{where} is missing; add it{rng}: {f.doc}")
+        raw = _unit_value(f, data[f.section][f.name], where)
+        if f.kind is bool:
+            if not isinstance(raw, bool):
+                raise ParamError(f"{where} = {raw!r}: must be true or false")
+            val: Any = raw
+        elif f.kind is str:
+            if not isinstance(raw, str):
+                raise ParamError(f"{where} = {raw!r}: must be a string")
+            if f.choices and raw not in f.choices:
+                raise ParamError(f"{where} = {raw!r}: must be one of {', '.join(f.choices)}")
+            val = raw
+        else:
+            if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+                raise ParamError(f"{where} = {raw!r}: must be a number in {f.unit or 'no unit'}")
+            if f.kind is int and float(raw) != int(raw):
+                raise ParamError(f"{where} = {raw!r}: must be an integer")
+            val = f.kind(raw)
+            if isinstance(val, float) and not math.isfinite(val):
+                raise ParamError(f"{where} = {raw!r}: must be finite (allowed {f.lo}..{f.hi} {f.unit})")
+            if (f.lo is not None and val < f.lo) or (f.hi is not None and val > f.hi):
+                raise ParamError(f"{where} = {raw!r} is out of range; allowed {f.lo}..{f.hi} {f.unit}".rstrip())
+        out.setdefault(f.section, {})[f.name] = val
+    ep = out["episode"]
+    if not ep["z_term"] < ep["z_ge"] < ep["start_height"]:
+        raise ParamError(f"{source}: need episode.z_term < episode.z_ge < episode.start_height, got "
+                         f"{ep['z_term']}, {ep['z_ge']}, {ep['start_height']}")
+    if not ep["z_expl_min"] <= ep["z_expl_max"] <= ep["start_height"]:
+        raise ParamError(f"{source}: need episode.z_expl_min <= episode.z_expl_max <= episode.start_height")
+    return out
+
+
+def load_params(path_or_name: str | Path = "bebop1") -> Params:
+    """Load and validate a profile: a path to a TOML file, or a name in params/."""
+    p = Path(path_or_name)
+    if not p.suffix:
+        p = PARAMS_DIR / f"{path_or_name}.toml"
+    if not p.is_file():
+        raise ParamError(f"no profile {str(path_or_name)!r}: {p} does not exist "
+                         f"(profiles here: {', '.join(sorted(x.stem for x in PARAMS_DIR.glob('*.toml')))})")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamError(f"{p}: not valid TOML: {exc}") from None
+    return Params(data, str(p))
