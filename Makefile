@@ -1,0 +1,31 @@
+# airflow-oa — every target depends on setup, so any target works on a fresh machine.
+SHELL := /bin/bash
+PY := .venv/bin/python
+STAMP := .venv/.setup-stamp
+APT_PACKAGES := gcc clang gcc-arm-linux-gnueabi valgrind libxml2-utils file make
+
+.PHONY: setup test bench episodes help
+help:  ## list the targets
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | sort
+
+setup: $(STAMP)  ## create .venv, install the project and the Debian packages it needs (idempotent)
+
+$(STAMP): pyproject.toml
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then echo "apt-get installing:$$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; fi
+	test -x $(PY) || python3 -m venv .venv
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test,gym,cluster]'
+	touch $@
+
+test: setup  ## run the whole test suite
+	$(PY) -m pytest -q
+
+bench: setup  ## run the benchmarks; results in bench/results/<name>.json
+	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b; done
+
+episodes: setup  ## the main job: run episodes on the embedded defaults
+	$(PY) -m sim episodes
+
+-include mk/*.mk
