@@ -1,0 +1,153 @@
+"""The ground-station critic: Watkins's Q(lambda) with replacing traces (Eq 3, 4).
+
+Vectorised over agents: Q and E are (A, S, 3) arrays, and one call of
+`update` runs one episode of every selected agent, the agents' semi-Markov
+steps processed in lock-step (padded, masked).
+
+One semi-Markov step is one decision of the agent: state s_k, action a_k,
+the reward summed until the next decision (Eq 19, 20), and the next state
+s_{k+1}. gamma applies once per decision (the paper uses gamma = 1). An
+episode's last step is terminal, whatever ended it: a save, a crash, or the
+10 s timeout (the paper ends the episode there and gives no further reward,
+so the critic does not bootstrap from a timed-out state either).
+
+Per step, following Eq 3 and 4:
+  1. greedy = Q(s_k, a_k) == max_a Q(s_k, a) under the current Q;
+  2. E <- gamma lambda E if greedy, else E <- 0 (traces cut after a
+     non-greedy action); then E(s_k, a_k) <- min(E(s_k, a_k) + 1, 1);
+  3. delta = r_k + gamma max_a Q(s_{k+1}, a) - Q(s_k, a_k)  (no max term if terminal);
+  4. Q <- Q + alpha delta E; traces below trace_min are pruned to 0.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Iterable
+
+import numpy as np
+
+N_ACTIONS = 3
+
+
+@dataclass(frozen=True)
+class CriticConfig:
+    """Hyper-parameters (Table 1) and schedules (Eq 21)."""
+    n_episodes: int = 500
+    lambda_: float = 0.1
+    gamma: float = 1.0
+    alpha0: float = 0.5
+    alpha_k: str = "n_episodes"  # K of Eq 21: "n_episodes" (paper) or "half" (authors' critic)
+    eps_step: float = 0.01
+    eps_episode0: float = 0.5    # -> 0 linearly over the first half of the episodes
+    trace_min: float = 1e-4
+
+    @classmethod
+    def from_params(cls, params, n_episodes: int, **changes) -> "CriticConfig":
+        lp = params.learning
+        base = dict(n_episodes=n_episodes, lambda_=lp.lambda_, gamma=lp.gamma, alpha0=lp.alpha0,
+                    alpha_k=lp.alpha_k, eps_step=lp.eps_step, eps_episode0=lp.eps_episode0,
+                    trace_min=lp.trace_min)
+        base.update(changes)
+        return cls(**base)
+
+    def alpha(self, episode: np.ndarray | int) -> np.ndarray:
+        """Eq 21: alpha_i = alpha_0 K / (K + i), i the 0-based episode index."""
+        k = self.n_episodes if self.alpha_k == "n_episodes" else self.n_episodes / 2.0
+        return self.alpha0 * k / (k + np.asarray(episode, dtype=np.float64))
+
+    def eps_episode(self, episode: np.ndarray | int) -> np.ndarray:
+        """eps_episode0 decreasing linearly to 0 at half of the training episodes."""
+        half = max(self.n_episodes / 2.0, 1.0)
+        return self.eps_episode0 * np.clip(1.0 - np.asarray(episode, dtype=np.float64) / half, 0.0, 1.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Steps:
+    """One episode of semi-Markov steps for each of k agents, padded to K steps.
+
+    states, actions: int (k, K) — state index and Q column of each decision;
+    rewards: float (k, K); n_steps: int (k,) — valid steps per agent (the last
+    valid one is terminal).
+    """
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    n_steps: np.ndarray
+
+    @classmethod
+    def from_lists(cls, episodes: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> "Steps":
+        eps = [tuple(np.asarray(x) for x in e) for e in episodes]
+        k = len(eps)
+        width = max([len(e[0]) for e in eps] + [1])
+        s = np.zeros((k, width), np.int64)
+        a = np.zeros((k, width), np.int64)
+        r = np.zeros((k, width), np.float64)
+        n = np.zeros(k, np.int64)
+        for i, (si, ai, ri) in enumerate(eps):
+            m = len(si)
+            if not (len(ai) == len(ri) == m):
+                raise ValueError(f"episode {i}: states, actions and rewards differ in length")
+            s[i, :m], a[i, :m], r[i, :m], n[i] = si, ai, ri, m
+        return cls(s, a, r, n)
+
+
+class QLambdaCritic:
+    """Watkins's Q(lambda) over A agents, each with its own Q table and episode count."""
+
+    def __init__(self, n_agents: int, config: CriticConfig, n_states: int = 27):
+        self.config = config
+        self.n_states = n_states
+        self.q = np.zeros((n_agents, n_states, N_ACTIONS))
+        self.episode = np.zeros(n_agents, np.int64)  # episodes learned so far, per agent
+
+    def greedy(self, agents: np.ndarray | None = None) -> np.ndarray:
+        """Greedy Q column per state (ties -> the lowest column, no-action first): (k, S)."""
+        q = self.q if agents is None else self.q[agents]
+        return np.argmax(q, axis=-1)
+
+    def update(self, agents: np.ndarray, steps: Steps) -> np.ndarray:
+        """Learn one episode for each agent in `agents`; return the new greedy policies."""
+        agents = np.asarray(agents, dtype=np.int64)
+        cfg = self.config
+        k = len(agents)
+        q = self.q[agents]                      # (k, S, 3) copy, written back at the end
+        e = np.zeros_like(q)
+        alpha = cfg.alpha(self.episode[agents])  # (k,)
+        rows = np.arange(k)
+        gl = cfg.gamma * cfg.lambda_
+        for t in range(steps.states.shape[1]):
+            live = t < steps.n_steps
+            if not live.any():
+                break
+            s = steps.states[:, t]
+            a = steps.actions[:, t]
+            q_sa = q[rows, s, a]
+            greedy = q_sa == q[rows, s].max(axis=1)
+            # Eq 3: decay traces after a greedy action, cut them after a non-greedy one
+            decay = np.where(greedy, gl, 0.0) * live
+            e *= np.where(live, decay, 1.0)[:, None, None]
+            e[rows[live], s[live], a[live]] = 1.0  # replacing trace: min(E + 1, 1)
+            terminal = t == steps.n_steps - 1
+            s_next = steps.states[:, min(t + 1, steps.states.shape[1] - 1)]
+            boot = np.where(terminal, 0.0, cfg.gamma * q[rows, s_next].max(axis=1))
+            delta = np.where(live, steps.rewards[:, t] + boot - q_sa, 0.0)
+            # Eq 4: every (s, a) moves along its trace
+            q += (alpha * delta)[:, None, None] * e
+            if cfg.trace_min > 0:
+                e[e < cfg.trace_min] = 0.0
+        self.q[agents] = q
+        self.episode[agents] += 1
+        return self.greedy(agents)
+
+    def state_dict(self) -> dict:
+        return {"config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),
+                "n_states": self.n_states}
+
+    @classmethod
+    def from_state(cls, state: dict) -> "QLambdaCritic":
+        c = cls(len(state["episode"]), CriticConfig(**state["config"]), int(state["n_states"]))
+        c.q[...] = state["q"]
+        c.episode[...] = state["episode"]
+        return c

@@ -1,0 +1,116 @@
+"""Watkins's Q(lambda) critic against a plain loop-over-every-(s, a) implementation of Eq 3/4."""
+import numpy as np
+import pytest
+
+from harness.critic import CriticConfig, QLambdaCritic, Steps
+
+
+def plain_watkins(q, episode, alpha, lam, gamma, trace_min):
+    """Eq 3 and 4 written out with loops over every state and action (one agent, one episode)."""
+    q = [row[:] for row in q]
+    n_s, n_a = len(q), len(q[0])
+    e = [[0.0] * n_a for _ in range(n_s)]
+    states, actions, rewards = episode
+    for t in range(len(states)):
+        st, at, r = states[t], actions[t], rewards[t]
+        was_greedy = q[st][at] == max(q[st])
+        for s in range(n_s):
+            for a in range(n_a):
+                hit = 1.0 if (s == st and a == at) else 0.0
+                if was_greedy:
+                    e[s][a] = min(gamma * lam * e[s][a] + hit, 1.0)
+                else:
+                    e[s][a] = hit
+        if t == len(states) - 1:
+            target = r
+        else:
+            target = r + gamma * max(q[states[t + 1]])
+        delta = target - q[st][at]
+        for s in range(n_s):
+            for a in range(n_a):
+                q[s][a] += alpha * delta * e[s][a]
+                if e[s][a] < trace_min:
+                    e[s][a] = 0.0
+    return q
+
+
+def random_episode(rng, n_states=27):
+    n = int(rng.integers(1, 60))
+    s = rng.integers(0, n_states, n)
+    a = rng.integers(0, 3, n)
+    r = rng.choice([0.0, -25.0, -100.0, -500.0, -2000.0, -13.7], n)
+    return s, a, r
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_vectorised_critic_equals_plain_loops(seed):
+    rng = np.random.default_rng(seed)
+    cfg = CriticConfig(n_episodes=40, lambda_=float(rng.uniform(0, 1)), gamma=float(rng.choice([1.0, 0.9])),
+                       alpha0=0.5, trace_min=1e-4)
+    n_agents = 6
+    critic = QLambdaCritic(n_agents, cfg)
+    # start from a non-trivial Q so greedy checks and ties both happen
+    critic.q[...] = np.round(rng.normal(0, 50, critic.q.shape)) * (rng.random(critic.q.shape) < 0.5)
+    plain = [critic.q[i].tolist() for i in range(n_agents)]
+    for ep in range(40):
+        agents = np.sort(rng.choice(n_agents, int(rng.integers(1, n_agents + 1)), replace=False))
+        episodes = [random_episode(rng) for _ in agents]
+        for i, epi in zip(agents, episodes):
+            alpha = cfg.alpha0 * cfg.n_episodes / (cfg.n_episodes + critic.episode[i])  # Eq 21
+            plain[i] = plain_watkins(plain[i], [list(x) for x in epi], alpha, cfg.lambda_, cfg.gamma, cfg.trace_min)
+        critic.update(agents, Steps.from_lists(episodes))
+    for i in range(n_agents):
+        np.testing.assert_allclose(critic.q[i], np.array(plain[i]), rtol=0, atol=1e-9)
+
+
+def test_semi_markov_reward_and_terminal_by_hand():
+    """Two steps: hover (reward -25, summed over its 256 ticks) then save (-30, terminal)."""
+    cfg = CriticConfig(n_episodes=1, lambda_=0.5, gamma=1.0, alpha0=0.5, alpha_k="n_episodes", trace_min=0)
+    c = QLambdaCritic(1, cfg)
+    c.update(np.array([0]), Steps.from_lists([([4, 7], [2, 1], [-25.0, -30.0])]))
+    # step 0: Q(4,hover) = 0 is greedy (tie); delta = -25 + max Q(7) - 0 = -25 -> Q(4,2) = -12.5
+    # step 1: Q(7,save) = 0 greedy; E(4,2) = 0.5, E(7,1) = 1; delta = -30 -> Q(7,1) = -15, Q(4,2) -= 7.5
+    assert c.q[0, 4, 2] == pytest.approx(-20.0)
+    assert c.q[0, 7, 1] == pytest.approx(-15.0)
+    assert np.count_nonzero(c.q) == 2
+
+
+def test_traces_are_cut_after_a_non_greedy_action():
+    cfg = CriticConfig(n_episodes=1, lambda_=1.0, gamma=1.0, alpha0=1.0, trace_min=0)
+    c = QLambdaCritic(1, cfg)
+    c.q[0, 1] = [5.0, 0.0, 0.0]          # in state 1, column 0 is greedy
+    # step 0: state 0 greedy no-action (tie at 0); step 1: state 1, non-greedy save; step 2 terminal
+    c.update(np.array([0]), Steps.from_lists([([0, 1, 2], [0, 1, 0], [0.0, 0.0, -10.0])]))
+    # step 0: delta = 0 + max Q(1) = 5 -> Q(0,0) = 5
+    assert c.q[0, 0, 0] == pytest.approx(5.0)
+    # step 1 cut the trace of (0,0): the terminal -10 reaches (1,1) and (2,0) only
+    assert c.q[0, 1, 1] == pytest.approx(-10.0)
+    assert c.q[0, 2, 0] == pytest.approx(-10.0)
+    assert c.q[0, 0, 0] == pytest.approx(5.0)
+
+
+def test_schedules_eq21_and_eps_episode():
+    cfg = CriticConfig(n_episodes=500, alpha0=0.5, eps_episode0=0.5)
+    assert cfg.alpha(0) == pytest.approx(0.5)
+    assert cfg.alpha(500) == pytest.approx(0.25)          # K = N: halved after N episodes
+    half = CriticConfig(n_episodes=500, alpha0=0.5, alpha_k="half")
+    assert half.alpha(250) == pytest.approx(0.25)          # K = N/2
+    assert cfg.eps_episode(0) == pytest.approx(0.5)
+    assert cfg.eps_episode(125) == pytest.approx(0.25)
+    assert cfg.eps_episode(250) == 0.0 and cfg.eps_episode(499) == 0.0
+
+
+def test_state_round_trip_resumes_identically():
+    rng = np.random.default_rng(3)
+    cfg = CriticConfig(n_episodes=20)
+    eps = [[random_episode(rng) for _ in range(3)] for _ in range(10)]
+    a = QLambdaCritic(3, cfg)
+    for e in eps:
+        a.update(np.arange(3), Steps.from_lists(e))
+    b = QLambdaCritic(3, cfg)
+    for e in eps[:4]:
+        b.update(np.arange(3), Steps.from_lists(e))
+    b = QLambdaCritic.from_state(b.state_dict())
+    for e in eps[4:]:
+        b.update(np.arange(3), Steps.from_lists(e))
+    np.testing.assert_array_equal(a.q, b.q)
