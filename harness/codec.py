@@ -1,0 +1,140 @@
+"""Encode and decode the module's messages, from codegen.messages only.
+
+Two forms, as Paparazzi uses them:
+- Ivy ASCII, one line: telemetry `"<ac_id> RL_EPISODE f1 f2 ..."`, datalink
+  from the ground `"ground_dl RL_POLICY <ac_id> f2 ..."` (the message's first
+  field is the ac_id); arrays comma-separated, a trailing comma accepted.
+- pprzlink v2 binary payload (the datalink callback's buffer): sender id,
+  receiver id, class/component byte, message id, then the fields packed
+  little-endian; a variable array is a uint8 count then its elements.
+Malformed input raises CodecError naming the message, the field and the problem.
+"""
+from __future__ import annotations
+
+import math
+import re
+import struct
+from typing import Any, Mapping
+
+from codegen.messages import HEADER_BYTES, PPRZ_TYPES, Message, message
+
+CLASS_IDS = {"telemetry": 1, "datalink": 2}
+GROUND_SENDER = "ground_dl"
+
+
+class CodecError(ValueError):
+    """A message line or payload does not match its definition."""
+
+
+def _parse_scalar(msg: Message, fname: str, base: str, text: str) -> Any:
+    try:
+        v = float(text) if base == "float" else int(text, 10)
+    except ValueError:
+        raise CodecError(f"{msg.name}.{fname}: {text!r} is not a {base}") from None
+    if base == "float":
+        if not math.isfinite(v):
+            raise CodecError(f"{msg.name}.{fname}: {text!r} is not a finite number")
+        return v
+    fmt, size = PPRZ_TYPES[base]
+    lo, hi = (0, 2 ** (8 * size) - 1) if fmt.isupper() else (-(2 ** (8 * size - 1)), 2 ** (8 * size - 1) - 1)
+    if not lo <= v <= hi:
+        raise CodecError(f"{msg.name}.{fname}: {v} does not fit in {base} ({lo}..{hi})")
+    return v
+
+
+def _fmt_scalar(base: str, v: Any) -> str:
+    return repr(float(v)) if base == "float" else str(int(v))
+
+
+def encode_ivy(name: str, values: Mapping[str, Any], ac_id: int | None = None) -> str:
+    """One Ivy line. Telemetry needs ac_id (the line's sender); datalink lines start with ground_dl."""
+    msg = message(name)
+    parts = []
+    for f in msg.fields:
+        if f.name not in values:
+            raise CodecError(f"{name}: field {f.name!r} missing")
+        v = values[f.name]
+        if f.is_array and len(v) == 0:
+            raise CodecError(f"{name}.{f.name}: an empty array has no Ivy form")
+        parts.append(",".join(_fmt_scalar(f.base, x) for x in v) if f.is_array else _fmt_scalar(f.base, v))
+    if msg.msg_class == "datalink":
+        return " ".join([GROUND_SENDER, name] + parts)
+    if ac_id is None:
+        raise CodecError(f"{name} is telemetry: give the ac_id that sends it")
+    return " ".join([str(int(ac_id)), name] + parts)
+
+
+def decode_ivy(line: str) -> tuple[str, str, dict[str, Any]]:
+    """Parse an Ivy line -> (sender, message name, field values)."""
+    tokens = line.strip().split(" ")
+    if len(tokens) < 2:
+        raise CodecError(f"not a Paparazzi message line: {line!r}")
+    sender, name, rest = tokens[0], tokens[1], tokens[2:]
+    try:
+        msg = message(name)
+    except KeyError as exc:
+        raise CodecError(str(exc)) from None
+    if len(rest) != len(msg.fields):
+        raise CodecError(f"{name}: {len(rest)} fields, expected {len(msg.fields)} "
+                         f"({' '.join(f.name for f in msg.fields)})")
+    out: dict[str, Any] = {}
+    for f, text in zip(msg.fields, rest):
+        if f.is_array:
+            items = text.split(",")
+            if items and items[-1] == "":
+                items = items[:-1]  # Paparazzi writes a trailing comma
+            out[f.name] = [_parse_scalar(msg, f.name, f.base, x) for x in items]
+        else:
+            out[f.name] = _parse_scalar(msg, f.name, f.base, text)
+    return sender, name, out
+
+
+def ivy_regex(name: str, sender: str | None = None) -> str:
+    """Anchored regex for an Ivy binding: one group per field."""
+    msg = message(name)
+    who = re.escape(sender) if sender is not None else r"\S+"
+    return "^(" + who + ") " + name + "".join(r" (\S+)" for _ in msg.fields) + "$"
+
+
+def encode_payload(name: str, values: Mapping[str, Any], sender: int = 0, receiver: int = 0) -> bytes:
+    """pprzlink v2 payload: header then the fields little-endian, arrays with a uint8 count."""
+    msg = message(name)
+    out = bytearray(struct.pack("<BBBB", sender, receiver, CLASS_IDS[msg.msg_class], msg.id))
+    for f in msg.fields:
+        fmt = "<" + PPRZ_TYPES[f.base][0]
+        v = values[f.name]
+        try:
+            if f.is_array:
+                out += struct.pack("<B", len(v))
+                for x in v:
+                    out += struct.pack(fmt, x)
+            else:
+                out += struct.pack(fmt, v)
+        except struct.error as exc:
+            raise CodecError(f"{name}.{f.name}: {exc}") from None
+    return bytes(out)
+
+
+def decode_payload(name: str, payload: bytes) -> dict[str, Any]:
+    """Inverse of encode_payload (checks the message id and the length)."""
+    msg = message(name)
+    if len(payload) < HEADER_BYTES or payload[3] != msg.id:
+        raise CodecError(f"{name}: payload does not start with message id {msg.id}")
+    pos = HEADER_BYTES
+    out: dict[str, Any] = {}
+    try:
+        for f in msg.fields:
+            fmt, size = PPRZ_TYPES[f.base]
+            if f.is_array:
+                (count,) = struct.unpack_from("<B", payload, pos)
+                pos += 1
+                out[f.name] = list(struct.unpack_from("<" + fmt * count, payload, pos))
+                pos += size * count
+            else:
+                (out[f.name],) = struct.unpack_from("<" + fmt, payload, pos)
+                pos += size
+    except struct.error:
+        raise CodecError(f"{name}: payload of {len(payload)} bytes is too short") from None
+    if pos != len(payload):
+        raise CodecError(f"{name}: {len(payload) - pos} bytes left over after the last field")
+    return out

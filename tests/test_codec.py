@@ -1,0 +1,83 @@
+"""Ivy ASCII and pprzlink binary forms of the messages round-trip and refuse malformed input."""
+import re
+import struct
+
+import pytest
+from hypothesis import given, strategies as st
+
+from codegen.messages import MESSAGES, PPRZ_TYPES
+from harness.codec import CodecError, decode_ivy, decode_payload, encode_ivy, encode_payload, ivy_regex
+
+POLICY = {"ac_id": 7, "seq": 3, "episode": 12, "flags": 0, "eps_step": 0.01, "explore": 5,
+          "policy": [1, 2, 3] * 9}
+
+
+def test_policy_line_has_paparazzi_shape():
+    line = encode_ivy("RL_POLICY", POLICY)
+    assert line.startswith("ground_dl RL_POLICY 7 3 12 0 0.01 5 1,2,3,")
+    assert re.match(ivy_regex("RL_POLICY", "ground_dl"), line)
+    assert decode_ivy(line) == ("ground_dl", "RL_POLICY", POLICY)
+
+
+def test_trailing_comma_accepted():
+    line = encode_ivy("RL_POLICY", POLICY) + ","
+    assert decode_ivy(line)[2]["policy"] == POLICY["policy"]
+
+
+def test_telemetry_line_starts_with_ac_id():
+    vals = {"seq": 4, "reason": 0}
+    line = encode_ivy("RL_POLICY_ACK", vals, ac_id=7)
+    assert line == "7 RL_POLICY_ACK 4 0"
+    assert decode_ivy(line) == ("7", "RL_POLICY_ACK", vals)
+
+
+@pytest.mark.parametrize("line,words", [
+    ("ground_dl RL_POLICY 7 3", "fields, expected"),
+    ("ground_dl RL_POLICY x 3 12 0 0.01 5 1,2", "ac_id"),
+    ("ground_dl RL_POLICY 300 3 12 0 0.01 5 1,2", "does not fit in uint8"),
+    ("ground_dl RL_POLICY 7 3 12 0 nan 5 1,2", "finite"),
+    ("ground_dl NO_SUCH 1", "no message"),
+])
+def test_malformed_lines(line, words):
+    with pytest.raises(CodecError, match=words):
+        decode_ivy(line)
+
+
+def test_payload_layout_by_hand():
+    p = encode_payload("RL_POLICY", POLICY, sender=0, receiver=7)
+    # header 4 + ac_id 1 + seq 2 + episode 2 + flags 1 + eps 4 + explore 4 + count 1 + 27
+    assert len(p) == 4 + 1 + 2 + 2 + 1 + 4 + 4 + 1 + 27
+    assert p[3] == 240 and p[4] == 7
+    assert struct.unpack_from("<H", p, 5)[0] == 3
+    assert struct.unpack_from("<f", p, 10)[0] == pytest.approx(0.01)
+    assert p[18] == 27 and list(p[19:]) == POLICY["policy"]
+
+
+def _values(msg, draw):
+    out = {}
+    for f in msg.fields:
+        fmt, size = PPRZ_TYPES[f.base]
+        if f.base == "float":
+            el = st.floats(width=32, allow_nan=False, allow_infinity=False)
+        elif fmt.isupper():
+            el = st.integers(0, 2 ** (8 * size) - 1)
+        else:
+            el = st.integers(-(2 ** (8 * size - 1)), 2 ** (8 * size - 1) - 1)
+        out[f.name] = draw(st.lists(el, min_size=1, max_size=40)) if f.is_array else draw(el)
+    return out
+
+
+@given(st.sampled_from(MESSAGES), st.data())
+def test_round_trips(msg, data):
+    vals = _values(msg, data.draw)
+    assert decode_payload(msg.name, encode_payload(msg.name, vals)) == vals
+    line = encode_ivy(msg.name, vals, ac_id=3)
+    assert decode_ivy(line)[2] == vals
+
+
+def test_truncated_payload():
+    p = encode_payload("RL_POLICY", POLICY)
+    with pytest.raises(CodecError, match="too short"):
+        decode_payload("RL_POLICY", p[:-3])
+    with pytest.raises(CodecError, match="left over"):
+        decode_payload("RL_POLICY", p + b"\0")
