@@ -1,0 +1,130 @@
+"""A thin link to a real Ivy bus (ivy-python), with Paparazzi's conventions.
+
+- Bus address `127.255.255.255:PORT` (the loopback broadcast; Paparazzi's
+  default bus is 127.255.255.255:2010). Use a fresh port per run.
+- Messages are single ASCII lines encoded and decoded by harness.codec from
+  codegen.messages; bindings use anchored regexes.
+- ivy-python drops a message silently when no peer has subscribed to it yet
+  (send returns 0): `send_until` retries until a peer takes it or a timeout.
+- A peer can vanish without a disconnect callback: `wait_peer` checks the
+  peer list, callers should bound every wait with a timeout.
+- The Ivy logger is set to WARNING; server threads are daemons; `close` always
+  stops the server (also as a context manager).
+"""
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from typing import Any, Callable
+
+from ivy.ivy import IvyServer
+
+from harness.codec import CodecError, decode_ivy, encode_ivy, ivy_regex
+
+DEFAULT_BUS = "127.255.255.255:2010"
+log = logging.getLogger("airflow_oa.ivylink")
+
+
+def bus_address(port: int) -> str:
+    return f"127.255.255.255:{int(port)}"
+
+
+class IvyLink:
+    """One agent on the bus; received messages are queued as (sender, name, fields)."""
+
+    def __init__(self, agent_name: str, bus: str = DEFAULT_BUS):
+        logging.getLogger("Ivy").setLevel(logging.WARNING)
+        self.bus = bus
+        self.agent_name = agent_name
+        self._server = IvyServer(agent_name, "", usesDaemons=True)
+        self.inbox: "queue.Queue[tuple[str, str, dict[str, Any]]]" = queue.Queue()
+        self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue()  # (line, reason)
+        self._lock = threading.Lock()
+        self._started = False
+
+    def start(self) -> "IvyLink":
+        self._server.start(self.bus)
+        self._started = True
+        return self
+
+    def close(self) -> None:
+        if self._started:
+            self._started = False
+            try:
+                self._server.stop()
+            except Exception as exc:  # a bus already gone must not hide the caller's error
+                log.warning("IvyStop failed: %s", exc)
+
+    def __enter__(self) -> "IvyLink":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- receiving -----------------------------------------------------------
+    def subscribe(self, name: str, sender: str | None = None,
+                  callback: Callable[[str, str, dict[str, Any]], None] | None = None) -> int:
+        """Bind a message; decoded messages go to `callback` or to the inbox.
+
+        The binding is deliberately loose (any fields), so that a malformed
+        line reaches the decoder and is reported instead of silently unmatched.
+        """
+        who = sender if sender is not None else r"\S+"
+        regex = "^(" + who + " " + name + r"(?: .*)?)$"
+
+        def on_msg(_agent, line: str) -> None:
+            try:
+                decoded = decode_ivy(line)
+            except CodecError as exc:
+                self.rejected.put((line, str(exc)))
+                return
+            (callback or (lambda *m: self.inbox.put(m)))(*decoded)
+
+        return self._server.bind_msg(on_msg, regex)
+
+    def receive(self, timeout: float) -> tuple[str, str, dict[str, Any]] | None:
+        try:
+            return self.inbox.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    # -- sending -------------------------------------------------------------
+    def send_line(self, line: str) -> int:
+        with self._lock:
+            return self._server.send_msg(line)
+
+    def send(self, name: str, values: dict[str, Any], ac_id: int | None = None) -> int:
+        """Send once; returns how many subscriptions took it (0: nobody listening yet)."""
+        return self.send_line(encode_ivy(name, values, ac_id))
+
+    def send_until(self, name: str, values: dict[str, Any], ac_id: int | None = None,
+                   timeout: float = 10.0, interval: float = 0.05) -> bool:
+        """Retry until a peer has subscribed to the message (ivy-python drops it otherwise)."""
+        line = encode_ivy(name, values, ac_id)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.send_line(line) > 0:
+                return True
+            time.sleep(interval)
+        return False
+
+    def peers(self) -> list[str]:
+        return list(self._server.get_clients())
+
+    def wait_peer(self, name: str, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if name in self.peers():
+                return True
+            time.sleep(0.05)
+        return False
+
+
+def free_port() -> int:
+    """A UDP port free on this machine right now, for a fresh bus per run."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
