@@ -1,0 +1,29 @@
+"""python -m harness {critic} ... (each with --help)."""
+from __future__ import annotations
+
+import sys
+
+COMMANDS = {
+    "critic": "critic tools: `critic replay LOG.csv... --out Q.json`",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
+        print("usage: python -m harness {" + ",".join(COMMANDS) + "} ...\n")
+        for k, v in COMMANDS.items():
+            print(f"  {k:10s} {v}")
+        return 0 if argv and argv[0] in ("-h", "--help") else 2
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "critic":
+        if not rest or rest[0] != "replay":
+            print("usage: python -m harness critic replay LOG.csv... --out Q.json", file=sys.stderr)
+            return 0 if rest and rest[0] in ("-h", "--help") else 2
+        from harness.replay import main as replay_main
+        return replay_main(rest[1:])
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

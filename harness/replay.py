@@ -1,0 +1,59 @@
+"""python -m harness critic replay LOG.csv... --out Q.json
+
+Replays recorded episode logs (simulated or flown), in the order given,
+through the Q(lambda) critic offline and writes Q in the layout of
+harness.qtable. A log that cannot be learned from is reported by name and
+skipped (or, with --strict, stops the replay); Q is never touched by it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from codegen.schema import ParamError, load_params
+from harness.checkpoint import write_json
+from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.episode_log import EpisodeLogError, load_episode
+from harness.qtable import q_to_json
+
+
+def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
+    cfg = CriticConfig.from_params(params, n_episodes or max(len(logs), 1))
+    critic = QLambdaCritic(1, cfg, params.state.n_bins * 3)
+    problems = []
+    for path in logs:
+        try:
+            ep = load_episode(path, params)
+        except EpisodeLogError as exc:
+            if strict:
+                raise
+            problems.append(str(exc))
+            continue
+        critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards)]))
+    return critic, problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m harness critic replay", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("logs", nargs="+", help="episode logs (CSV), replayed in this order")
+    ap.add_argument("--out", required=True, help="Q table JSON to write")
+    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    ap.add_argument("--episodes", type=int, default=None,
+                    help="N of the schedules (Eq 21); default: the number of logs")
+    ap.add_argument("--strict", action="store_true", help="stop at the first bad log")
+    args = ap.parse_args(argv)
+    try:
+        params = load_params(args.params)
+        critic, problems = replay(args.logs, params, args.episodes, args.strict)
+    except (ParamError, EpisodeLogError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for p in problems:
+        print(f"skipped: {p}", file=sys.stderr)
+    write_json(args.out, q_to_json(critic.q[0], int(critic.episode[0]), critic.config.to_dict(),
+                                   params.state.n_bins))
+    print(f"{int(critic.episode[0])} episodes learned, {len(problems)} skipped -> {args.out}")
+    return 0 if not problems else 1
