@@ -52,3 +52,8 @@ def n_states(n_bins: int) -> int:
 def state_index(bin_: int, prev_index: int) -> int:
     """s = bin * 3 + prev_index (docs/contracts.md)."""
     return bin_ * N_PREV + prev_index
+
+
+def log_file_name(index: int) -> str:
+    """Name of an episode's log file on the drone's flash (announced in RL_EPISODE.log_index)."""
+    return f"ep{int(index)}.csv"

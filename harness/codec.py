@@ -138,3 +138,8 @@ def decode_payload(name: str, payload: bytes) -> dict[str, Any]:
     if pos != len(payload):
         raise CodecError(f"{name}: {len(payload) - pos} bytes left over after the last field")
     return out
+
+
+def ack_reason_name(code: int) -> str:
+    from codegen.messages import ACK_REASONS
+    return ACK_REASONS[code] if 0 <= code < len(ACK_REASONS) else f"unknown reason {code}"
