@@ -1,0 +1,151 @@
+"""The one rendering context of the templates under codegen/templates/overlay/.
+
+build_context(params) gathers the profile, the log columns, the messages, the
+protocol enums and the constants derived from them. Derived numbers are
+computed here once in double precision and handed to the templates as C float
+literals (9 significant digits of the float32 value, so every compiler reads
+the same float32). If codegen/paparazzi_context.py defines extra_context(params),
+its dict is merged in (the Paparazzi-side templates' extra names).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from typing import Any
+
+import numpy as np
+
+from codegen.columns import COLUMNS
+from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
+from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, Outcome, Phase
+
+#: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
+Q_BUTTER2 = 0.7071
+Q_BUTTER4 = (1.30651, 0.51184)
+
+
+def flit(x: float) -> str:
+    """A C float literal that the compiler reads as float32(x), exactly."""
+    v = float(np.float32(x))
+    if not math.isfinite(v):
+        raise ValueError(f"flit({x!r}): not finite in float32")
+    s = f"{v:.9g}"
+    if not any(ch in s for ch in ".en"):
+        s += ".0"
+    return s + "f"
+
+
+def butter_section(cutoff_hz: float, freq_hz: float, q: float) -> dict[str, float]:
+    """One Paparazzi second-order low-pass section (SPEC 2), in double precision."""
+    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
+    k = math.tan((1.0 / freq_hz) / (2.0 * tau))
+    poly = k * k + k / q + 1.0
+    b0 = k * k / poly
+    return {"a0": 2.0 * (k * k - 1.0) / poly, "a1": (k * k - k / q + 1.0) / poly,
+            "b0": b0, "b1": 2.0 * b0, "K": k}
+
+
+def f32(x: float) -> float:
+    return float(np.float32(x))
+
+
+def _bernoulli_thr(p: float) -> int:
+    """thr(p) = floor(float32(p) * 2^24) (docs/contracts.md)."""
+    return int(math.floor(f32(p) * 2.0**24))
+
+
+def derived(params) -> dict[str, Any]:
+    ep, st, veh, gd, fl = params.episode, params.state, params.vehicle, params.guidance, params.filters
+    freq = ep.freq
+    e0 = st.bin_first_centre + st.bin_width / 2.0
+    inv_w = 1.0 / st.bin_width
+    lp4 = [butter_section(fl.imu_cutoff, freq, q) for q in Q_BUTTER4]
+    lp2 = butter_section(fl.noise_cutoff, freq, Q_BUTTER2)
+    save_form = {"full_thrust": "AOA_CMD_THROTTLE", "throttle": "AOA_CMD_THROTTLE",
+                 "climb": "AOA_CMD_CLIMB"}[ep.save_form]
+    save_throttle = 1.0 if ep.save_form == "full_thrust" else ep.save_throttle
+    d = {
+        "freq": freq,
+        "n_bins": st.n_bins,
+        "n_states": st.n_bins * N_PREV,
+        "n_actions": N_ACTIONS,
+        "hover_ticks": ep.hover_ticks,
+        "save_ticks": ep.save_ticks,
+        "timeout_ticks": int(round(ep.timeout * freq)),
+        "init_ticks": int(round(ep.init_hover_time * freq)),
+        # no fresh height for this many ticks (0.25 s) aborts an episode
+        "z_stale_ticks": freq // 4,
+        # RETURN: within this height band for settle_ticks -> WAIT_POLICY
+        "return_tol": 0.05,
+        "settle_ticks": freq // 4,
+        "return_speed": max(ep.save_climb_speed, gd.descent_speed),
+        "e0": e0, "inv_w": inv_w,
+        "lp4": lp4, "lp2": lp2,
+        "rpm_to_rad": 2.0 * math.pi / 60.0,
+        "signal_max": 1.0e6,
+        "save_mode": save_form,
+        "save_throttle": save_throttle,
+        "save_climb_speed": ep.save_climb_speed if ep.save_form == "climb" else 0.0,
+        "log_ring": 1024,
+        "inv_init_ticks": 1.0 / max(1, int(round(ep.init_hover_time * freq))),
+    }
+    # literals for the templates
+    d["lit"] = {
+        "e0": flit(e0), "inv_w": flit(inv_w),
+        "z_term": flit(ep.z_term), "z_ge": flit(ep.z_ge), "start_height": flit(ep.start_height),
+        "z_expl_min": flit(ep.z_expl_min), "z_expl_max": flit(ep.z_expl_max),
+        "descent_speed": flit(gd.descent_speed), "k_over_m": flit(veh.k_over_m), "kd_z": flit(veh.kd_z),
+        "rpm_to_rad": flit(d["rpm_to_rad"]), "signal_max": flit(d["signal_max"]),
+        "save_throttle": flit(save_throttle), "save_climb_speed": flit(d["save_climb_speed"]),
+        "return_tol": flit(d["return_tol"]), "return_speed": flit(d["return_speed"]),
+        "inv_init_ticks": flit(d["inv_init_ticks"]),
+        "lp4": [{k: flit(v) for k, v in s.items()} for s in lp4],
+        "lp2": {k: flit(v) for k, v in lp2.items()},
+    }
+    return d
+
+
+def _message_layout(msg) -> dict[str, Any]:
+    """Byte offsets of the fixed fields of a message payload (after the 4 header bytes)."""
+    off = HEADER_BYTES
+    fields = []
+    for f in msg.fields:
+        size = PPRZ_TYPES[f.base][1]
+        fields.append({"name": f.name, "type": f.base, "offset": off, "size": size, "array": f.is_array})
+        off += 1 if f.is_array else size
+    return {"name": msg.name, "id": msg.id, "fields": fields, "fixed_bytes": off}
+
+
+def build_context(params) -> dict[str, Any]:
+    d = derived(params)
+    policy = _message_layout(next(m for m in MESSAGES if m.name == "RL_POLICY"))
+    policy["total_bytes"] = policy["fixed_bytes"] + d["n_states"]
+    ctx: dict[str, Any] = {
+        "params": params,
+        "columns": COLUMNS,
+        "messages": {m.name: m for m in MESSAGES},
+        "message_list": MESSAGES,
+        "policy_layout": policy,
+        "ack_reasons": ACK_REASONS,
+        "actions": list(Action),
+        "action_index": {int(a): i for a, i in ACTION_INDEX.items()},
+        "index_action": [int(a) for a in INDEX_ACTION],
+        "phases": list(Phase),
+        "outcomes": list(Outcome),
+        "d": d,
+        "lit": d["lit"],
+        "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},
+    }
+    try:
+        mod = importlib.import_module("codegen.paparazzi_context")
+    except ModuleNotFoundError as exc:
+        if exc.name != "codegen.paparazzi_context":
+            raise
+        mod = None
+    if mod is not None and hasattr(mod, "extra_context"):
+        extra = mod.extra_context(params)
+        clash = set(extra) & set(ctx)
+        if clash:
+            raise ValueError(f"codegen.paparazzi_context.extra_context redefines {sorted(clash)}")
+        ctx.update(extra)
+    return ctx

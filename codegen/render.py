@@ -1,0 +1,74 @@
+"""Render the Paparazzi module: every template under codegen/templates/overlay/.
+
+`python -m codegen generate --params params/bebop1.toml --out DIR` writes each
+`*.j2` (recursively, sorted) to DIR/<relative path without .j2>, all with one
+context (codegen.context.build_context). The output is deterministic: same
+profile -> same bytes (no timestamps, sorted traversal, one trailing newline).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import jinja2
+
+TEMPLATE_ROOT = Path(__file__).resolve().parent / "templates" / "overlay"
+
+
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_ROOT)),
+                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                              trim_blocks=True, lstrip_blocks=True, autoescape=False)
+
+
+def templates() -> list[Path]:
+    """Relative paths of every template, sorted."""
+    return sorted(p.relative_to(TEMPLATE_ROOT) for p in TEMPLATE_ROOT.rglob("*.j2") if p.is_file())
+
+
+def render(params, out_dir: str | Path, numeric: str = "float32") -> list[Path]:
+    """Render every template into out_dir; return the written paths (sorted)."""
+    from codegen.context import build_context
+    if numeric != "float32":
+        raise ValueError(f"numeric={numeric!r}: only float32 is implemented (fixed point is reserved)")
+    out_dir = Path(out_dir)
+    ctx = build_context(params)
+    ctx["numeric"] = numeric
+    env = _env()
+    written = []
+    for rel in templates():
+        text = env.get_template(rel.as_posix()).render(**ctx)
+        text = text.rstrip("\n") + "\n"
+        dest = out_dir / rel.with_suffix("")
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        data = text.encode("utf-8")
+        if not dest.is_file() or dest.read_bytes() != data:  # keep mtimes for make
+            dest.write_bytes(data)
+        written.append(dest)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    from codegen.schema import ParamError, load_params
+    ap = argparse.ArgumentParser(prog="python -m codegen generate",
+                                 description="Render the Paparazzi module (portable C core, glue, "
+                                             "airframe/messages fragments) from a vehicle profile.")
+    ap.add_argument("--params", default="params/bebop1.toml", help="profile TOML or a name in params/")
+    ap.add_argument("--out", required=True, help="output directory (the overlay root)")
+    ap.add_argument("--numeric", default="float32", choices=["float32"],
+                    help="numeric type of the core (fixed point reserved for later)")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        params = load_params(args.params)
+    except ParamError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    paths = render(params, args.out, args.numeric)
+    for p in paths:
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,164 @@
+"""The reference RL actor (section IV), batched over agents; the C actor is tested against it.
+
+State (docs/contracts.md, "Actions and states" and "State bins"):
+``s = bin * 3 + prev_index``, ``bin = state_bin(F_ext,z/m)`` in 0..n_bins-1, ``prev_index``
+the Q-column index of the previous action (no-action at the start of an episode).
+
+Draws (docs/contracts.md, "Random draws"), from the agent's own xorshift32 stream:
+
+1. ``begin_episode``: one draw -> the exploring-start height ``z_expl`` in
+   [z_expl_min, z_expl_max) (float32). In evaluation episodes the draw is still made and
+   ``start_height`` returned instead (the agent is active from tick 0), and eps_step is 0.
+2. ``decide``: two draws ``u_a, u_b`` on every decision tick; if Bernoulli(eps_step) on
+   ``u_a``, the action is the uniform action of ``u_b`` (flag 2, eps-greedy), otherwise the
+   episode policy's action for s (flag 1 if that entry was an episode-long exploratory
+   replacement, else 0, greedy).
+
+API (``idx`` are int arrays of agent numbers; every argument is per selected agent)::
+
+    actor = ReferenceActor(params, seeds)                 # seeds: uint32 (n,), agent_seeds()
+    z_expl = actor.begin_episode(idx, policy, explore, eps_step, evaluation)
+        # policy: (k, n_states) action *codes* 1/2/3, explore: (k, n_states) 0/1,
+        # eps_step: float or (k,), evaluation: bool or (k,) -> float32 (k,); resets prev action
+    codes, flags = actor.decide(idx, f_ext)               # f_ext float32 (k,) -> int (k,), int (k,)
+    s, a, flags = actor.decide_index(idx, f_ext)          # same, returning state and action index
+    actor.prev[idx]                                       # previous action index per agent
+
+``build_episode_policy(greedy, eps_episode, stream, idx)`` draws the episode-long exploratory
+table as the critic does: for every state s = 0..n_states-1 in order, two draws from ``stream``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from codegen.protocol import INDEX_ACTION, N_PREV
+from sim.rng import XorShift32, thr, u24, uniform_action, uniform_real
+
+#: action code (1 no-action, 2 save, 3 hover) -> Q-column index (0, 1, 2); code 0/4 invalid (-1)
+CODE_TO_INDEX = np.array([-1, 0, 1, 2, -1], dtype=np.int64)
+#: Q-column index -> action code
+INDEX_TO_CODE = np.array([int(c) for c in INDEX_ACTION], dtype=np.int64)
+
+FLAG_GREEDY, FLAG_EPISODE, FLAG_EPS = 0, 1, 2
+
+
+def bin_constants(params) -> tuple[np.float32, np.float32, int]:
+    """(e0, inv_w, n_bins): first edge and inverse width, computed in double, rounded to float32."""
+    st = params.state
+    return (np.float32(st.bin_first_centre + st.bin_width / 2.0), np.float32(1.0 / st.bin_width),
+            int(st.n_bins))
+
+
+def state_bin(f: np.ndarray | float, params) -> np.ndarray:
+    """Bin of F_ext,z/m: t = (f - e0) * inv_w in float32; 0 if t < 0, else min(int(t) + 1, n_bins - 1)."""
+    e0, inv_w, nb = bin_constants(params)
+    with np.errstate(over="ignore", invalid="ignore"):
+        t = (np.asarray(f, dtype=np.float32) - e0) * inv_w
+    # clamp before the cast so huge t cannot overflow (the C mirror clamps as well); NaN -> bin 0
+    tc = np.minimum(t, np.float32(nb))
+    b = np.where(t >= 0, np.minimum(np.nan_to_num(tc, nan=-1.0).astype(np.int64) + 1, nb - 1), 0)
+    return b.astype(np.int64)
+
+
+def codes_to_index(codes: np.ndarray) -> np.ndarray:
+    """Action codes 1/2/3 -> indices 0/1/2; refuses anything else."""
+    c = np.asarray(codes, dtype=np.int64)
+    if c.size and (c.min() < 1 or c.max() > 3):
+        raise ValueError("policy entries must be action codes 1 (no-action), 2 (save) or 3 (hover); "
+                         f"got values in {c.min()}..{c.max()}")
+    return CODE_TO_INDEX[c]
+
+
+def build_episode_policy(greedy: np.ndarray, eps_episode: np.ndarray | float, stream: XorShift32,
+                         idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The episode-long exploratory table (section IV.D, mechanism 2).
+
+    greedy: (k, n_states) action codes; eps_episode: float or (k,); stream: the builder's own
+    xorshift32 streams, ``idx`` selecting k of them (all if None). For s in order, two draws
+    u_a, u_b; if Bernoulli(eps_episode) on u_a, policy[s] = uniform action of u_b, explore[s] = 1.
+    Returns (policy codes (k, n_states) int64, explore (k, n_states) int8).
+    """
+    g = np.atleast_2d(np.asarray(greedy, dtype=np.int64))
+    codes_to_index(g)
+    k, ns = g.shape
+    sel = np.arange(stream.n) if idx is None else np.asarray(idx)
+    if sel.shape[0] != k:
+        raise ValueError(f"build_episode_policy: {k} greedy tables but {sel.shape[0]} streams selected")
+    th = np.array([thr(float(e)) for e in np.broadcast_to(np.asarray(eps_episode, dtype=np.float64), (k,))],
+                  dtype=np.int64)
+    policy = g.copy()
+    explore = np.zeros((k, ns), dtype=np.int8)
+    for s in range(ns):
+        ua, ub = stream.next_pair(sel)
+        hit = u24(ua).astype(np.int64) < th
+        policy[hit, s] = INDEX_TO_CODE[uniform_action(ub[hit])]
+        explore[hit, s] = 1
+    return policy, explore
+
+
+class ReferenceActor:
+    """Tabular actor for n agents with the three exploration mechanisms (see module docstring)."""
+
+    def __init__(self, params, seeds: np.ndarray):
+        self.params = params
+        self.rng = XorShift32(seeds)
+        self.n = self.rng.n
+        self.e0, self.inv_w, self.n_bins = bin_constants(params)
+        self.n_states = self.n_bins * N_PREV
+        self.policy_idx = np.zeros((self.n, self.n_states), dtype=np.int64)   # action indices
+        self.explore = np.zeros((self.n, self.n_states), dtype=np.int64)
+        self._pflat = self.policy_idx.reshape(-1)
+        self._eflat = self.explore.reshape(-1)
+        self._row = np.arange(self.n, dtype=np.int64) * self.n_states
+        self.eps_thr = np.zeros(self.n, dtype=np.uint32)
+        self.prev = np.zeros(self.n, dtype=np.int64)
+        ep = params.episode
+        self.z_lo, self.z_hi, self.z_start = ep.z_expl_min, ep.z_expl_max, np.float32(ep.start_height)
+
+    def begin_episode(self, idx: np.ndarray, policy: np.ndarray, explore: np.ndarray | None = None,
+                      eps_step: float | np.ndarray = 0.0,
+                      evaluation: bool | np.ndarray = False) -> np.ndarray:
+        """Set the episode policy of agents idx, reset their previous action; one draw -> z_expl."""
+        idx = np.asarray(idx, dtype=np.int64)
+        k = idx.shape[0]
+        pol = np.broadcast_to(np.asarray(policy, dtype=np.int64), (k, self.n_states))
+        self.policy_idx[idx] = codes_to_index(pol)
+        self.explore[idx] = 0 if explore is None else np.broadcast_to(np.asarray(explore, dtype=np.int64),
+                                                                       (k, self.n_states))
+        ev = np.broadcast_to(np.asarray(evaluation, dtype=bool), (k,))
+        eps = np.broadcast_to(np.asarray(eps_step, dtype=np.float64), (k,))
+        self.eps_thr[idx] = np.where(ev, 0, [thr(float(e)) for e in eps]) if k else 0
+        self.prev[idx] = 0
+        z = uniform_real(self.rng.next(idx), self.z_lo, self.z_hi)
+        return np.where(ev, self.z_start, z).astype(np.float32)
+
+    def state_index(self, idx: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        """s = bin(f_ext) * 3 + prev for agents idx (no draw)."""
+        t = (np.asarray(f_ext, dtype=np.float32) - self.e0) * self.inv_w
+        np.minimum(t, np.float32(self.n_bins), out=t)
+        b = t.astype(np.int64)          # t in [0, n_bins]: truncation = floor
+        b += 1
+        np.minimum(b, self.n_bins - 1, out=b)
+        b[~(t >= 0)] = 0
+        b *= N_PREV
+        b += self.prev[idx]
+        return b
+
+    def decide_index(self, idx: np.ndarray, f_ext: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One decision for agents idx: (state s, action index, flag); updates prev. Two draws each."""
+        s = self.state_index(idx, f_ext)
+        ua, ub = self.rng.next_pair(idx)
+        flat = self._row[idx] + s
+        a = self._pflat[flat]
+        flag = self._eflat[flat]
+        rnd = np.flatnonzero((ua >> np.uint32(8)) < self.eps_thr[idx])
+        if rnd.size:
+            a[rnd] = uniform_action(ub[rnd])
+            flag[rnd] = FLAG_EPS
+        self.prev[idx] = a
+        return s, a, flag
+
+    def decide(self, idx: np.ndarray, f_ext: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One decision for agents idx: (action codes 1/2/3, flags 0 greedy / 1 episode / 2 eps)."""
+        _, a, flag = self.decide_index(idx, f_ext)
+        return INDEX_TO_CODE[a], flag

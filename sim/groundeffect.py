@@ -1,0 +1,143 @@
+"""Obstacle-airflow interaction models (paper section II.A and III.D).
+
+Sign convention: forces are specific forces F_ext,z/m in the body z axis
+(down positive), so the ground effect, an upward push, is negative. Heights
+are above the obstacle, up positive, in metres.
+
+- `cheeseman_bennett_ratio` — Eq 1, single-rotor ground effect T_g/T_inf.
+- `ceiling_ratio` — Eq 2, single-rotor ceiling effect T_c/T_inf (Sanchez-Cuevas).
+- `quad_ratio` / `f_ext_eq18` — Eq 18, the quadrotor ground-effect model
+  (four image sources, fountain effect and body lift K_b) plus the estimator
+  bias e: F_ext,z/m(z) = -g (ratio(z) - 1) + e. The model has a pole near
+  z = R/4 ~ 0.0125 m for the Bebop 1 fit, so heights are clamped from below at
+  z_min (params.ground_effect.z_min).
+- `f_ext_authors` — the different curve the authors' Python simulator used,
+  within 0.01 N/kg of Eq 18 for z >= 0.08 m.
+- `wall_effect` — a qualitative wall model after section II.A.3 (see there).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+G = 9.81
+
+
+def cheeseman_bennett_ratio(z: np.ndarray | float, R: float) -> np.ndarray:
+    """Eq 1: T_g/T_inf = 1 / (1 - (R/(4 z))^2) for a rotor of radius R at height z."""
+    z = np.asarray(z, dtype=np.float64)
+    return 1.0 / (1.0 - (R / (4.0 * z)) ** 2)
+
+
+def ceiling_ratio(c: np.ndarray | float, R: float, K1: float, K2: float) -> np.ndarray:
+    """Eq 2: T_c/T_inf = 1 / (1 - (1/K1) (R/(c + K2))^2), c = distance to the ceiling."""
+    c = np.asarray(c, dtype=np.float64)
+    return 1.0 / (1.0 - (1.0 / K1) * (R / (c + K2)) ** 2)
+
+
+@dataclass(frozen=True)
+class GroundEffect:
+    """Eq 18 parameters: rotor radius R, adjacent/opposite rotor distances d, b,
+    body-lift coefficient Kb, bias e [N/kg], clamp height z_min [m]."""
+
+    R: float = 0.05
+    d: float = 0.181
+    b: float = 0.253
+    Kb: float = 0.474
+    e: float = -0.150
+    z_min: float = 0.02
+
+    @classmethod
+    def from_params(cls, params) -> "GroundEffect":
+        """The fit stored in a profile's [ground_effect] section."""
+        ge = params.ground_effect
+        return cls(R=ge.R, d=ge.d, b=ge.b, Kb=ge.Kb, e=ge.e, z_min=ge.z_min)
+
+
+def quad_ratio(z: np.ndarray | float, ge: GroundEffect = GroundEffect()) -> np.ndarray:
+    """Eq 18 thrust ratio T_g/T_inf of the quadrotor at height z (clamped at ge.z_min)."""
+    z = np.maximum(np.asarray(z, dtype=np.float64), ge.z_min)
+    R2 = ge.R * ge.R
+    z4 = 4.0 * z * z
+    den = (1.0 - (ge.R / (4.0 * z)) ** 2
+           - R2 * z / np.sqrt((ge.d ** 2 + z4) ** 3)
+           - 0.5 * R2 * z / np.sqrt((2.0 * ge.d ** 2 + z4) ** 3)
+           - 2.0 * R2 * z / np.sqrt((ge.b ** 2 + z4) ** 3) * ge.Kb)
+    return 1.0 / den
+
+
+def f_ext_eq18(z: np.ndarray | float, ge: GroundEffect = GroundEffect()) -> np.ndarray:
+    """Eq 18: F_ext,z/m = -g (ratio(z) - 1) + e [N/kg] at height z [m]."""
+    return -G * (quad_ratio(z, ge) - 1.0) + ge.e
+
+
+class Eq18Batch:
+    """Fast in-place Eq 18 over N heights (preallocated; the plant's per-tick path).
+
+    `evaluate(z, out)` writes F_ext,z/m into `out` with the same arithmetic as
+    `f_ext_eq18` (heights clamped at z_min), using ~20 ufunc calls and no
+    temporaries.
+    """
+
+    def __init__(self, n: int, ge: GroundEffect = GroundEffect()):
+        self.ge = ge
+        self._zc = np.empty(n)
+        self._z4 = np.empty(n)
+        self._t = np.empty(n)
+        self._u = np.empty(n)
+        R2 = ge.R * ge.R
+        self._c1 = (ge.R / 4.0) ** 2
+        self._terms = ((ge.d ** 2, R2), (2.0 * ge.d ** 2, 0.5 * R2), (ge.b ** 2, 2.0 * R2 * ge.Kb))
+
+    def evaluate(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
+        zc, z4, t, u = self._zc, self._z4, self._t, self._u
+        np.maximum(z, self.ge.z_min, out=zc)
+        np.multiply(zc, zc, out=z4)
+        np.divide(self._c1, z4, out=out)        # (R/4z)^2
+        np.subtract(1.0, out, out=out)
+        z4 *= 4.0
+        for c2, coef in self._terms:            # coef * z / (c2 + 4 z^2)^1.5
+            np.add(z4, c2, out=t)
+            np.sqrt(t, out=u)
+            t *= u
+            np.divide(zc, t, out=u)
+            u *= coef
+            out -= u
+        np.divide(-G, out, out=out)            # -g * ratio
+        out += G + self.ge.e
+        return out
+
+
+def f_ext_authors(z: np.ndarray | float) -> np.ndarray:
+    """The fitted curve of the authors' simulator (not Eq 18; close to it for z >= 0.08 m)."""
+    z = np.asarray(z, dtype=np.float64)
+    return -5.58364265e-12 / (z + 0.503702366) - 1.26883748e-2 / (z + 0.0744916373) ** 2 - 0.140903748
+
+
+@dataclass(frozen=True)
+class WallEffect:
+    """Qualitative wall model (section II.A.3): magnitudes are assumptions, not fits.
+
+    Near a wall the paper reports a small force pushing the vehicle away from
+    the wall, a small pitch/roll torque, and a small extra downward force, all
+    vanishing beyond about three rotor radii (~0.35 m). Modelled here as
+    magnitude * (1 - d/d_clear)^2 for distance d < d_clear, 0 beyond.
+    """
+
+    f_away: float = 0.3        # N/kg at the wall, horizontal, away from it
+    f_down: float = 0.1        # N/kg at the wall, body z (down positive)
+    tau: float = 2.0           # rad/s^2 at the wall (torque per unit inertia), tilting away
+    d_clear: float = 0.35      # m
+
+
+def wall_effect(d: np.ndarray | float, w: WallEffect = WallEffect()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Wall interaction at distance d [m] from the wall (qualitative, see WallEffect).
+
+    Returns (f_away, f_down, tau): horizontal specific force away from the wall
+    [N/kg], downward specific force [N/kg], angular acceleration tilting the
+    vehicle away from the wall [rad/s^2]; all zero for d >= d_clear.
+    """
+    d = np.maximum(np.asarray(d, dtype=np.float64), 0.0)
+    s = np.clip(1.0 - d / w.d_clear, 0.0, 1.0) ** 2
+    return w.f_away * s, w.f_down * s, w.tau * s

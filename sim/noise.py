@@ -1,0 +1,210 @@
+"""The simulated noise on the F_ext,z/m state signal (section V.A.1, Eq 22).
+
+The paper adds to Eq 18 normally distributed noise N(noise_mean, sigma), sigma = 1.392 N/kg
+for the Bebop 1, low-pass filtered by a 2nd-order Butterworth at noise_cutoff = 1.8 Hz
+running at 512 Hz; the filtered noise then has std 0.123 N/kg and mean 0.055 N/kg.
+The filter has unit DC gain, so the noise is computed as
+``noise_mean + sigma * (filtered unit white noise)``; sigma = 0 leaves the constant mean.
+
+The filter is Paparazzi's Butterworth2 (``filters/low_pass_filter.h``):
+``K = tan(Ts / (2 tau))``, ``tau = 1 / (2 pi fc)``, Q = 0.7071, ``poly = K^2 + K/Q + 1``,
+``a0 = 2 (K^2 - 1) / poly``, ``a1 = (K^2 - K/Q + 1) / poly``, ``b0 = K^2 / poly``, ``b1 = 2 b0``,
+``b2 = b0``, ``y = b0 x + b1 x1 + b2 x2 - a0 y1 - a1 y2`` (implemented here in the equivalent
+transposed direct form II; the coefficients are computed locally, not shared with the
+vehicle-side filter code).
+
+Reproducibility contract (docs/contracts.md, "Noise"): the noise of vehicle ``v`` in its
+episode ``k`` is drawn at its reset from
+``Generator(PCG64(SeedSequence([noise_seed, v, k])))``: first 2 standard normals set the
+filter state to a draw from its exact stationary distribution (so the noise is stationary
+from tick 0 -- no warm-up transient), then one standard normal per tick of the episode.
+``episode_noise`` computes this for one vehicle in one go (the plain reference);
+``StateNoise`` produces the same numbers tick by tick for N vehicles at once.
+
+SNR (Eq 22): ``SNR = A_signal^2 / sigma_f^2`` in dB, with ``A_signal = F(0.15 m) - F(inf)``
+from Eq 18 (0.247 N/kg for the Bebop 1) and ``sigma_f`` the filtered noise std:
+about +6 dB for the Bebop 1 noise.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.random import PCG64, Generator, SeedSequence
+
+Q_BUTTER2 = 0.7071
+SNR_HEIGHT = 0.15  # m, where Eq 22 takes the signal strength
+N_NOISE_LEVELS = 26
+
+
+def butterworth2_coeffs(cutoff: float, freq: float) -> tuple[float, float, float, float, float]:
+    """Paparazzi Butterworth2 coefficients (b0, b1, b2, a0, a1) for ``cutoff`` Hz at ``freq`` Hz."""
+    if not 0.0 < cutoff < freq / 2:
+        raise ValueError(f"cutoff {cutoff} Hz must be in (0, freq/2 = {freq / 2}) Hz")
+    tau = 1.0 / (2.0 * math.pi * cutoff)
+    k = math.tan((1.0 / freq) / (2.0 * tau))
+    poly = k * k + k / Q_BUTTER2 + 1.0
+    a0 = 2.0 * (k * k - 1.0) / poly
+    a1 = (k * k - k / Q_BUTTER2 + 1.0) / poly
+    b0 = k * k / poly
+    return b0, 2.0 * b0, b0, a0, a1
+
+
+def _state_space(coeffs):
+    b0, b1, b2, a0, a1 = coeffs
+    a = np.array([[-a0, 1.0], [-a1, 0.0]])
+    b = np.array([b1 - a0 * b0, b2 - a1 * b0])
+    return a, b
+
+
+def stationary_cov(coeffs) -> np.ndarray:
+    """Covariance of the 2 filter states (w1, w2) driven by unit white noise, P = A P A' + B B'."""
+    a, b = _state_space(coeffs)
+    # vec(P) = (I - A kron A)^-1 vec(B B')
+    m = np.eye(4) - np.kron(a, a)
+    p = np.linalg.solve(m, np.outer(b, b).reshape(-1)).reshape(2, 2)
+    return 0.5 * (p + p.T)
+
+
+def filtered_std_ratio(cutoff: float, freq: float) -> float:
+    """Std of the filter output for unit white input (exact, from the stationary covariance)."""
+    c = butterworth2_coeffs(cutoff, freq)
+    return math.sqrt(c[0] ** 2 + stationary_cov(c)[0, 0])
+
+
+def eq18(z: np.ndarray | float, params) -> np.ndarray:
+    """Eq 18 F_ext,z/m [N/kg] at height z (clamped at ground_effect.z_min)."""
+    ge = params.ground_effect
+    z = np.maximum(np.asarray(z, dtype=np.float64), ge.z_min)
+    r2 = ge.R ** 2
+    den = (1.0 - (ge.R / (4.0 * z)) ** 2
+           - r2 * z / np.sqrt((ge.d ** 2 + 4 * z ** 2) ** 3)
+           - 0.5 * r2 * z / np.sqrt((2 * ge.d ** 2 + 4 * z ** 2) ** 3)
+           - 2.0 * r2 * z / np.sqrt((ge.b ** 2 + 4 * z ** 2) ** 3) * ge.Kb)
+    return -9.81 * (1.0 / den - 1.0) + ge.e
+
+
+def signal_amplitude(params, z: float = SNR_HEIGHT) -> float:
+    """A_signal of Eq 22: ground-effect part of Eq 18 at z, F(z) - F(inf) (negative: upward)."""
+    return float(eq18(z, params) - params.ground_effect.e)
+
+
+def filtered_sigma(sigma: float, params) -> float:
+    """Std of the filtered noise for unfiltered std ``sigma``."""
+    return sigma * filtered_std_ratio(params.filters.noise_cutoff, params.episode.freq)
+
+
+def snr_db(sigma: float | np.ndarray, params) -> np.ndarray:
+    """Eq 22 in dB, 10 log10(A^2 / sigma_f^2); +inf for sigma = 0."""
+    s = np.asarray(sigma, dtype=np.float64) * filtered_std_ratio(params.filters.noise_cutoff,
+                                                                 params.episode.freq)
+    a2 = signal_amplitude(params) ** 2
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(a2 / s ** 2)
+
+
+def sigma_for_snr(db: float | np.ndarray, params) -> np.ndarray:
+    """Unfiltered sigma giving an Eq 22 SNR of ``db``."""
+    sf = abs(signal_amplitude(params)) / 10.0 ** (np.asarray(db, dtype=np.float64) / 20.0)
+    return sf / filtered_std_ratio(params.filters.noise_cutoff, params.episode.freq)
+
+
+def noise_levels(params, n: int = N_NOISE_LEVELS, factor: float = 10.0) -> np.ndarray:
+    """The noise sweep: n sigmas evenly spaced from 0 to factor x the profile's sigma (0 .. 13.92)."""
+    return np.linspace(0.0, factor * params.filters.noise_sigma, n)
+
+
+def episode_generator(noise_seed: int, vehicle: int, episode: int) -> Generator:
+    """The generator of one vehicle-episode (docs/contracts.md)."""
+    return Generator(PCG64(SeedSequence([int(noise_seed), int(vehicle), int(episode)])))
+
+
+def _init_state(gen: Generator, chol: np.ndarray) -> np.ndarray:
+    return chol @ gen.standard_normal(2)
+
+
+def episode_noise(noise_seed: int, vehicle: int, episode: int, n_ticks: int, params,
+                  sigma: float | None = None) -> np.ndarray:
+    """Noise of one vehicle-episode for ticks 0..n_ticks-1, all at once (plain reference)."""
+    from scipy.signal import lfilter
+
+    c = butterworth2_coeffs(params.filters.noise_cutoff, params.episode.freq)
+    sigma = params.filters.noise_sigma if sigma is None else sigma
+    gen = episode_generator(noise_seed, vehicle, episode)
+    w0 = _init_state(gen, np.linalg.cholesky(stationary_cov(c)))
+    x = gen.standard_normal(n_ticks)
+    y, _ = lfilter([c[0], c[1], c[2]], [1.0, c[3], c[4]], x, zi=w0)
+    return params.filters.noise_mean + sigma * y
+
+
+class StateNoise:
+    """Filtered state noise for n vehicles, one sample per tick each, per-vehicle episodes.
+
+    ``reset(idx, episodes)`` starts episode ``episodes[j]`` of vehicle ``idx[j]`` (draws its
+    generator, sets the filter state); ``sample()`` returns the noise of the current tick of
+    every vehicle (shape (n,), float64, a view reused on the next call) and advances all.
+    Sample t of an episode equals ``episode_noise(...)[t]`` (up to floating-point rounding order).
+    Standard normals are drawn in chunks of ``chunk`` per vehicle as needed, so the cost
+    follows the ticks actually simulated, not the timeout.
+    """
+
+    def __init__(self, n: int, params, noise_seed: int, sigma: float | np.ndarray | None = None,
+                 chunk: int = 512, vehicle_ids: np.ndarray | None = None):
+        self.n = n
+        self.noise_seed = int(noise_seed)
+        self.mean = float(params.filters.noise_mean)
+        self.sigma = np.float64(params.filters.noise_sigma) if sigma is None else np.asarray(sigma, dtype=np.float64)
+        if np.any(self.sigma < 0):
+            raise ValueError(f"noise sigma must be >= 0, got {sigma}")
+        self.coeffs = butterworth2_coeffs(params.filters.noise_cutoff, params.episode.freq)
+        self._chol = np.linalg.cholesky(stationary_cov(self.coeffs))
+        self.vehicle_ids = np.arange(n) if vehicle_ids is None else np.asarray(vehicle_ids)
+        self.chunk = int(chunk)
+        self._gens: list[Generator | None] = [None] * n
+        self._white = np.zeros((n, self.chunk))
+        self._flat = self._white.reshape(-1)
+        self._row = np.arange(n) * self.chunk
+        self.pos = np.zeros(n, dtype=np.int64)
+        self.w1 = np.zeros(n)
+        self.w2 = np.zeros(n)
+        self._x = np.empty(n)
+        self._y = np.empty(n)
+        self._t = np.empty(n)
+        self.out = np.empty(n)
+        self._started = np.zeros(n, dtype=bool)
+
+    def reset(self, idx: np.ndarray, episodes: np.ndarray) -> None:
+        """Start the given episodes of the vehicles in idx (a loop over resetting vehicles only)."""
+        for i, k in zip(np.asarray(idx).tolist(), np.asarray(episodes).tolist()):
+            g = episode_generator(self.noise_seed, self.vehicle_ids[i], k)
+            self.w1[i], self.w2[i] = _init_state(g, self._chol)
+            self._white[i] = g.standard_normal(self.chunk)
+            self._gens[i] = g
+            self.pos[i] = 0
+            self._started[i] = True
+
+    def sample(self) -> np.ndarray:
+        """Noise of the current tick for all vehicles; advances every filter by one tick."""
+        b0, b1, b2, a0, a1 = self.coeffs
+        x, y, t = self._x, self._y, self._t
+        np.take(self._flat, self._row + self.pos, out=x)
+        np.multiply(x, b0, out=y)
+        y += self.w1                       # y = b0 x + w1
+        np.multiply(x, b1, out=self.w1)
+        self.w1 += self.w2
+        np.multiply(y, a0, out=t)
+        self.w1 -= t                       # w1 = b1 x - a0 y + w2
+        np.multiply(x, b2, out=self.w2)
+        np.multiply(y, a1, out=t)
+        self.w2 -= t                       # w2 = b2 x - a1 y
+        self.pos += 1
+        full = np.flatnonzero(self.pos == self.chunk)
+        for i in full.tolist():
+            g = self._gens[i]
+            if g is None:
+                raise RuntimeError(f"StateNoise.sample: vehicle {i} was never reset; call reset() first")
+            self._white[i] = g.standard_normal(self.chunk)
+            self.pos[i] = 0
+        np.multiply(y, self.sigma, out=self.out)
+        self.out += self.mean
+        return self.out

@@ -1,0 +1,129 @@
+"""The closed-loop vertical plant the RL environment steps: N vehicles at 512 Hz.
+
+Per tick: Paparazzi vertical loop (sim.vertical_loop, variant "paparazzi" or
+"authors") -> throttle-to-rotor-speed map -> actuator dynamics (2nd-order
+Butterworth, 15 Hz) -> level-flight dynamics (sim.quadrotor.VerticalDynamics,
+Eq 5) with the Eq 18 airflow force applied to the body -> ground contact
+(height never below 0; a vehicle on the ground stops descending).
+
+The airflow force is Eq 18 as fitted (bias e included), evaluated at the
+height at the start of the tick; `f_ext` always holds Eq 18 at the current
+height (0 when airflow=False). The constant part e is absorbed by the
+adaptive hover throttle / integrator like any other constant load.
+
+The loop sees the true height, speed and NED acceleration (the paper's flight
+used an external positioning system); measurement noise belongs to the state
+signal (sim.noise) and the full-chain sensors (sim.sensors).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sim.groundeffect import Eq18Batch, GroundEffect
+from sim.quadrotor import VerticalDynamics
+from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
+
+G = 9.81
+
+
+class VerticalPlant:
+    """N vehicles in closed loop, vertical axis only (level flight).
+
+    Attributes (float64, shape (n,), updated in place by `step`/`reset`):
+    z height above ground [m, up], vz [m/s, up], acc_z accelerometer specific
+    force body z [m/s^2, about -9.81 at hover], omega mean rotor speed [rad/s],
+    f_ext Eq 18 F_ext,z/m at z [N/kg] (0 without airflow).
+    """
+
+    CLIMB, HOVER, THROTTLE = CLIMB, HOVER, THROTTLE
+
+    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True):
+        if n < 1:
+            raise ValueError(f"n = {n}: need at least one vehicle")
+        self.n = n
+        self.params = params
+        self.airflow = bool(airflow)
+        self.loop = VerticalLoop(n, params, variant)
+        self.variant = self.loop.variant
+        self.map = ThrottleMap(params)
+        self.dyn = VerticalDynamics(n, params)
+        self.ge = GroundEffect.from_params(params)
+        self._eq18 = Eq18Batch(n, self.ge)
+        self.z = np.ones(n)
+        self.vz = np.zeros(n)
+        self.acc_z = self.dyn.acc_z
+        self.omega = self.dyn.omega
+        self.f_ext = np.zeros(n)
+        self._omega_cmd = np.zeros(n)
+        self._zd_sp = np.zeros(n)
+        self.reset(None, params.episode.start_height)
+
+    def hover_state(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rotor speed [rad/s], throttle command [1/9600]) of steady hover at heights z0."""
+        f = self._f_ext_at(z0) if self.airflow else np.zeros_like(z0)
+        thrust = G + f                                   # wd = g - thrust + F_ext = 0
+        omega = np.sqrt(thrust / self.dyn.k4)
+        return omega, self.map.cmd_for_accel(thrust)
+
+    def _f_ext_at(self, z: np.ndarray) -> np.ndarray:
+        out = np.empty(z.shape)
+        Eq18Batch(z.size, self.ge).evaluate(z.ravel(), out.ravel())
+        return out
+
+    def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
+        """Selected vehicles (all if mask is None) hover at rest at height z0, with
+        loop, filter and integrator state at the hover steady state."""
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != (self.n,):
+                raise ValueError(f"mask has shape {mask.shape}; expected ({self.n},) booleans")
+            if not mask.any():
+                return
+        sel = slice(None) if mask is None else mask
+        n_sel = self.n if mask is None else int(mask.sum())
+        z0a = np.broadcast_to(np.asarray(z0, dtype=np.float64), (self.n,))[sel] if np.ndim(z0) else \
+            np.full(n_sel, float(z0))
+        if np.any(z0a < 0):
+            raise ValueError("z0 must be >= 0 (height above the ground)")
+        omega, cmd = self.hover_state(z0a)
+        self.loop.reset(mask, -z0a if mask is None else self._full(-z0a, mask), cmd if mask is None
+                        else self._full(cmd, mask))
+        self.dyn.reset(mask, -z0a if mask is None else self._full(-z0a, mask),
+                       omega if mask is None else self._full(omega, mask))
+        self.z[sel] = z0a
+        self.vz[sel] = 0.0
+        self.f_ext[sel] = self._f_ext_at(z0a) if self.airflow else 0.0
+
+    def _full(self, vals: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        out = np.zeros(self.n)
+        out[mask] = vals
+        return out
+
+    def step(self, mode: np.ndarray, vz_sp: np.ndarray, throttle: np.ndarray) -> None:
+        """One 1/512 s tick for all vehicles.
+
+        mode: per vehicle CLIMB (0), HOVER (1) or THROTTLE (2); vz_sp: climb
+        speed set-point, up positive [m/s] (CLIMB); throttle: direct throttle in
+        [0, 1] (THROTTLE). HOVER holds the height at which HOVER was entered.
+        """
+        dyn = self.dyn
+        np.negative(vz_sp, out=self._zd_sp)
+        cmd = self.loop.run(mode, self._zd_sp, throttle, dyn.z_ned, dyn.w, dyn.wd)
+        self.map.omega(cmd, self._omega_cmd)
+        dyn.step(self._omega_cmd, self.f_ext if self.airflow else None)
+        if dyn.z_ned.max() >= 0.0:
+            self._ground()
+        np.negative(dyn.z_ned, out=self.z)
+        np.negative(dyn.w, out=self.vz)
+        if self.airflow:
+            self._eq18.evaluate(self.z, self.f_ext)
+
+    def _ground(self) -> None:
+        """Ground contact: height clamped at 0; downward motion stopped."""
+        dyn = self.dyn
+        on = dyn.z_ned >= 0.0
+        dyn.z_ned[on] = 0.0
+        down = on & (dyn.w > 0.0)
+        dyn.w[down] = 0.0
+        dyn.wd[down] = 0.0
+        dyn.acc_z[on] = np.minimum(dyn.acc_z[on], -G)

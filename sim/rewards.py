@@ -1,0 +1,66 @@
+"""Rewards (Eq 19, 20) and episode outcomes, the Python reference.
+
+Eq 20, the reward of a decision from the height ``z`` at its decision tick:
+
+- save:      ``save_high`` (-500) if z > z_ge, else ``save_low * (z_ge - z) / (z_ge - z_term)``
+             (0 at z_ge, -50 at z_term; clipped to [save_low, 0] below z_term);
+- hover:     ``hover_high`` (-100) if z > z_ge, else ``hover_low`` (-25);
+- no-action: 0.
+
+Eq 19: a crash (z <= z_term, the safety controller intervenes) adds ``crash`` (-2000)
+to the reward of the semi-Markov step during which it happens.
+A save decided at z <= z_ge is a correct save, above a false save.
+All functions accept scalars or numpy arrays (action *indices* 0 no-action, 1 save, 2 hover,
+the Q-column order of codegen.protocol).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from codegen.protocol import Outcome
+
+NO_ACTION, SAVE, HOVER = 0, 1, 2
+
+
+def action_reward(z: np.ndarray | float, action: np.ndarray | int, params) -> np.ndarray:
+    """Eq 20: R_a of action index ``action`` decided at height ``z`` [m]."""
+    r, ep = params.rewards, params.episode
+    z = np.asarray(z, dtype=np.float64)
+    a = np.asarray(action)
+    low = z <= ep.z_ge
+    frac = np.clip((ep.z_ge - z) / (ep.z_ge - ep.z_term), 0.0, 1.0)
+    save = np.where(low, r.save_low * frac, r.save_high)
+    hover = np.where(low, r.hover_low, r.hover_high)
+    out = np.where(a == SAVE, save, np.where(a == HOVER, hover, 0.0))
+    if np.any((a < 0) | (a > 2)):
+        raise ValueError("action_reward: action indices must be 0 (no-action), 1 (save) or 2 (hover)")
+    return out
+
+
+def step_reward(z: np.ndarray | float, action: np.ndarray | int, crashed: np.ndarray | bool,
+                params) -> np.ndarray:
+    """Eq 19: reward of a semi-Markov step, R_a plus the crash penalty if it crashed."""
+    return action_reward(z, action, params) + np.where(np.asarray(crashed, dtype=bool),
+                                                       params.rewards.crash, 0.0)
+
+
+def is_crash(z: np.ndarray | float, params) -> np.ndarray:
+    """Eq 19 condition: z <= z_term, compared in float32 as on board."""
+    return np.float32(z) <= np.float32(params.episode.z_term)
+
+
+def save_outcome(z_save: np.ndarray | float, params) -> np.ndarray:
+    """CORRECT_SAVE if the save was decided at z <= z_ge, else FALSE_SAVE (int array)."""
+    z = np.asarray(z_save, dtype=np.float64)
+    return np.where(z <= params.episode.z_ge, int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE))
+
+
+def outcome(crashed: bool, z_save: float | None, timed_out: bool, params) -> Outcome:
+    """How an episode ended: a crash wins, then a save (by its decision height), then timeout."""
+    if crashed:
+        return Outcome.CRASH
+    if z_save is not None and np.isfinite(z_save):
+        return Outcome(int(save_outcome(z_save, params)))
+    if timed_out:
+        return Outcome.TIMEOUT
+    return Outcome.RUNNING
