@@ -105,6 +105,29 @@ def derived(params) -> dict[str, Any]:
     return d
 
 
+#: decimal exponents s of the logger's 10^s table (float32: 8 - d10, d10 in -45..38)
+POW10_MIN, POW10_MAX = -31, 54
+
+
+def pow10_table() -> list[dict[str, int]]:
+    """10^s ~= T * 2^B with T in [2^31, 2^32), exact rounding (for the CSV float formatter)."""
+    from fractions import Fraction
+    rows = []
+    for s_ in range(POW10_MIN, POW10_MAX + 1):
+        v = Fraction(10) ** s_
+        b = (v.numerator.bit_length() - v.denominator.bit_length()) - 32
+        while Fraction(2) ** (b + 32) <= v:
+            b += 1
+        while Fraction(2) ** (b + 31) > v:
+            b -= 1
+        t = round(v / Fraction(2) ** b)
+        if t == 2**32:
+            t //= 2
+            b += 1
+        rows.append({"s": s_, "t": t, "b": b})
+    return rows
+
+
 def _message_layout(msg) -> dict[str, Any]:
     """Byte offsets of the fixed fields of a message payload (after the 4 header bytes)."""
     off = HEADER_BYTES
@@ -114,6 +137,19 @@ def _message_layout(msg) -> dict[str, Any]:
         fields.append({"name": f.name, "type": f.base, "offset": off, "size": size, "array": f.is_array})
         off += 1 if f.is_array else size
     return {"name": msg.name, "id": msg.id, "fields": fields, "fixed_bytes": off}
+
+
+#: C expression of each log column in aoa_step (in: sensors, m: the instance)
+RECORD_EXPR: dict[str, str] = {
+    "tick": "m->tick", "episode": "m->episode", "phase": "m->phase",
+    "z": "in->z", "vz": "in->vz", "u": "in->u", "v": "in->v", "w": "in->w",
+    "phi": "in->phi", "theta": "in->theta", "psi": "in->psi",
+    "p": "in->p", "q": "in->q", "r": "in->r",
+    "acc_x": "in->acc_x", "acc_y": "in->acc_y", "acc_z": "in->acc_z",
+    "rpm_1": "in->rpm[0]", "rpm_2": "in->rpm[1]", "rpm_3": "in->rpm[2]", "rpm_4": "in->rpm[3]",
+    "f_ext_z": "m->f_ext_z", "state": "m->state", "action": "m->action", "explore": "m->explore",
+    "vz_cmd": "m->cmd.vz_sp", "throttle_cmd": "m->cmd.throttle",
+}
 
 
 def build_context(params) -> dict[str, Any]:
@@ -135,7 +171,13 @@ def build_context(params) -> dict[str, Any]:
         "d": d,
         "lit": d["lit"],
         "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},
+        "record_expr": RECORD_EXPR,
+        "pow10": pow10_table(), "pow10_min": POW10_MIN,
     }
+    missing = [c.name for c in COLUMNS if c.name not in RECORD_EXPR]
+    if missing:
+        raise ValueError(f"log column(s) {missing} have no C expression; add them to "
+                         "codegen.context.RECORD_EXPR")
     try:
         mod = importlib.import_module("codegen.paparazzi_context")
     except ModuleNotFoundError as exc:

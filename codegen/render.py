@@ -27,8 +27,11 @@ def templates() -> list[Path]:
     return sorted(p.relative_to(TEMPLATE_ROOT) for p in TEMPLATE_ROOT.rglob("*.j2") if p.is_file())
 
 
-def render(params, out_dir: str | Path, numeric: str = "float32") -> list[Path]:
-    """Render every template into out_dir; return the written paths (sorted)."""
+def render(params, out_dir: str | Path, numeric: str = "float32", only: str | None = None) -> list[Path]:
+    """Render every template into out_dir; return the written paths (sorted).
+
+    only: a glob on the output file name (e.g. "aoa_*" for the portable core alone).
+    """
     from codegen.context import build_context
     if numeric != "float32":
         raise ValueError(f"numeric={numeric!r}: only float32 is implemented (fixed point is reserved)")
@@ -38,6 +41,8 @@ def render(params, out_dir: str | Path, numeric: str = "float32") -> list[Path]:
     env = _env()
     written = []
     for rel in templates():
+        if only is not None and not rel.with_suffix("").match(only):
+            continue
         text = env.get_template(rel.as_posix()).render(**ctx)
         text = text.rstrip("\n") + "\n"
         dest = out_dir / rel.with_suffix("")

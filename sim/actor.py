@@ -139,7 +139,7 @@ class ReferenceActor:
         b = t.astype(np.int64)          # t in [0, n_bins]: truncation = floor
         b += 1
         np.minimum(b, self.n_bins - 1, out=b)
-        b[~(t >= 0)] = 0
+        b *= t >= 0                     # t < 0 (or NaN) -> bin 0
         b *= N_PREV
         b += self.prev[idx]
         return b

@@ -17,8 +17,9 @@ with frequency prewarping at fc. Butterworth2 is one section with Q = 0.7071;
 Butterworth4 is two sections in cascade with Q = 1.30651 then Q = 0.51184 (the
 values in Paparazzi's code; the textbook second Q is 0.541196, so Paparazzi's
 4th-order filter is slightly more damped than a true Butterworth).
-At 3 Hz and 512 Hz, K = 0.01840985 and the 4th-order group delay at 0.1-1 Hz is
-about 139-146 ms.
+At 3 Hz and 512 Hz, K = 0.01840985. The group delay at 0.1-1 Hz of a textbook
+4th-order Butterworth is 138.7-145.9 ms (the ~140 ms of the paper); with
+Paparazzi's Q values it is 144.3-147.6 ms.
 
 `SosFilter` holds a batch of cascaded sections over arrays of shape (N,) or
 (N, k); `step` filters one sample per row in place and `reset` puts rows at

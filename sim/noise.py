@@ -140,12 +140,13 @@ def episode_noise(noise_seed: int, vehicle: int, episode: int, n_ticks: int, par
 class StateNoise:
     """Filtered state noise for n vehicles, one sample per tick each, per-vehicle episodes.
 
-    ``reset(idx, episodes)`` starts episode ``episodes[j]`` of vehicle ``idx[j]`` (draws its
-    generator, sets the filter state); ``sample()`` returns the noise of the current tick of
-    every vehicle (shape (n,), float64, a view reused on the next call) and advances all.
-    Sample t of an episode equals ``episode_noise(...)[t]`` (up to floating-point rounding order).
-    Standard normals are drawn in chunks of ``chunk`` per vehicle as needed, so the cost
-    follows the ticks actually simulated, not the timeout.
+    ``reset(idx, episodes)`` starts episode ``episodes[j]`` of vehicle ``idx[j]`` (its own
+    generator, stationary filter state); ``current(idx)`` is the noise of the current tick of
+    vehicles idx; ``advance()`` moves every vehicle on by one tick; ``sample()`` is both for
+    all vehicles. Sample t of an episode equals ``episode_noise(...)[t]``: normals are drawn
+    from the vehicle's generator in chunks of ``chunk`` and filtered chunk by chunk (scipy
+    lfilter with the state carried over), so the cost follows the ticks actually simulated
+    and the per-tick work is a counter increment and a gather for the vehicles that need it.
     """
 
     def __init__(self, n: int, params, noise_seed: int, sigma: float | np.ndarray | None = None,
@@ -153,58 +154,64 @@ class StateNoise:
         self.n = n
         self.noise_seed = int(noise_seed)
         self.mean = float(params.filters.noise_mean)
-        self.sigma = np.float64(params.filters.noise_sigma) if sigma is None else np.asarray(sigma, dtype=np.float64)
+        sig = params.filters.noise_sigma if sigma is None else sigma
+        self.sigma = np.broadcast_to(np.asarray(sig, dtype=np.float64), (n,)).copy()
         if np.any(self.sigma < 0):
             raise ValueError(f"noise sigma must be >= 0, got {sigma}")
-        self.coeffs = butterworth2_coeffs(params.filters.noise_cutoff, params.episode.freq)
-        self._chol = np.linalg.cholesky(stationary_cov(self.coeffs))
+        c = butterworth2_coeffs(params.filters.noise_cutoff, params.episode.freq)
+        self.coeffs = c
+        self._b, self._a = np.array(c[:3]), np.array([1.0, c[3], c[4]])
+        self._chol = np.linalg.cholesky(stationary_cov(c))
         self.vehicle_ids = np.arange(n) if vehicle_ids is None else np.asarray(vehicle_ids)
         self.chunk = int(chunk)
         self._gens: list[Generator | None] = [None] * n
-        self._white = np.zeros((n, self.chunk))
-        self._flat = self._white.reshape(-1)
+        self._y = np.zeros((n, self.chunk))          # mean + sigma * filtered unit noise, current chunk
+        self._flat = self._y.reshape(-1)
         self._row = np.arange(n) * self.chunk
+        self._zi = np.zeros((n, 2))
         self.pos = np.zeros(n, dtype=np.int64)
-        self.w1 = np.zeros(n)
-        self.w2 = np.zeros(n)
-        self._x = np.empty(n)
-        self._y = np.empty(n)
-        self._t = np.empty(n)
-        self.out = np.empty(n)
-        self._started = np.zeros(n, dtype=bool)
+        self._white = np.empty((n, self.chunk))
+
+    def _fill(self, idx: np.ndarray) -> None:
+        from scipy.signal import lfilter
+
+        w = self._white[: idx.size]
+        for j, i in enumerate(idx.tolist()):
+            g = self._gens[i]
+            if g is None:
+                raise RuntimeError(f"StateNoise: vehicle {i} was never reset; call reset() first")
+            w[j] = g.standard_normal(self.chunk)
+        y, zf = lfilter(self._b, self._a, w, axis=1, zi=self._zi[idx])
+        y *= self.sigma[idx, None]
+        y += self.mean
+        self._y[idx] = y
+        self._zi[idx] = zf
+        self.pos[idx] = 0
 
     def reset(self, idx: np.ndarray, episodes: np.ndarray) -> None:
         """Start the given episodes of the vehicles in idx (a loop over resetting vehicles only)."""
-        for i, k in zip(np.asarray(idx).tolist(), np.asarray(episodes).tolist()):
+        idx = np.asarray(idx, dtype=np.int64)
+        for i, k in zip(idx.tolist(), np.asarray(episodes).tolist()):
             g = episode_generator(self.noise_seed, self.vehicle_ids[i], k)
-            self.w1[i], self.w2[i] = _init_state(g, self._chol)
-            self._white[i] = g.standard_normal(self.chunk)
+            self._zi[i] = _init_state(g, self._chol)
             self._gens[i] = g
-            self.pos[i] = 0
-            self._started[i] = True
+        if idx.size:
+            self._fill(idx)
+
+    def current(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """Noise of the current tick of vehicles idx (all if None), mean + sigma * filtered."""
+        if idx is None:
+            return self._flat[self._row + self.pos]
+        return self._flat[self._row[idx] + self.pos[idx]]
+
+    def advance(self) -> None:
+        """Every vehicle on to its next tick (refilling the chunks that ran out)."""
+        self.pos += 1
+        if self.pos.max() >= self.chunk:
+            self._fill(np.flatnonzero(self.pos >= self.chunk))
 
     def sample(self) -> np.ndarray:
-        """Noise of the current tick for all vehicles; advances every filter by one tick."""
-        b0, b1, b2, a0, a1 = self.coeffs
-        x, y, t = self._x, self._y, self._t
-        np.take(self._flat, self._row + self.pos, out=x)
-        np.multiply(x, b0, out=y)
-        y += self.w1                       # y = b0 x + w1
-        np.multiply(x, b1, out=self.w1)
-        self.w1 += self.w2
-        np.multiply(y, a0, out=t)
-        self.w1 -= t                       # w1 = b1 x - a0 y + w2
-        np.multiply(x, b2, out=self.w2)
-        np.multiply(y, a1, out=t)
-        self.w2 -= t                       # w2 = b2 x - a1 y
-        self.pos += 1
-        full = np.flatnonzero(self.pos == self.chunk)
-        for i in full.tolist():
-            g = self._gens[i]
-            if g is None:
-                raise RuntimeError(f"StateNoise.sample: vehicle {i} was never reset; call reset() first")
-            self._white[i] = g.standard_normal(self.chunk)
-            self.pos[i] = 0
-        np.multiply(y, self.sigma, out=self.out)
-        self.out += self.mean
-        return self.out
+        """Noise of the current tick for all vehicles; then advance."""
+        out = self.current()
+        self.advance()
+        return out

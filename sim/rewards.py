@@ -27,14 +27,13 @@ def action_reward(z: np.ndarray | float, action: np.ndarray | int, params) -> np
     r, ep = params.rewards, params.episode
     z = np.asarray(z, dtype=np.float64)
     a = np.asarray(action)
-    low = z <= ep.z_ge
-    frac = np.clip((ep.z_ge - z) / (ep.z_ge - ep.z_term), 0.0, 1.0)
-    save = np.where(low, r.save_low * frac, r.save_high)
-    hover = np.where(low, r.hover_low, r.hover_high)
-    out = np.where(a == SAVE, save, np.where(a == HOVER, hover, 0.0))
-    if np.any((a < 0) | (a > 2)):
+    if a.size and (a.min() < 0 or a.max() > 2):
         raise ValueError("action_reward: action indices must be 0 (no-action), 1 (save) or 2 (hover)")
-    return out
+    low = z <= ep.z_ge
+    frac = np.minimum(np.maximum((ep.z_ge - z) * (1.0 / (ep.z_ge - ep.z_term)), 0.0), 1.0)
+    save = np.where(low, r.save_low * frac, r.save_high)
+    other = np.where(low, r.hover_low, r.hover_high) * (a == HOVER)
+    return np.where(a == SAVE, save, other)
 
 
 def step_reward(z: np.ndarray | float, action: np.ndarray | int, crashed: np.ndarray | bool,

@@ -390,3 +390,52 @@ def test_help_through_python_m_codegen():
     assert r.returncode == 0
     for sub in ("ground-effect", "rotor-gains", "drag", "inertia", "yaw-gains"):
         assert sub in r.stdout
+
+
+# ---------------------------------------------------------------- round trip through the simulator
+
+MEASURE = ROOT / "sim" / "measure.py"
+
+
+def _truth(truth: dict, section: str, key: str) -> float:
+    """A true parameter from truth.json: {section: {key: v}}, {"section.key": v} or {key: v}."""
+    if isinstance(truth.get(section), dict) and key in truth[section]:
+        return float(truth[section][key])
+    for k in (f"{section}.{key}", key):
+        if k in truth:
+            return float(truth[k])
+    raise KeyError(f"truth.json has no {section}.{key}: {sorted(truth)}")
+
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    """Run the simulator's measurement flights once for this module."""
+    if not MEASURE.exists():
+        pytest.skip("sim/measure.py does not exist yet: round-trip tests need `python -m sim measure`")
+    import json
+    out = tmp_path_factory.mktemp("measure")
+    r = subprocess.run([PY, "-m", "sim", "measure", "--vehicle", "bebop1", "--out", str(out)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out, json.loads((out / "truth.json").read_text())
+
+
+def test_column_option_reads_other_names(tmp_path, capsys):
+    """--column NAME=LOGCOLUMN maps the authors' names (with spaces) onto ours."""
+    h = hover_log()
+    theirs = {"acc_z": "Body Acceleration w", "p": "Body rate p", "q": "Body rate q", "u": "Body speed u",
+              "v": "Body speed v", "rpm_1": "Motorspeed 1 (NW)", "rpm_2": "Motorspeed 2 (NE)",
+              "rpm_3": "Motorspeed 3 (SE)", "rpm_4": "Motorspeed 4 (SW)"}
+    cols = list(theirs)
+    path = tmp_path / "authors_hover.csv"
+    with path.open("w") as fh:
+        fh.write(",".join(theirs[c] for c in cols) + "\n")
+        np.savetxt(fh, np.column_stack([h[c] for c in cols]), fmt="%.9g", delimiter=",")
+    out = tmp_path / "p.toml"
+    argv = ["rotor-gains", path, "--out", out]
+    for c in cols:
+        argv += ["--column", f"{c}={theirs[c]}"]
+    assert _run(*argv) == 0, capsys.readouterr().err
+    assert abs(load_params(out).vehicle.k_over_m / K_OVER_M - 1) < 0.005
+    assert _run("rotor-gains", path, "--column", "acc_z") == 2
+    assert "NAME=LOGCOLUMN" in capsys.readouterr().err

@@ -36,13 +36,13 @@ def _delay(b, a):
 
 def test_textbook_butterworth4_group_delay_139_146ms():
     """With the textbook Q values our section formula is scipy's Butterworth,
-    whose group delay at 0.1-1 Hz is the 139-146 ms quoted for the paper."""
+    whose group delay at 0.1-1 Hz is the ~139-146 ms (138.7-145.9) quoted for the paper."""
     sos = np.array([[c[0], c[1], c[0], 1.0, c[2], c[3]]
                     for c in (section_coeffs(3.0, FS, q) for q in (1.306563, 0.541196))])
     b, a = signal.butter(4, 3.0, fs=FS)
     np.testing.assert_allclose(signal.sos2tf(sos)[0], b, rtol=1e-5, atol=1e-16)
     d = _delay(b, a)
-    assert np.all(d > 0.139) and np.all(d < 0.146)
+    assert np.all(d > 0.1385) and np.all(d < 0.1465)
 
 
 def test_paparazzi_butterworth4_group_delay_about_145ms():

@@ -40,6 +40,9 @@ def _common(ap: argparse.ArgumentParser, filtered: bool = True) -> None:
                              "(default: the profile's filters.imu_cutoff, 3 Hz; 0 = no filter)")
         ap.add_argument("--trim", type=float, default=0.25,
                         help="seconds dropped at each end after filtering (default 0.25)")
+        ap.add_argument("--column", action="append", default=[], metavar="NAME=LOGCOLUMN",
+                        help="read column NAME of codegen.columns (acc_z, p, rpm_1, ...) from LOGCOLUMN of "
+                             "the log, e.g. --column 'rpm_1=Motorspeed 1 (NW)'; repeatable")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -111,9 +114,22 @@ def _window(log: Mapping[str, np.ndarray], fs: float, t0: float | None, t1: floa
     return {k: v[i0:i1] for k, v in log.items()}
 
 
+def _renames(items: Sequence[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, col = item.partition("=")
+        if not sep or not name.strip() or not col.strip():
+            raise LogError(f"--column {item!r}: expected NAME=LOGCOLUMN, e.g. 'rpm_1=Motorspeed 1 (NW)'")
+        out[name.strip()] = col.strip()
+    return out
+
+
 def _read(path: str, required: Sequence[str], fs: float, args: argparse.Namespace,
           contiguous: bool = True) -> dict[str, np.ndarray]:
-    log = read_log(path, required=required, min_rows=2)
+    ren = _renames(getattr(args, "column", []))
+    log = read_log(path, required=[ren.get(c, c) for c in required], min_rows=2)
+    for name, col in ren.items():
+        log[name] = log[col]
     if contiguous and "tick" in log and len(log["tick"]) > 1:
         gaps = np.flatnonzero(np.diff(log["tick"]) != 1)
         if gaps.size:

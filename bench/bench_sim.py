@@ -1,0 +1,89 @@
+"""Agent-steps per second of the batched paper-mode environment (sim.env) on one core.
+
+N = 1000 vehicles, reference actor (sim.actor) with a threshold policy, exploring starts and
+eps_step = 0.01 (training-like episodes), per-step SMDP records on. One agent-step is one
+vehicle-tick (1/512 s). Target: >= 3e6 agent-steps/s. Writes bench/results/sim_steps.json.
+Usage: python bench/bench_sim.py [--vehicles N] [--seconds S] [--no-record]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from codegen.schema import load_params  # noqa: E402
+from sim.env import BatchEnv  # noqa: E402
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def measure(n: int, seconds: float, record: bool) -> dict:
+    p = load_params("bebop1")
+    env = BatchEnv(n, p, seed=1, record=record)
+    pol = np.ones(27, dtype=np.int64)
+    pol[:15] = 2                         # save in bins <= -0.6 N/kg
+    env.agent.set_policy(np.broadcast_to(pol, (n, 27)), None, 0.01, False)
+    env.run(300)                         # warm-up
+    plant_step = env.plant.step
+    spent = [0.0]
+
+    def timed_step(*a):
+        t = time.perf_counter()
+        plant_step(*a)
+        spent[0] += time.perf_counter() - t
+
+    env.plant.step = timed_step
+    live0, ep0 = env.live_ticks, env.n_finished
+    ticks, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.run(256)
+        ticks += 256
+    dt = time.perf_counter() - t0
+    return {"ticks": ticks, "seconds": round(dt, 3), "agent_steps_per_s": n * ticks / dt,
+            "us_per_tick": 1e6 * dt / ticks, "plant_us_per_tick": 1e6 * spent[0] / ticks,
+            "live_fraction": (env.live_ticks - live0) / max(1, n * ticks) if env.n_finished > ep0 else None,
+            "episodes": env.n_finished - ep0, "record": record}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--vehicles", type=int, default=1000)
+    ap.add_argument("--seconds", type=float, default=6.0)
+    ap.add_argument("--no-record", action="store_true", help="skip the per-step SMDP records")
+    a = ap.parse_args(argv)
+    main_run = measure(a.vehicles, a.seconds, not a.no_record)
+    other = measure(a.vehicles, a.seconds / 2, a.no_record)
+    out = {"name": "sim_steps", "value": round(main_run["agent_steps_per_s"]),
+           "unit": "agent-steps/s", "target": 3e6, "N": a.vehicles, "ticks": main_run["ticks"],
+           "command": "python bench/bench_sim.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+           "machine": {"platform": platform.platform(), "cpu": cpu_name(), "cores": os.cpu_count(),
+                       "python": platform.python_version(), "numpy": np.__version__},
+           "run": main_run, "other_record_setting": other}
+    path = Path(__file__).resolve().parent / "results" / "sim_steps.json"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(json.dumps(out, indent=2))
+    for r in (main_run, other):
+        print(f"N={a.vehicles} record={r['record']}: {r['agent_steps_per_s'] / 1e6:.2f} M agent-steps/s, "
+              f"{r['us_per_tick']:.0f} us/tick (plant {r['plant_us_per_tick']:.0f} us), {r['episodes']} episodes")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,141 @@
+"""Build the generated C core as a cffi extension (API mode), cached by content.
+
+`build(params)` renders the templates (codegen.render) into build/host/overlay,
+derives the cffi declarations from the generated headers themselves (the
+preprocessor expands aoa_types.h + aoa_core.h + aoa_filters.h with AOA_CDEF,
+static inline bodies become prototypes; nothing is retyped here), compiles
+the core sources with -std=c99 -O2 -ffp-contract=off and imports the module.
+The module name carries a hash of the generated sources, the flags and this
+file, so an unchanged core is never rebuilt and a changed one never reused.
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import importlib
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD_DIR = ROOT / "build" / "host"
+CORE_SUBDIR = Path("sw/airborne/modules/airflow_oa")
+HEADERS = ("aoa_types.h", "aoa_core.h", "aoa_filters.h")
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-strict-aliasing"]
+
+_loaded: dict[str, tuple] = {}
+
+
+def core_dir(overlay: Path) -> Path:
+    return Path(overlay) / CORE_SUBDIR
+
+
+def core_sources(overlay: Path) -> list[Path]:
+    """The portable core's C files (aoa_*.c; the Paparazzi glue is not part of it)."""
+    return sorted(core_dir(overlay).glob("aoa_*.c"))
+
+
+def _strip_inline_bodies(text: str) -> str:
+    """`static inline T f(args) { ... }` -> `T f(args);` (brace matching)."""
+    out, i = [], 0
+    pat = re.compile(r"static\s+inline\s+")
+    while True:
+        mt = pat.search(text, i)
+        if not mt:
+            out.append(text[i:])
+            break
+        out.append(text[i:mt.start()])
+        brace = text.index("{", mt.end())
+        out.append(text[mt.end():brace].rstrip() + ";\n")
+        depth, j = 0, brace
+        while True:
+            c = text[j]
+            depth += c == "{"
+            depth -= c == "}"
+            j += 1
+            if depth == 0:
+                break
+        i = j
+    return "".join(out)
+
+
+def cdef_text(overlay: Path, cc: str = "gcc") -> str:
+    """cffi declarations from the generated headers (preprocessed, never retyped)."""
+    d = core_dir(overlay)
+    stub = "".join(f'#include "{h}"\n' for h in HEADERS)
+    res = subprocess.run([cc, "-E", "-P", "-DAOA_CDEF", f"-I{d}", "-x", "c", "-"], input=stub,
+                         capture_output=True, text=True, check=False)
+    if res.returncode:
+        raise RuntimeError(f"preprocessing the generated headers in {d} failed:\n{res.stderr}")
+    text = _strip_inline_bodies(res.stdout)
+    return "\n".join(ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#"))
+
+
+def _digest(overlay: Path, defines: dict[str, int]) -> str:
+    h = hashlib.sha256()
+    for p in core_sources(overlay) + [core_dir(overlay) / x for x in HEADERS] + \
+            sorted(core_dir(overlay).glob("aoa_*.h")):
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    h.update(repr((CFLAGS, sorted(defines.items()))).encode())
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def build(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None,
+          verbose: bool = False):
+    """Render (unless overlay is given), build if needed, import; returns (ffi, lib)."""
+    from codegen.render import render
+    from codegen.schema import load_params
+    defines = dict(defines or {})
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    lock = open(BUILD_DIR / ".lock", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)  # other test processes may build at the same time
+    try:
+        if overlay is None:
+            params = load_params("bebop1") if params is None else params
+            name = Path(str(params.vehicle.name)).name
+            overlay = BUILD_DIR / f"overlay_{name}"
+            render(params, overlay, only="aoa_*")  # the core alone
+        overlay = Path(overlay)
+        tag = _digest(overlay, defines)
+        modname = f"_aoa_{tag}"
+        if modname in _loaded:
+            return _loaded[modname]
+        if str(BUILD_DIR) not in sys.path:
+            sys.path.insert(0, str(BUILD_DIR))
+        try:
+            mod = importlib.import_module(modname)
+        except ImportError:
+            import cffi
+            ffi = cffi.FFI()
+            ffi.cdef(cdef_text(overlay))
+            d = core_dir(overlay)
+            ffi.set_source(modname, "".join(f'#include "{h}"\n' for h in HEADERS),
+                           sources=[str(p) for p in core_sources(overlay)], include_dirs=[str(d)],
+                           define_macros=[(k, str(v)) for k, v in sorted(defines.items())],
+                           extra_compile_args=CFLAGS)
+            tmp = BUILD_DIR / f"tmp_{modname}"
+            ffi.compile(tmpdir=str(tmp), verbose=verbose)
+            for so in tmp.glob(f"{modname}*.so"):
+                so.replace(BUILD_DIR / so.name)
+            importlib.invalidate_caches()
+            mod = importlib.import_module(modname)
+        _loaded[modname] = (mod.ffi, mod.lib)
+        return _loaded[modname]
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
+
+
+if __name__ == "__main__":
+    import argparse
+    ap = argparse.ArgumentParser(description="Build the airflow_oa core as a cffi extension into build/host/.")
+    ap.add_argument("--params", default="bebop1")
+    ap.add_argument("--cdef", action="store_true", help="print the derived cffi declarations")
+    a = ap.parse_args()
+    from codegen.schema import load_params
+    ffi, lib = build(load_params(a.params), verbose=False)
+    if a.cdef:
+        print(cdef_text(BUILD_DIR / f"overlay_{load_params(a.params).vehicle.name}"))
+    print("ok", lib)

@@ -1,0 +1,145 @@
+"""N instances of the generated C core, stepped in one call per tick (numpy views on C memory).
+
+    core = Core(n, params, seeds, inject=True)
+    core.sensors["z"][:] = z            # structured view of the aoa_sensors_t array
+    core.sensors["rpm"][:, 0] = ...
+    cmd = core.step()                   # aoa_step_many; cmd: structured view of aoa_command_t
+    core.out["action"], core.out["state"], core.out["phase"], core.out["f_ext_z"]
+    core.uplink(i, policy_payload(...)) # -> ACK reason index (0 accepted)
+    core.episode(i), core.ack(i), core.status(i)   # telemetry (dicts; consumed)
+    core.drain(i)                       # log rows as CSV text (header via core.header())
+
+`policy_payload` encodes an RL_POLICY exactly as codegen/messages.py describes it.
+"""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from codegen.messages import HEADER_BYTES, PPRZ_TYPES, message
+from harness.build import build
+
+_NP = {"float": "<f4", "aoa_real": "<f4", "int32_t": "<i4", "uint32_t": "<u4", "uint16_t": "<u2",
+       "int16_t": "<i2", "uint8_t": "u1", "int8_t": "i1"}
+
+#: fields of aoa_t exposed per instance by Core.out
+OUT_FIELDS = ("tick", "phase", "f_ext_z", "state", "action", "explore", "episode", "ep_tick", "z_expl",
+              "k_over_m", "prev_index", "log_count", "log_dropped", "uplink_rejected", "has_pending",
+              "rng")
+
+
+def _dtype(ffi, ctype: str, fields=None) -> np.dtype:
+    """numpy structured dtype of a C struct, offsets from cffi (so it always matches the header)."""
+    ct = ffi.typeof(ctype)
+    names, formats, offsets = [], [], []
+    for name, f in ct.fields:
+        if fields is not None and name not in fields:
+            continue
+        t = f.type
+        if t.kind == "array":
+            if t.item.kind != "primitive":
+                continue
+            fmt = (_NP[t.item.cname], (t.length,))
+        elif t.kind == "primitive":
+            fmt = _NP[t.cname]
+        else:
+            continue
+        names.append(name)
+        formats.append(fmt)
+        offsets.append(f.offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(ct)})
+
+
+def policy_payload(ac_id: int, seq: int, episode: int, policy, explore: int = 0, eps_step: float = 0.0,
+                   flags: int = 0, sender: int = 0, receiver: int = 0, count: int | None = None,
+                   msg_id: int | None = None) -> bytes:
+    """RL_POLICY datalink payload: 4 header bytes, fields little-endian, uint8 array with its count."""
+    msg = message("RL_POLICY")
+    vals = {"ac_id": ac_id, "seq": seq, "episode": episode, "flags": flags, "eps_step": eps_step,
+            "explore": explore, "policy": list(policy)}
+    out = bytearray([sender, receiver, 0, msg.id if msg_id is None else msg_id])
+    assert len(out) == HEADER_BYTES
+    for f in msg.fields:
+        fmt = PPRZ_TYPES[f.base][0]
+        if f.is_array:
+            arr = vals[f.name]
+            out += struct.pack("<B", len(arr) if count is None else count)
+            out += struct.pack(f"<{len(arr)}{fmt}", *arr)
+        else:
+            out += struct.pack(f"<{fmt}", vals[f.name])
+    return bytes(out)
+
+
+class Core:
+    """n instances of aoa_t side by side (one C array), one aoa_step_many call per tick."""
+
+    def __init__(self, n: int, params=None, seeds=None, ac_id: int = 1, inject: bool = True,
+                 log: bool = True, defines: dict | None = None):
+        self.ffi, self.lib = build(params, defines=defines)
+        ffi, lib = self.ffi, self.lib
+        self.n = int(n)
+        self.ac_id = ac_id
+        self._m = ffi.new("aoa_t[]", self.n)
+        self._in = ffi.new("aoa_sensors_t[]", self.n)
+        self._cmd = ffi.new("aoa_command_t[]", self.n)
+        seeds = np.arange(1, self.n + 1, dtype=np.uint32) if seeds is None else np.asarray(seeds, np.uint32)
+        for i in range(self.n):
+            lib.aoa_init(self._m + i, ac_id, int(seeds[i]), 1 if inject else 0)
+            self._m[i].log_on = 1 if log else 0
+        self.sensors = np.frombuffer(ffi.buffer(self._in), _dtype(ffi, "aoa_sensors_t"))
+        self.sensors["z_valid"] = 1
+        self.cmd = np.frombuffer(ffi.buffer(self._cmd), _dtype(ffi, "aoa_command_t"))
+        self.out = np.frombuffer(ffi.buffer(self._m), _dtype(ffi, "aoa_t", OUT_FIELDS))
+        self._buf = ffi.new("char[]", 1 << 16)
+
+    def step(self) -> np.ndarray:
+        self.lib.aoa_step_many(self._m, self.n, self._in, self._cmd)
+        return self.cmd
+
+    def instance(self, i: int):
+        """cdata pointer to instance i (for direct lib calls)."""
+        return self._m + i
+
+    def uplink(self, i: int, payload: bytes) -> int:
+        return int(self.lib.aoa_uplink(self._m + i, payload, len(payload)))
+
+    def header(self) -> str:
+        n = self.lib.aoa_log_header(self._buf, len(self._buf))
+        return self.ffi.unpack(self._buf, n).decode()
+
+    def drain(self, i: int) -> str:
+        """Every buffered log row of instance i as CSV text (no header)."""
+        parts = []
+        while True:
+            n = self.lib.aoa_log_format(self._m + i, self._buf, len(self._buf))
+            if not n:
+                break
+            parts.append(self.ffi.unpack(self._buf, n))
+        return b"".join(parts).decode()
+
+    def _get(self, fn, ctype: str, i: int, consume=None):
+        o = self.ffi.new(ctype + " *")
+        if not fn(self._m + i, o):
+            return None
+        if consume is not None:
+            consume(self._m + i)
+        return {k: getattr(o, k) for k, _ in self.ffi.typeof(ctype).fields}
+
+    def episode(self, i: int, consume: bool = True):
+        return self._get(self.lib.aoa_episode_pending, "aoa_episode_t", i,
+                         self.lib.aoa_episode_consume if consume else None)
+
+    def ack(self, i: int, consume: bool = True):
+        return self._get(self.lib.aoa_ack_pending, "aoa_ack_t", i,
+                         self.lib.aoa_ack_consume if consume else None)
+
+    def status(self, i: int) -> dict:
+        o = self.ffi.new("aoa_status_t *")
+        self.lib.aoa_status(self._m + i, o)
+        return {k: getattr(o, k) for k, _ in self.ffi.typeof("aoa_status_t").fields}
+
+    def policy(self, i: int, pending: bool = False) -> dict:
+        p = self._m[i].pending if pending else self._m[i].policy
+        return {"seq": p.seq, "episode": p.episode, "flags": p.flags, "explore": p.explore,
+                "eps_step": p.eps_step, "eps_thr": p.eps_thr, "action": list(p.action)}

@@ -1,0 +1,144 @@
+"""The C actor + episode state machine against sim.actor.ReferenceActor, tick for tick.
+
+Both see the same heights and state signals: the heights come from a kinematic
+plant driven by the C module's own commands, the state signal is Eq 18 at that
+height plus noise (paper mode, injected). The reference side applies the
+episode timing of docs/contracts.md / sim/env.py (crash, save end, timeout,
+exploring start, hover/save freezing) with ReferenceActor making the decisions;
+every tick the C module's state, action code, explore flag and command must be
+the reference's, and every episode's z_expl and outcome too. >= 100 episodes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from codegen.protocol import Action, Outcome, Phase
+from codegen.schema import load_params
+from harness.module import Core, policy_payload
+from sim.actor import INDEX_TO_CODE, ReferenceActor, build_episode_policy
+from sim.groundeffect import f_ext_eq18
+from sim.rng import XorShift32, agent_seeds
+
+P = load_params("bebop1")
+EP = P.episode
+DT = 1.0 / EP.freq
+TIMEOUT = int(round(EP.timeout * EP.freq))
+CLIMB, THROTTLE = 1, 3
+
+
+def test_actor_tick_for_tick_over_120_episodes():
+    n, episodes_each = 8, 15
+    seeds = agent_seeds(2024, n)
+    core = Core(n, P, seeds=seeds, inject=True, log=False)
+    ref = ReferenceActor(P, seeds)
+    critic = XorShift32(agent_seeds(77, n))
+    rng = np.random.default_rng(1)
+    z = np.full(n, EP.start_height) + 1e-5 * rng.standard_normal(n)
+    noise = np.zeros(n)
+    seq = np.zeros(n, dtype=np.int64)
+    done = np.zeros(n, dtype=np.int64)
+    # reference per-vehicle episode state
+    live = np.zeros(n, dtype=bool)
+    t_ep = np.zeros(n, dtype=np.int64)
+    gate = np.zeros(n, dtype=np.float32)
+    next_dec = np.zeros(n, dtype=np.int64)
+    end_tick = np.zeros(n, dtype=np.int64)
+    z_save = np.full(n, np.nan, dtype=np.float32)
+    cur = np.zeros(n, dtype=np.int64)  # current action index (command)
+    sent = np.zeros(n, dtype=bool)
+    evaluation = np.zeros(n, dtype=bool)
+    n_checked = {"decisions": 0, "eps": 0, "episode": 0, "hover": 0, "save": 0, "ticks": 0}
+    outcomes = []
+    ticks = 0
+    while done.min() < episodes_each:
+        ticks += 1
+        assert ticks < 400_000, "episodes do not finish"
+        # the policy for the next episode, once the module waits for one
+        for i in np.flatnonzero((core.out["phase"] == Phase.WAIT_POLICY) & ~sent & (done < episodes_each)):
+            seq[i] += 1
+            evaluation[i] = seq[i] % 5 == 0
+            greedy = rng.choice([1, 2, 3], size=(1, 27), p=[0.9, 0.04, 0.06])
+            if evaluation[i]:
+                pol, exp = greedy, np.zeros((1, 27), dtype=np.int8)
+            else:
+                pol, exp = build_episode_policy(greedy, 0.3, critic, np.array([i]))
+            mask = int(sum(1 << s for s in range(27) if exp[0, s]))
+            eps = 0.0 if evaluation[i] else 0.05
+            pay = policy_payload(1, int(seq[i]), int(seq[i]), pol[0].tolist(), mask, eps, int(evaluation[i]))
+            assert core.uplink(i, pay) == 0
+            core.ack(i)
+            sent[i] = True
+            ref._pending = getattr(ref, "_pending", {})
+            ref._pending[i] = (pol, exp, eps, bool(evaluation[i]))
+        noise = 0.9 * noise + 0.05 * rng.standard_normal(n)
+        zf = z.astype(np.float32)
+        f = (f_ext_eq18(np.maximum(z, 0.02)) + noise).astype(np.float32)
+        core.sensors["z"] = zf
+        core.sensors["f_ext_inject"] = f
+        phase_before = core.out["phase"].copy()
+        cmd = core.step().copy()
+        out = core.out
+        for i in range(n):
+            starting = phase_before[i] == Phase.WAIT_POLICY and sent[i] and out["ep_tick"][i] >= 0 and \
+                out["phase"][i] != Phase.WAIT_POLICY
+            if starting:  # the module started its episode on this tick: tick 0 of the reference
+                pol, exp, eps, ev = ref._pending.pop(i)
+                zx = ref.begin_episode(np.array([i]), pol, exp, eps, ev)[0]
+                if not ev:
+                    assert out["z_expl"][i] == zx
+                live[i], t_ep[i], gate[i], next_dec[i] = True, 0, (np.inf if ev else zx), 0  # evaluation: tick 0
+                end_tick[i], z_save[i], cur[i], sent[i] = TIMEOUT, np.nan, 0, False
+            if not live[i]:
+                continue
+            n_checked["ticks"] += 1
+            t = t_ep[i]
+            ended = zf[i] <= np.float32(EP.z_term) or t >= end_tick[i]
+            if ended:
+                crash = zf[i] <= np.float32(EP.z_term)
+                want = (Outcome.CRASH if crash else Outcome.TIMEOUT if np.isnan(z_save[i]) else
+                        Outcome.CORRECT_SAVE if z_save[i] <= np.float32(EP.z_ge) else Outcome.FALSE_SAVE)
+                summ = core.episode(i)
+                assert summ is not None and summ["outcome"] == want and summ["ticks"] == t, (i, t, summ, want)
+                assert out["action"][i] == (Action.ABORTED if crash else Action.NONE)
+                assert out["phase"][i] == Phase.RETURN
+                outcomes.append(int(want))
+                live[i] = False
+                done[i] += 1
+                z[i] = EP.start_height  # back at the start point (the return flight is not compared)
+                continue
+            if zf[i] <= gate[i] and t >= next_dec[i]:
+                s, a, flag = ref.decide_index(np.array([i]), f[i:i + 1])
+                s, a, flag = int(s[0]), int(a[0]), int(flag[0])
+                assert (out["state"][i], out["action"][i], out["explore"][i]) == (s, INDEX_TO_CODE[a], flag), \
+                    (i, t, out["state"][i], out["action"][i], out["explore"][i], s, a, flag)
+                n_checked["decisions"] += 1
+                n_checked["eps"] += flag == 2
+                n_checked["episode"] += flag == 1
+                gate[i] = np.inf
+                cur[i] = a
+                if a == 2:
+                    next_dec[i] = t + EP.hover_ticks
+                    n_checked["hover"] += 1
+                elif a == 1:
+                    next_dec[i] = 1 << 40
+                    z_save[i] = zf[i]
+                    end_tick[i] = min(t + EP.save_ticks, TIMEOUT)
+                    n_checked["save"] += 1
+                else:
+                    next_dec[i] = t + 1
+            else:
+                assert out["state"][i] == -1 and out["action"][i] == 0, (i, t, out["state"][i], out["action"][i])
+            # the command that reaches guidance this tick
+            if cur[i] == 1:
+                assert cmd["mode"][i] == THROTTLE and cmd["throttle"][i] == np.float32(1.0)
+            else:
+                assert cmd["mode"][i] == CLIMB
+                assert cmd["vz_sp"][i] == np.float32(0.0 if cur[i] == 2 else -P.guidance.descent_speed)
+            t_ep[i] += 1
+        # kinematic plant from the module's commands (+ tiny noise so the height is never stale)
+        vz = np.where(cmd["mode"] == CLIMB, cmd["vz_sp"], np.where(cmd["mode"] == THROTTLE, 1.0, 0.0))
+        z = z + vz * DT + 1e-6 * rng.standard_normal(n)
+    assert done.sum() >= 100
+    # the run exercised every path
+    assert n_checked["eps"] > 0 and n_checked["episode"] > 0 and n_checked["hover"] > 0 and n_checked["save"] > 0
+    assert {int(Outcome.CRASH), int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE)} <= set(outcomes)

@@ -1,0 +1,149 @@
+"""The C estimator (Eq 12, Eq 10 initialisation) against an independent float64 reference.
+
+Reference: every raw signal through Paparazzi's Butterworth4 (sim.filters.filter_signal,
+scipy sosfilt, started at steady state at the first sample), then Eq 10/12 in numpy
+float64. If sim/estimator.py exists it is compared as well.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from codegen.schema import load_params
+from harness.module import Core
+from sim.filters import filter_signal
+
+P = load_params("bebop1")
+FS = P.episode.freq
+INIT = int(round(P.episode.init_hover_time * FS))
+SIG = ("acc_x", "acc_y", "acc_z", "p", "q", "r", "u", "v", "w")
+
+
+def trace(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """A hover, then a descent into ground effect: raw (noisy) IMU, speed and rotor signals."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FS
+    g = 9.81
+    km = 3.70e-6  # true rotor gain, a little off the profile default
+    w = np.where(t > INIT / FS, 0.3, 0.0) * (1 - np.exp(-np.maximum(t - INIT / FS, 0) / 0.3))
+    f_true = -0.15 - 0.8 * np.clip(t - 4.0, 0, None) / max(t[-1] - 4.0, 1e-9)  # N/kg, growing push
+    p = 0.05 * np.sin(2 * np.pi * 0.7 * t)
+    q = 0.04 * np.cos(2 * np.pi * 0.5 * t)
+    u = 0.1 * np.sin(2 * np.pi * 0.3 * t)
+    v = 0.08 * np.cos(2 * np.pi * 0.2 * t)
+    om2 = (g + f_true * 0.0) / km / 4 * (1 + 0.01 * np.sin(2 * np.pi * 1.3 * t))
+    rpm = np.sqrt(om2) * 60 / (2 * np.pi)
+    rpms = np.stack([rpm * (1 + 0.002 * k) + 15 * rng.standard_normal(n) for k in range(4)], axis=1)
+    om2_true = ((rpms * 2 * np.pi / 60) ** 2).sum(axis=1)
+    drag = np.where(w > 0, -P.vehicle.kd_z * w * w, P.vehicle.kd_z * w * w)
+    acc_z = f_true - p * v + q * u - km * om2_true + drag + 0.3 * rng.standard_normal(n)
+    return {"acc_x": 0.2 * rng.standard_normal(n), "acc_y": 0.2 * rng.standard_normal(n), "acc_z": acc_z,
+            "p": p + 0.01 * rng.standard_normal(n), "q": q + 0.01 * rng.standard_normal(n),
+            "r": 0.01 * rng.standard_normal(n), "u": u, "v": v, "w": w,
+            "rpm": rpms, "z": 1.0 - 0.3 * np.clip(t - INIT / FS, 0, None) + 1e-4 * rng.standard_normal(n)}
+
+
+def reference(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float, np.ndarray]:
+    """float64 Eq 12 with the Eq 10 gain over the INIT window (ticks 0..INIT-1)."""
+    f = {k: filter_signal(tr[k].astype(np.float32).astype(np.float64), 4, P.filters.imu_cutoff, FS)
+         for k in SIG}
+    rpm = filter_signal(tr["rpm"].astype(np.float32).astype(np.float64), 4, P.filters.imu_cutoff, FS, axis=0)
+    som2 = ((rpm * 2 * math.pi / 60) ** 2).sum(axis=1)
+    ratio = (-f["acc_z"] - f["p"] * f["v"] + f["q"] * f["u"]) / som2
+    km = ratio[:INIT].mean()
+    kmt = np.where(np.arange(len(som2)) >= INIT, km, np.float32(P.vehicle.k_over_m))
+    wf = f["w"]
+    drag = np.where(wf > 0, -P.vehicle.kd_z * wf * wf, P.vehicle.kd_z * wf * wf)
+    fz = f["acc_z"] + f["p"] * f["v"] - f["q"] * f["u"] + kmt * som2 - drag
+    scale = np.abs(f["acc_z"]) + kmt * som2  # magnitude of the terms that cancel in Eq 12
+    return fz, km, scale
+
+
+def run_c(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float, np.ndarray]:
+    n = len(tr["acc_z"])
+    core = Core(1, P, inject=False, log=False)
+    s = core.sensors
+    out = np.empty(n, dtype=np.float32)
+    phase = np.empty(n, dtype=np.int64)
+    for t in range(n):
+        for k in SIG:
+            s[k][0] = tr[k][t]
+        s["rpm"][0] = tr["rpm"][t]
+        s["z"][0] = tr["z"][t]
+        core.step()
+        out[t] = core.out["f_ext_z"][0]
+        phase[t] = core.out["phase"][0]
+    return out, float(core.out["k_over_m"][0]), phase
+
+
+@pytest.fixture(scope="module")
+def runs():
+    tr = trace(5 * FS)
+    return tr, reference(tr), run_c(tr)
+
+
+def test_rotor_gain_init_eq10(runs):
+    _, (_, km_ref, _), (_, km_c, phase) = runs
+    assert phase[0] == 1 and phase[INIT - 1] == 1 and phase[INIT] != 1  # INIT for exactly 2 s
+    assert km_c == pytest.approx(km_ref, rel=1e-5)
+
+
+def test_eq12_matches_float64_reference(runs):
+    _, (f_ref, _, scale), (f_c, _, _) = runs
+    err = np.abs(f_c.astype(np.float64) - f_ref)
+    # 1e-5 relative to the terms of Eq 12 (|acc_z| + k/m sum omega^2 ~ 20 N/kg), and absolute 1e-4
+    assert np.all(err <= 1e-5 * scale), float(np.max(err / scale))
+    assert np.max(err) < 5e-5
+    assert np.all(np.isfinite(f_c))
+
+
+def test_matches_sim_estimator(runs):
+    """The C module against sim.estimator (the project's Python reference), both entry points."""
+    from sim.estimator import RAW, Estimator, estimate_log
+    tr, (f_own, km_own, scale), (f_c, km_c, _) = runs
+    log = {k: tr[k].astype(np.float32).astype(np.float64) for k in SIG}
+    for i in range(4):
+        log[f"rpm_{i + 1}"] = tr["rpm"][:, i].astype(np.float32).astype(np.float64)
+    ref = estimate_log(log, P)
+    np.testing.assert_allclose(ref["f_ext_z"], f_own, rtol=0, atol=1e-6)  # the references agree (prior k/m: float32 vs double)
+    assert ref["k_over_m"][0] == pytest.approx(km_c, rel=1e-5)
+    err = np.abs(f_c - ref["f_ext_z"])
+    assert np.all(err <= 1e-5 * scale) and np.max(err) < 1e-4
+    est = Estimator(1, P)  # per-tick version, first 1100 ticks (through the end of the init window)
+    for t in range(1100):
+        est.step({k: log[k][t:t + 1] for k in RAW})
+        assert abs(est.f_ext_z[0] - f_c[t]) <= 1e-5 * scale[t]
+
+
+def test_injected_state_signal_paper_mode():
+    core = Core(1, P, inject=True, log=False)
+    rng = np.random.default_rng(3)
+    x = rng.normal(-0.4, 0.2, 200).astype(np.float32)
+    x[50] = np.nan
+    x[60] = np.inf
+    got = []
+    for v in x:
+        core.sensors["f_ext_inject"][0] = v
+        core.sensors["z"][0] = 1.0 + 1e-4 * rng.standard_normal()
+        core.sensors["acc_z"][0] = np.nan  # the estimator is not used in paper mode
+        core.step()
+        got.append(core.out["f_ext_z"][0])
+    want = x.copy()
+    want[50] = want[49]
+    want[60] = want[59]
+    np.testing.assert_array_equal(np.array(got, dtype=np.float32), want)
+    assert core.out["phase"][0] != 1  # no rotor-gain initialisation in paper mode
+
+
+def test_nan_input_does_not_poison_the_filters():
+    tr = trace(4 * FS, seed=5)
+    tr2 = {k: v.copy() for k, v in tr.items()}
+    tr2["acc_z"][1500] = np.nan
+    tr2["rpm"][1600, 2] = np.inf
+    tr2["w"][1700] = 1e30
+    f_c, _, _ = run_c(tr2)
+    assert np.all(np.isfinite(f_c))
+    f_ok, _, _ = run_c(tr)
+    assert np.max(np.abs(f_c[-50:] - f_ok[-50:])) < 0.5  # held sample, recovers
