@@ -11,7 +11,8 @@ all height tests use float32(z) against float32 thresholds, as on board. On tick
 1. end checks: ``z_t <= z_term`` -> CRASH (also during hover and save); else a save decided on
    tick s ends at ``t = s + save_ticks``; else ``t = timeout * freq`` ends it (TIMEOUT, or the
    save's outcome if a save is under way). No decision and no command on an end tick; the
-   vehicle restarts at once and runs tick 0 of its next episode in the same loop step;
+   vehicle then restarts from a full reset (at once with ``reset_batch=1``, else batched with
+   others, see ``BatchEnv``) and its next episode begins with tick 0;
 2. the agent becomes active on the first tick with ``z_t <= z_expl`` (evaluation:
    z_expl = start_height, so tick 0) and decides on every tick ``t >= next_decision``;
    its state signal is ``float32(F_ext,z/m(z_t) + noise_t)`` (Eq 18 at the true height plus

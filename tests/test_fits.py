@@ -13,23 +13,23 @@ from scipy import signal
 from codegen.fits import RPM_TO_RAD_S
 from codegen.fits.cli import main as fit_main
 from codegen.fits.ground_effect import eq1, eq18, fit_ground_effect
-from codegen.logio import write_log
+from codegen.logio import read_log, write_log
 from codegen.schema import load_params
 
 ROOT = Path(__file__).resolve().parent.parent
 PY = sys.executable
 FS = 512.0
 G = 9.81
-TRUE_GE = (0.05, 0.181, 0.253, 0.474, -0.150)  # SPEC §1 / paper Bebop 1 Eq 18 fit
+TRUE_GE = (0.05, 0.181, 0.253, 0.474, -0.150)  # the paper's Bebop 1 Eq 18 fit (section III.D)
 K_OVER_M = 3.7352e-6
 KD_Z = 0.27106224
 ARM = 0.0905
 IXX, IYY = 4.0e-3, 6.0e-3
 L_OVER_IZZ = 2.0e-5
 
-# SPEC §1 check values of Eq 18 with the paper's fit (an independent table)
-SPEC_TABLE = {0.05: -1.068, 0.10: -0.549, 0.15: -0.397, 0.20: -0.316,
-              0.25: -0.267, 0.30: -0.236, 0.50: -0.184, 1.00: -0.159}
+# check values of Eq 18 with the paper's fit, computed independently of this code
+CHECK_TABLE = {0.05: -1.068, 0.10: -0.549, 0.15: -0.397, 0.20: -0.316,
+               0.25: -0.267, 0.30: -0.236, 0.50: -0.184, 1.00: -0.159}
 
 
 # ---------------------------------------------------------------- synthetic logs
@@ -134,7 +134,7 @@ def _run(*argv: str) -> int:
 # ---------------------------------------------------------------- Eq 18 model
 
 def test_eq18_matches_spec_table():
-    for z, f in SPEC_TABLE.items():
+    for z, f in CHECK_TABLE.items():
         assert abs(float(eq18(z, *TRUE_GE)) - f) < 1e-3, z
 
 
@@ -439,3 +439,83 @@ def test_column_option_reads_other_names(tmp_path, capsys):
     assert abs(load_params(out).vehicle.k_over_m / K_OVER_M - 1) < 0.005
     assert _run("rotor-gains", path, "--column", "acc_z") == 2
     assert "NAME=LOGCOLUMN" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def measured_clean(tmp_path_factory):
+    """A noise-free descent flight of the simulator (isolates the model from the sensor noise)."""
+    if not MEASURE.exists():
+        pytest.skip("sim/measure.py does not exist yet: round-trip tests need `python -m sim measure`")
+    import json
+    out = tmp_path_factory.mktemp("measure_clean")
+    r = subprocess.run([PY, "-m", "sim", "measure", "--vehicle", "bebop1", "--out", str(out), "--noise-scale", "0",
+                        "--flights", "descent"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out, json.loads((out / "truth.json").read_text())
+
+
+# The on-board estimate is the Eq 12 estimate through the 4th-order 3 Hz filter: it lags the height by
+# about 140 ms = 72 rows, and below about 0.06 m (where F changes faster than the filter passes) and
+# in the first 0.1 m of the descent (the speed and the descent bias ramping up) it is not a delayed
+# Eq 18; the fit therefore uses 0.06..0.9 m with --delay-samples 72.
+GE_ARGS = ("--delay-samples", "72", "--zmin", "0.06", "--zmax", "0.9")
+
+
+def _expected_curve(truth: dict, z: np.ndarray) -> np.ndarray:
+    """What the estimate should show: Eq 18 with the truth's parameters and the bias the sim expects
+    in the estimate (the hover initialisation at 1 m absorbs the ground effect present there)."""
+    ge = truth["ground_effect"]
+    return eq18(z, ge["R"], ge["d"], ge["b"], ge["Kb"], truth["e_expected_in_estimate"])
+
+
+def test_roundtrip_ground_effect_noise_free(measured_clean, tmp_path):
+    out_dir, truth = measured_clean
+    out = tmp_path / "ge.toml"
+    assert _run("ground-effect", out_dir / "descent.csv", *GE_ARGS, "--out", out) == 0
+    ge, t = load_params(out).ground_effect, truth["ground_effect"]
+    zz = np.linspace(0.06, 0.9, 300)
+    assert np.max(np.abs(eq18(zz, ge.R, ge.d, ge.b, ge.Kb, ge.e) - _expected_curve(truth, zz))) < 0.01
+    assert abs(ge.R - t["R"]) < 0.002 and abs(ge.d - t["d"]) < 0.01 and abs(ge.b - t["b"]) < 0.02
+    assert abs(ge.Kb - t["Kb"]) < 0.05 and abs(ge.e - truth["e_expected_in_estimate"]) < 0.005
+
+
+def test_roundtrip_all_fits_chained(measured, tmp_path, capsys):
+    """hover -> k/m; up-down (with that k/m) -> kD_z; pitch/roll -> Ixx/m, Iyy/m; yaw -> l/Izz;
+    descent -> Eq 18: each step reads the previous step's profile, the last one holds every fit."""
+    d, truth = measured
+    p = [tmp_path / f"p{i}.toml" for i in range(6)]
+    fig = tmp_path / "fig4.png"
+    assert _run("rotor-gains", d / "hover.csv", "--out", p[1]) == 0
+    assert _run("drag", d / "updown.csv", "--params", p[1], "--out", p[2]) == 0
+    assert _run("inertia", d / "pitch.csv", d / "roll.csv", "--params", p[2], "--out", p[3]) == 0
+    assert _run("yaw-gains", d / "yaw.csv", "--params", p[3], "--out", p[4]) == 0
+    assert _run("ground-effect", d / "descent.csv", *GE_ARGS, "--params", p[4], "--out", p[5],
+                "--figure", fig) == 0
+    text = capsys.readouterr().out
+    v = load_params(p[5]).vehicle
+    # errors measured on the default flights, seeds 0-3: k/m and k_i/m <= 0.6 %, kD_z <= 5.6 %,
+    # Ixx/m, Iyy/m <= 0.9 %, l/Izz <= 0.3 %
+    assert abs(v.k_over_m / truth["k_over_m_eq10"] - 1) < 0.01
+    eq11 = [float(line.split("=")[1]) for line in text.splitlines() if "Eq 11 k_" in line]
+    assert len(eq11) == 4 and np.max(np.abs(np.array(eq11) / np.array(truth["k_over_m_eq11"]) - 1)) < 0.01
+    assert abs(v.kd_z / truth["kd_z"] - 1) < 0.10
+    assert abs(v.ixx_over_m / truth["ixx_over_m"] - 1) < 0.03
+    assert abs(v.iyy_over_m / truth["iyy_over_m"] - 1) < 0.03
+    assert abs(v.l_over_izz / truth["l_over_izz"][0] - 1) < 0.03
+    # Eq 18 from one noisy descent at 0.1 m/s (estimate noise ~0.12 N/kg). The constant bias of the
+    # estimate also carries the error of the estimator's own 2 s k/m initialisation (seeds 0-3:
+    # -0.09..+0.19 N/kg away from truth's e_expected_in_estimate), so e is checked against the bias
+    # the log actually shows: the mean of f_ext_z minus the true Eq 18 shape (e = 0) above 0.3 m.
+    ge, t = load_params(p[5]).ground_effect, truth["ground_effect"]
+    log = read_log(d / "descent.csv", required=["z", "f_ext_z"])
+    z, f = log["z"][:-72], log["f_ext_z"][72:]
+    far = (z > 0.3) & (z < 0.9)
+    shape_true = lambda zz: eq18(zz, t["R"], t["d"], t["b"], t["Kb"], 0.0)  # noqa: E731
+    bias = float(np.mean(f[far] - shape_true(z[far])))
+    assert abs(ge.e - bias) < 0.03  # seeds 0-3: within 0.015
+    zz = np.linspace(0.06, 0.9, 300)
+    shape_fit = eq18(zz, ge.R, ge.d, ge.b, ge.Kb, 0.0)
+    assert np.max(np.abs(shape_fit - shape_true(zz))) < 0.2  # seeds 0-3: 0.05..0.15 N/kg
+    assert abs(ge.R - t["R"]) < 0.025  # seeds 0-3: 0.006..0.019 m
+    assert abs(ge.e - truth["e_expected_in_estimate"]) < 0.25
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -162,3 +162,42 @@ def test_totals_equal_sum_of_step_rewards_and_flags():
 def test_bad_vehicle_ids():
     with pytest.raises(ValueError, match="vehicle_ids"):
         BatchEnv(3, P, vehicle_ids=np.arange(2))
+
+
+def test_episodes_command_writes_summary(tmp_path, capsys):
+    import json
+
+    from sim.episodes import main, reference_policies
+    assert main(["--episodes", "6", "--vehicles", "3", "--out", str(tmp_path), "--seed", "1"]) == 0
+    (run,) = list(tmp_path.iterdir())
+    s = json.loads((run / "summary.json").read_text())
+    assert (run / "summary.png").stat().st_size > 1000
+    assert s["policies"]["no_action"]["reward_mean"] == -2000.0
+    assert s["policies"]["always_save"]["reward_mean"] == -500.0
+    assert s["policies"]["always_save"]["episodes"] == 6
+    assert "threshold" in capsys.readouterr().out
+    hts = reference_policies()["hover_then_save"]
+    assert hts[4 * 3 + 0] == HOVER and hts[4 * 3 + 2] == SAVE and hts[5 * 3] == NO
+
+
+def test_policy_fn_with_episode_long_exploration():
+    from sim.actor import build_episode_policy
+    from sim.rng import agent_seeds
+
+    builder = XorShift32(agent_seeds(1234, 6))
+    greedy = np.broadcast_to(threshold_policy(), (6, 27))
+    tables = {}
+
+    def policy_fn(idx, episodes):
+        pol, exp = build_episode_policy(greedy[idx], 0.5, builder, idx)
+        for i, e, p_, x in zip(idx, episodes, pol, exp):
+            tables[(int(i), int(e))] = (p_, x)
+        return pol, exp, 0.0, False
+
+    env = BatchEnv(6, P, seed=3, policy_fn=policy_fn)
+    env.run_episodes(1)
+    for rec in env.records:
+        pol, exp = tables[(rec.vehicle, rec.episode)]
+        assert np.array_equal(rec.flag, exp[rec.s])          # flag 1 exactly on exploratory states
+        assert np.array_equal(rec.a + 1, pol[rec.s])         # the episode table is followed
+    assert any((r.flag == 1).any() for r in env.records)

@@ -46,11 +46,13 @@ class FitResult:
 
     def report(self) -> str:
         lines = [f"{self.name}: {self.n} samples, residual RMS {self.rms:.4g} {self.rms_unit}"]
+        names = [f"{s}.{k}" for s, k in self.values] + list(self.extra)
+        width = max(len(n) for n in names)
         for (sec, key), v in self.values.items():
             se = self.stderr.get((sec, key), float("nan"))
-            lines.append(f"  {sec}.{key:12s} = {v:.6g}  +- {se:.2g}")
+            lines.append(f"  {f'{sec}.{key}':{width}s} = {v:.6g}  +- {se:.2g}")
         for k, v in self.extra.items():
-            lines.append(f"  {k:20s} = {v:.6g}")
+            lines.append(f"  {k:{width}s} = {v:.6g}")
         lines.extend(f"  note: {n}" for n in self.notes)
         return "\n".join(lines)
 

@@ -38,6 +38,18 @@ at 0.3 m/s, 512 Hz, worst of 20 noise draws: max |F_fit - F_true| over
 |R_fit - R_true| = 0.0016 m, while d, b, Kb wander over their bounds. The
 tests hold a fixed draw to 0.12 N/kg, 0.06 N/kg and 0.004 m; noise-free
 data to 1e-3 N/kg on the curve.
+
+Logs of the on-board estimate (Eq 12 through the 4th-order 3 Hz filter):
+the estimate lags the height by the filter's delay, about 140 ms = 72 rows
+at 512 Hz (--delay-samples 72), and it is not a delayed Eq 18 where F
+changes faster than the filter passes (below about 0.06 m) nor while the
+descent speed is still settling, so fit those with --zmin 0.06 and a --zmax
+below the start of the descent. On a noise-free simulated descent at
+0.1 m/s this recovers all five parameters (R to 0.002 m, d 0.01 m, b 0.02 m,
+Kb 0.05, e 0.005 N/kg). With sensor noise, one slow descent gives e to
+within 0.015 N/kg of the bias the log shows and the shape F - e to about
+0.15 N/kg. A signal injected from Eq 18 (the paper's training mode) has no
+delay: --delay-samples 0, the default.
 """
 from __future__ import annotations
 

@@ -1,0 +1,462 @@
+"""The Bebop cross-build (mk/bebop.mk `module`) and the Paparazzi glue on the host.
+
+1. `make module` renders the overlay and cross-compiles core + glue with
+   arm-linux-gnueabi-gcc -Werror: every object is an ARM EABI5 relocatable and
+   the static library holds one object per generated source; with
+   PAPARAZZI_HOME it installs the overlay into that tree.
+2. The glue compiles for the host against paparazzi_api/ with gcc -Werror.
+3. The glue linked with the real core and a fake Paparazzi
+   (FAKE_PAPARAZZI_C below: a 1-D vertical plant driven by the guidance calls)
+   flies one episode: sign conventions of guidance_v (NED), BUSY before the
+   flight plan starts the episodes, RL_POLICY_ACK, the crash, RL_EPISODE sent
+   only once its log rows are in ep<N>.csv.
+"""
+from __future__ import annotations
+
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from codegen.columns import NAMES
+from codegen.messages import HEADER_BYTES, message
+from codegen.paparazzi_context import pprzlink_headers
+from codegen.protocol import Action, Outcome, Phase
+from codegen.render import render
+from codegen.schema import load_params
+
+ROOT = Path(__file__).resolve().parent.parent
+API = ROOT / "paparazzi_api"
+MODDIR = Path("sw/airborne/modules/airflow_oa")
+CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-D_GNU_SOURCE", "-DBOARD_BEBOP"]
+CROSS = "arm-linux-gnueabi-gcc"
+
+FAKE_PAPARAZZI_C = r'''/*
+ * A fake Paparazzi for this test: implements the declarations of
+ * paparazzi_api/ that the airflow_oa glue uses, with a 1-D vertical plant driven
+ * by what the glue asks vertical guidance for, and records every guidance call
+ * and message the glue sends. main() flies one scenario and prints one line per
+ * event; the Python test checks them.
+ *
+ * usage: fake_paparazzi <RL_POLICY payload in hex>
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "state.h"
+#include "modules/core/abi.h"
+#include "firmwares/rotorcraft/guidance/guidance_v.h"
+#include "modules/datalink/datalink.h"
+#include "modules/datalink/downlink.h"
+#include "modules/datalink/telemetry.h"
+#include "boards/bebop/actuators.h"
+#include "modules/airflow_oa/airflow_oa.h"
+
+#define DT (1.0f / 512.0f)
+
+/* ---- Paparazzi globals ---- */
+struct VerticalGuidance guidance_v;
+struct ActuatorsBebop actuators_bebop;
+struct pprz_transport pprz_tp;
+struct udp_periph udp0;
+struct periodic_telemetry pprz_telemetry;
+uint8_t dl_buffer[MSG_SIZE];
+
+/* ---- plant ---- */
+static struct EnuCoor_f pos, speed_enu;
+static struct NedCoor_f speed_ned;
+static struct FloatRMat rmat = {{1, 0, 0, 0, 1, 0, 0, 0, 1}};
+static struct FloatEulers eulers;
+static struct FloatRates rates;
+static int set_kind = 0;  /* 1 z, 2 vz, 3 th */
+static float set_val = 0.0f;
+static unsigned long tick = 0;
+static abi_callbackIMU_ACCEL accel_cb = NULL;
+static telemetry_cb status_cb = NULL;
+
+bool stateIsLocalCoordinateValid(void) { return true; }
+struct EnuCoor_f *stateGetPositionEnu_f(void) { return &pos; }
+struct EnuCoor_f *stateGetSpeedEnu_f(void) { return &speed_enu; }
+struct NedCoor_f *stateGetSpeedNed_f(void) { return &speed_ned; }
+struct FloatRMat *stateGetNedToBodyRMat_f(void) { return &rmat; }
+struct FloatEulers *stateGetNedToBodyEulers_f(void) { return &eulers; }
+struct FloatRates *stateGetBodyRates_f(void) { return &rates; }
+
+void float_rmat_vmult(struct FloatVect3 *vb, struct FloatRMat *m, struct FloatVect3 *va)
+{
+  vb->x = m->m[0] * va->x + m->m[1] * va->y + m->m[2] * va->z;
+  vb->y = m->m[3] * va->x + m->m[4] * va->y + m->m[5] * va->z;
+  vb->z = m->m[6] * va->x + m->m[7] * va->y + m->m[8] * va->z;
+}
+
+void AbiBindMsgIMU_ACCEL(uint8_t sender_id, abi_event *ev, abi_callbackIMU_ACCEL cb)
+{
+  (void)ev;
+  printf("ABI_BIND %u\n", (unsigned)sender_id);
+  accel_cb = cb;
+}
+
+int16_t register_periodic_telemetry(struct periodic_telemetry *pt, uint16_t id, telemetry_cb cb)
+{
+  printf("TELEMETRY %u %d\n", (unsigned)id, pt == &pprz_telemetry);
+  status_cb = cb;
+  return 0;
+}
+
+void guidance_v_mode_changed(uint8_t new_mode)
+{
+  if (new_mode != guidance_v.mode) {
+    printf("MODE %lu %u\n", tick, (unsigned)new_mode);
+  }
+  guidance_v.mode = new_mode;
+}
+
+static void record(int kind, float v)
+{
+  if (kind != set_kind || (v - set_val) * (v - set_val) > 1e-8f) {
+    printf("SET %lu %d %.6f\n", tick, kind, (double)v);
+  }
+  set_kind = kind;
+  set_val = v;
+}
+void guidance_v_set_z(float z) { record(1, z); }
+void guidance_v_set_vz(float vz) { record(2, vz); }
+void guidance_v_set_th(float th) { record(3, th); }
+
+/* ---- messages sent by the glue ---- */
+static int episode_sent = 0;
+void pprz_msg_send_RL_EPISODE(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint16_t *episode,
+                              uint8_t *outcome, uint16_t *ticks, float *z_end, uint16_t *policy_seq, uint16_t *log_index)
+{
+  printf("RL_EPISODE %lu %d %u %u %u %u %.4f %u %u\n", tick, t == &pprz_tp.trans_tx && d == &udp0.device,
+         (unsigned)ac_id, (unsigned)*episode, (unsigned)*outcome, (unsigned)*ticks, (double)*z_end,
+         (unsigned)*policy_seq, (unsigned)*log_index);
+  episode_sent = 1;
+  {
+    /* what the critic would fetch right now: the lines of ep<log_index>.csv */
+    char path[512];
+    const char *dir = getenv("AOA_LOG_DIR");
+    FILE *f;
+    long lines = -1;
+    snprintf(path, sizeof(path), "%s/ep%u.csv", dir ? dir : ".", (unsigned)*log_index);
+    f = fopen(path, "r");
+    if (f) {
+      int ch;
+      lines = 0;
+      while ((ch = fgetc(f)) != EOF) {
+        lines += ch == '\n';
+      }
+      fclose(f);
+    }
+    printf("LOG_LINES_AT_EPISODE %ld\n", lines);
+  }
+}
+void pprz_msg_send_RL_STATUS(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint8_t *phase,
+                             uint16_t *episode, float *f_ext_z, int8_t *state, float *k_over_m,
+                             uint16_t *log_errors, uint32_t *log_dropped, uint16_t *uplink_rejected)
+{
+  (void)t; (void)d;
+  printf("RL_STATUS %lu %u %u %u %.4f %d %.4g %u %u %u\n", tick, (unsigned)ac_id, (unsigned)*phase,
+         (unsigned)*episode, (double)*f_ext_z, (int)*state, (double)*k_over_m, (unsigned)*log_errors,
+         (unsigned)*log_dropped, (unsigned)*uplink_rejected);
+}
+void pprz_msg_send_RL_POLICY_ACK(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint16_t *seq,
+                                 uint8_t *reason)
+{
+  printf("RL_POLICY_ACK %lu %d %u %u %u\n", tick, t == &pprz_tp.trans_tx && d == &udp0.device, (unsigned)ac_id,
+         (unsigned)*seq, (unsigned)*reason);
+}
+void pprz_msg_send_RL_POLICY(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint8_t *a,
+                             uint16_t *b, uint16_t *c, uint8_t *e, float *f, uint32_t *g, uint8_t n, uint8_t *h)
+{
+  (void)t; (void)d; (void)ac_id; (void)a; (void)b; (void)c; (void)e; (void)f; (void)g; (void)n; (void)h;
+}
+
+/* one tick of the plant from what guidance was asked, then the module */
+static void step(void)
+{
+  float vz = 0.0f;
+  struct Int32Vect3 acc = {0, 0, (int32_t)(-9.81f * (1 << INT32_ACCEL_FRAC))};
+  if (guidance_v.mode == GUIDANCE_V_MODE_GUIDED) {
+    if (set_kind == 1) {
+      vz = (-set_val - pos.z) * 5.0f;  /* set-point is NED */
+    } else if (set_kind == 2) {
+      vz = -set_val;
+    } else if (set_kind == 3) {
+      vz = 1.0f;
+    }
+  }
+  pos.z += vz * DT;
+  speed_enu.z = vz;
+  speed_ned.z = -vz;
+  /* positioning noise: a real height is never bit-identical from tick to tick */
+  pos.z += ((float)(tick % 7) - 3.0f) * 1e-6f;
+  if (accel_cb) {
+    accel_cb(1, (uint32_t)tick, &acc);
+  }
+  airflow_oa_periodic();
+  if (tick % 128 == 0) {
+    airflow_oa_log_periodic();  /* 4 Hz in flight */
+    usleep(3000);               /* the plant runs faster than real time: let the writer keep up */
+  }
+  if (tick % 256 == 0 && status_cb) {
+    status_cb(&pprz_tp.trans_tx, &udp0.device);
+  }
+  tick++;
+}
+
+static void uplink(const char *hex)
+{
+  size_t i, n = strlen(hex) / 2;
+  memset(dl_buffer, 0, sizeof(dl_buffer));
+  for (i = 0; i < n && i < MSG_SIZE; i++) {
+    unsigned v;
+    sscanf(hex + 2 * i, "%2x", &v);
+    dl_buffer[i] = (uint8_t)v;
+  }
+  airflow_oa_parse_RL_POLICY(dl_buffer);
+}
+
+int main(int argc, char **argv)
+{
+  int i;
+  if (argc != 2) {
+    fprintf(stderr, "usage: %s <RL_POLICY hex>\n", argv[0]);
+    return 2;
+  }
+  setvbuf(stdout, NULL, _IOLBF, 0);
+  for (i = 0; i < 4; i++) {
+    actuators_bebop.rpm_obs[i] = 7740;
+  }
+  guidance_v.mode = GUIDANCE_V_MODE_NAV;
+  pos.z = 1.0f;
+  airflow_oa_init();
+  airflow_oa_start();
+
+  for (i = 0; i < 100; i++) {   /* module not started by the flight plan: hands off */
+    step();
+  }
+  uplink(argv[1]);              /* too early: BUSY */
+  printf("PHASE gain_init_start %lu\n", tick);
+  airflow_oa_gain_init_start();
+  while (!airflow_oa_gain_init_done() && tick < 20000) {
+    step();
+  }
+  printf("PHASE gain_init_done %lu\n", tick);
+  for (i = 0; i < 1024; i++) {  /* to the start point, WAIT_POLICY */
+    step();
+  }
+  airflow_oa_episodes_start();
+  printf("PHASE episodes_start %lu\n", tick);
+  uplink(argv[1]);
+  while (!episode_sent && tick < 40000) {
+    step();
+  }
+  for (i = 0; i < 400 && !episode_sent; i++) {  /* the writer thread finishes the file */
+    usleep(5000);
+    airflow_oa_log_periodic();
+  }
+  for (i = 0; i < 1536; i++) {  /* back to the start point */
+    step();
+  }
+  airflow_oa_episodes_stop();
+  printf("PHASE stopped %lu %d\n", tick, airflow_oa_episodes_finished());
+  printf("Z %.4f\n", (double)pos.z);
+  return 0;
+}
+'''
+
+
+@pytest.fixture(scope="module")
+def overlay(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("overlay")
+    render(load_params(ROOT / "params" / "bebop1.toml"), out)
+    gen = out / "_gen"
+    for rel, text in pprzlink_headers().items():
+        (gen / rel).parent.mkdir(parents=True, exist_ok=True)
+        (gen / rel).write_text(text)
+    return out
+
+
+def _includes(overlay: Path) -> list[str]:
+    return [f"-I{overlay / '_gen'}", f"-I{API}", f"-I{overlay / 'sw' / 'airborne'}"]
+
+
+@pytest.mark.skipif(shutil.which(CROSS) is None,
+                    reason=f"{CROSS} not installed (Debian package gcc-arm-linux-gnueabi; `make setup` installs it)")
+def test_make_module_cross_builds_arm_eabi5_and_installs(tmp_path):
+    tree = tmp_path / "paparazzi"
+    (tree / "sw" / "airborne").mkdir(parents=True)
+    (tree / "conf").mkdir()
+    bdir = tmp_path / "bebop"
+    r = subprocess.run(["make", "--no-print-directory", "module", f"BEBOP_DIR={bdir}", f"PAPARAZZI_HOME={tree}"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    sources = sorted(p.stem for p in (bdir / "overlay" / MODDIR).glob("*.c"))
+    assert "airflow_oa" in sources and any(s.startswith("aoa_") for s in sources)
+    objs = sorted((bdir / "obj").glob("*.o"))
+    assert [o.stem for o in objs] == sources
+    for o in objs:
+        desc = subprocess.run(["file", "-b", str(o)], capture_output=True, text=True).stdout
+        assert desc.startswith("ELF 32-bit LSB relocatable, ARM, EABI5"), (o.name, desc)
+    lib = bdir / "libairflow_oa.a"
+    members = subprocess.run(["arm-linux-gnueabi-ar", "t", str(lib)], capture_output=True, text=True).stdout.split()
+    assert sorted(members) == [o.name for o in objs]
+    # the overlay is in the Paparazzi tree, byte for byte
+    for f in (bdir / "overlay").rglob("*"):
+        if f.is_file():
+            dest = tree / f.relative_to(bdir / "overlay")
+            assert dest.is_file() and dest.read_bytes() == f.read_bytes(), dest
+
+
+def test_make_module_refuses_a_non_paparazzi_tree(tmp_path):
+    r = subprocess.run(["make", "--no-print-directory", "module-install", f"BEBOP_DIR={tmp_path}/b",
+                        f"PAPARAZZI_HOME={tmp_path}"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "not a Paparazzi tree" in r.stdout + r.stderr
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_glue_compiles_for_the_host_against_paparazzi_api(overlay, tmp_path):
+    for src in sorted((overlay / MODDIR).glob("*.c")):
+        r = subprocess.run(["gcc", *CFLAGS, *_includes(overlay), "-c", str(src), "-o", str(tmp_path / "x.o")],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, (src.name, r.stderr)
+    # without the Bebop (e.g. NPS) the RPM feedback is not read, and it still builds
+    glue = overlay / MODDIR / "airflow_oa.c"
+    r = subprocess.run(["gcc", *[f for f in CFLAGS if f != "-DBOARD_BEBOP"], *_includes(overlay), "-c", str(glue),
+                        "-o", str(tmp_path / "y.o")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, actions=None) -> bytes:
+    """An RL_POLICY payload built from codegen.messages (pprzlink v2, little endian)."""
+    msg = message("RL_POLICY")
+    actions = [int(Action.NO_ACTION)] * 27 if actions is None else actions
+    values = {"ac_id": ac_id, "seq": seq, "episode": episode, "flags": flags, "eps_step": eps, "explore": explore}
+    fmt = {"uint8": "B", "uint16": "H", "uint32": "I", "float": "f"}
+    body = b""
+    for f in msg.fields:
+        if f.is_array:
+            body += bytes([len(actions)]) + bytes(actions)
+        else:
+            body += struct.pack("<" + fmt[f.type], values[f.name])
+    return bytes([0, ac_id, 2, msg.id]) + body
+
+
+@pytest.fixture(scope="module")
+def flight(overlay, tmp_path_factory):
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    work = tmp_path_factory.mktemp("flight")
+    logs = work / "logs"
+    logs.mkdir()
+    exe = work / "fake"
+    fake = work / "fake_paparazzi.c"
+    fake.write_text(FAKE_PAPARAZZI_C)
+    srcs = [str(p) for p in sorted((overlay / MODDIR).glob("*.c"))] + [str(fake)]
+    r = subprocess.run(["gcc", *CFLAGS, f'-DAIRFLOW_OA_LOG_PATH="{logs}"', *_includes(overlay), *srcs,
+                        "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    run = subprocess.run([str(exe), _policy_payload().hex()], capture_output=True, text=True, timeout=60,
+                         env={"AOA_LOG_DIR": str(logs)})
+    assert run.returncode == 0, run.stderr
+    events = [line.split() for line in run.stdout.splitlines()]
+    return events, logs
+
+
+def _ev(events, kind):
+    return [e[1:] for e in events if e[0] == kind]
+
+
+def test_glue_is_passive_until_the_flight_plan_starts_it(flight):
+    events, _ = flight
+    start = int(_ev(events, "PHASE")[0][1])
+    assert _ev(events, "PHASE")[0][0] == "gain_init_start"
+    assert all(int(e[0]) >= start for e in _ev(events, "SET") + _ev(events, "MODE"))
+    assert _ev(events, "ABI_BIND") == [["255"]]                      # ABI_BROADCAST by default
+    assert _ev(events, "TELEMETRY") == [[str(message("RL_STATUS").id), "1"]]  # on DefaultPeriodic
+
+
+def test_glue_commands_guidance_in_ned(flight):
+    events, _ = flight
+    params = load_params(ROOT / "params" / "bebop1.toml")
+    sets = [(int(t), int(k), float(v)) for t, k, v in _ev(events, "SET")]
+    modes = [(int(t), int(m)) for t, m in _ev(events, "MODE")]
+    assert modes[0][1] == 8                                          # GUIDANCE_V_MODE_GUIDED
+    # INIT hover at the current height: 1 m up is z = -1 in NED
+    assert sets[0][1] == 1 and sets[0][2] == pytest.approx(-params.episode.start_height, abs=1e-3)
+    # the descent: 0.3 m/s down is +0.3 in NED
+    ep_start = int(_ev(events, "PHASE")[2][1])
+    descent = [s for s in sets if s[0] >= ep_start][0]
+    assert descent[1] == 2 and descent[2] == pytest.approx(params.guidance.descent_speed)
+    # after the crash the module climbs back (negative NED speed) and hovers at the start height
+    after = [s for s in sets if s[0] > descent[0]]
+    assert any(k == 2 and v < 0 for _, k, v in after)
+    assert after[-1][1] == 1 and after[-1][2] == pytest.approx(-params.episode.start_height, abs=1e-3)
+    # stopping gives vertical guidance back to the flight plan (GUIDANCE_V_MODE_NAV)
+    assert modes[-1][1] == 5
+    assert _ev(events, "PHASE")[-1][2] == "1"                        # episodes_finished()
+
+
+def test_policy_ack_busy_then_accepted(flight):
+    events, _ = flight
+    acks = _ev(events, "RL_POLICY_ACK")
+    busy = message("RL_POLICY_ACK").fields[1].values.split("|").index("BUSY")
+    # tick, default channel/device, ac_id, seq, reason
+    assert [a[1:] for a in acks] == [["1", "1", "1", str(busy)], ["1", "1", "1", "0"]]
+
+
+def test_episode_reported_after_its_log_is_written(flight):
+    events, logs = flight
+    eps = _ev(events, "RL_EPISODE")
+    assert len(eps) == 1
+    _, on_default, ac_id, episode, outcome, ticks, z_end, seq, log_index = eps[0]
+    assert (on_default, ac_id, episode, seq) == ("1", "1", "1", "1")
+    assert int(outcome) == Outcome.CRASH and float(z_end) <= 0.05
+    # 0.95 m at 0.3 m/s
+    assert int(ticks) == pytest.approx(0.95 / 0.3 * 512, rel=0.02)
+    path = logs / f"ep{int(log_index)}.csv"
+    lines = path.read_text().splitlines()
+    assert lines[0] == ",".join(NAMES)
+    rows = [dict(zip(NAMES, ln.split(","))) for ln in lines[1:]]
+    assert rows and all(r["episode"] == str(int(log_index)) for r in rows)
+    # what the critic would have fetched on RL_EPISODE already holds the whole episode
+    n_at_send = int(_ev(events, "LOG_LINES_AT_EPISODE")[0][0])
+    seen = [int(r["phase"]) for r in rows[: n_at_send - 1]]
+    assert int(Phase.ACTIVE) in seen and seen[-1] == int(Phase.RETURN)
+    # rows are consecutive ticks: nothing lost, nothing doubled
+    ticks_col = [int(r["tick"]) for r in rows]
+    assert ticks_col == list(range(ticks_col[0], ticks_col[0] + len(ticks_col)))
+    # nothing was lost to a full ring (the writer kept up) and no write failed
+    last_status = _ev(events, "RL_STATUS")[-1]
+    assert (last_status[7], last_status[8]) == ("0", "0"), "log_errors / log_dropped (machine too slow?)"
+    # the rotor-gain initialisation went to ep0.csv
+    ep0 = (logs / "ep0.csv").read_text().splitlines()
+    assert ep0[0] == ",".join(NAMES) and any(ln.split(",")[2] == str(int(Phase.INIT)) for ln in ep0[1:])
+
+
+def test_pprzlink_getters_match_message_layout(tmp_path):
+    """The generated DL_RL_POLICY_<field> getters read codegen.messages' offsets."""
+    gen = tmp_path / "gen"
+    for rel, text in pprzlink_headers().items():
+        (gen / rel).parent.mkdir(parents=True, exist_ok=True)
+        (gen / rel).write_text(text)
+    payload = _policy_payload(ac_id=7, seq=513, episode=42, flags=1, eps=0.25, explore=0x12345, actions=[3] * 27)
+    c = tmp_path / "t.c"
+    c.write_text('#include <stdio.h>\n#include "pprzlink/dl_protocol.h"\n'
+                 "int main(void){ uint8_t b[] = {" + ",".join(str(x) for x in payload) + "};\n"
+                 ' printf("%u %u %u %u %.3f %lx %u %u\\n", DL_RL_POLICY_ac_id(b), DL_RL_POLICY_seq(b),'
+                 " DL_RL_POLICY_episode(b), DL_RL_POLICY_flags(b), (double)DL_RL_POLICY_eps_step(b),"
+                 " (unsigned long)DL_RL_POLICY_explore(b), DL_RL_POLICY_policy_length(b), DL_RL_POLICY_policy(b)[26]);"
+                 " return 0; }\n")
+    exe = tmp_path / "t"
+    r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{gen}", f"-I{API}", str(c), "-o",
+                        str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert out == ["7", "513", "42", "1", "0.250", "12345", "27", "3"]
+    assert HEADER_BYTES == 4

@@ -1,0 +1,184 @@
+"""The rendered Paparazzi XML: module, messages fragment, flight plan.
+
+Checked against what Paparazzi's own files require (conf/modules/module.dtd
+element order and required attributes, pprzlink's messages.dtd structure,
+flight_plan.dtd required attributes) and against codegen's declarations
+(codegen/messages.py field for field, the generated sources, the glue's
+functions and variables).
+"""
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from codegen.messages import MESSAGES
+from codegen.render import render
+from codegen.schema import load_params
+
+ROOT = Path(__file__).resolve().parent.parent
+MODDIR = Path("sw/airborne/modules/airflow_oa")
+#: child order of <module> in Paparazzi's conf/modules/module.dtd
+MODULE_ORDER = ["doc", "settings_file", "settings", "dep", "depends", "conflicts", "autoload", "header", "init",
+                "periodic", "event", "datalink", "makefile"]
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_params(ROOT / "params" / "bebop1.toml")
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory, params) -> Path:
+    d = tmp_path_factory.mktemp("overlay")
+    render(params, d)
+    return d
+
+
+@pytest.fixture(scope="module")
+def glue_c(out) -> str:
+    return (out / MODDIR / "airflow_oa.c").read_text()
+
+
+@pytest.fixture(scope="module")
+def glue_h(out) -> str:
+    return (out / MODDIR / "airflow_oa.h").read_text()
+
+
+def _fun_name(call: str) -> str:
+    m = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*\(.*\)\s*", call)
+    assert m, f"not a function call: {call!r}"
+    return m.group(1)
+
+
+def test_every_rendered_xml_is_well_formed(out):
+    xmls = sorted(out.rglob("*.xml"))
+    assert {p.relative_to(out).as_posix() for p in xmls} >= {
+        "conf/modules/airflow_oa.xml", "conf/messages_airflow_oa.xml", "conf/flight_plans/airflow_oa_training.xml"}
+    for p in xmls:
+        ET.parse(p)
+
+
+def test_rendering_is_deterministic(tmp_path, params, out):
+    render(params, tmp_path)
+    for p in out.rglob("*"):
+        if p.is_file():
+            assert (tmp_path / p.relative_to(out)).read_bytes() == p.read_bytes(), p
+
+
+def test_module_xml_structure(out, glue_c, glue_h, params):
+    root = ET.parse(out / "conf/modules/airflow_oa.xml").getroot()
+    assert root.tag == "module" and root.get("name") == "airflow_oa" and root.get("dir") == "airflow_oa"
+    tags = [c.tag for c in root]
+    assert all(t in MODULE_ORDER for t in tags), tags
+    assert [MODULE_ORDER.index(t) for t in tags] == sorted(MODULE_ORDER.index(t) for t in tags), tags
+    assert tags[0] == "doc" and root.find("doc/description").text.strip()
+    # defines documented in the doc, each with a default in the glue
+    defines = root.findall("doc/define")
+    assert {"AIRFLOW_OA_LOG_PATH", "AIRFLOW_OA_SEED"} <= {d.get("name") for d in defines}
+    for d in defines:
+        assert d.get("value") is not None and d.get("description")
+        assert re.search(rf"#ifndef {d.get('name')}\n#define {d.get('name')} ", glue_c), d.get("name")
+    # header, init, periodic at the control frequency with start/stop, datalink RL_POLICY
+    assert [f.get("name") for f in root.findall("header/file")] == ["airflow_oa.h"]
+    periodic = root.findall("periodic")
+    main = [p for p in periodic if p.get("freq") == str(params.episode.freq)]
+    assert len(main) == 1 and main[0].get("start") and main[0].get("stop")
+    assert main[0].get("autorun") in ("TRUE", "FALSE", "LOCK")
+    dl = root.findall("datalink")
+    assert [d.get("message") for d in dl] == [m.name for m in MESSAGES if m.msg_class == "datalink"]
+    # every function the module XML names exists in the glue and its header
+    calls = [e.get("fun") for e in root.findall("init") + dl] + \
+            [p.get(a) for p in periodic for a in ("fun", "start", "stop") if p.get(a)]
+    for call in calls:
+        name = _fun_name(call)
+        assert re.search(rf"^void {name}\(", glue_c, re.M), name
+        assert re.search(rf"\b{name}\(", glue_h), name
+    for d in dl:
+        assert d.get("fun").endswith("(buf)")
+    # settings: dl_settings / dl_setting with the attributes module.dtd requires, on glue globals
+    settings = root.findall("settings/dl_settings/dl_settings/dl_setting")
+    assert settings
+    for s in settings:
+        assert all(s.get(a) is not None for a in ("var", "min", "max")), s.attrib
+        assert float(s.get("min")) <= float(s.get("max"))
+        assert re.search(rf"^\w+ {re.escape(s.get('var'))} = ", glue_c, re.M), s.get("var")
+        assert re.search(rf"extern \w+ {re.escape(s.get('var'))};", glue_h), s.get("var")
+
+
+def test_module_makefile_lists_every_generated_source(out):
+    root = ET.parse(out / "conf/modules/airflow_oa.xml").getroot()
+    listed = sorted(f.get("name") for f in root.findall("makefile/file"))
+    generated = sorted(p.name for p in (out / MODDIR).glob("*.c"))
+    assert listed == generated
+    assert "airflow_oa.c" in generated and len(generated) > 1
+    # every header a listed source includes from the module directory is generated too
+    for src in generated:
+        for inc in re.findall(r'#include "(?:modules/airflow_oa/)?(aoa_\w+\.h|airflow_oa\.h)"',
+                              (out / MODDIR / src).read_text()):
+            assert (out / MODDIR / inc).is_file(), (src, inc)
+
+
+def test_messages_fragment_matches_codegen_messages(out):
+    root = ET.parse(out / "conf/messages_airflow_oa.xml").getroot()
+    assert root.tag == "protocol"
+    classes = {c.get("name"): c for c in root.findall("msg_class")}
+    assert set(classes) == {m.msg_class for m in MESSAGES}
+    assert classes["telemetry"].get("id") == "1" and classes["datalink"].get("id") == "2"
+    seen = set()
+    for cls_name, cls in classes.items():
+        for el in cls.findall("message"):
+            assert [c.tag for c in el][:1] in (["description"], ["field"])
+            m = next((x for x in MESSAGES if x.name == el.get("name")), None)
+            assert m is not None and m.msg_class == cls_name, el.get("name")
+            assert el.get("id") == str(m.id)
+            assert el.get("link") == (m.link or None)
+            fields = el.findall("field")
+            assert [(f.get("name"), f.get("type")) for f in fields] == [(f.name, f.type) for f in m.fields]
+            for f_el, f in zip(fields, m.fields):
+                assert f_el.get("unit") == (f.unit or None)
+                assert f_el.get("values") == (f.values or None)
+                assert (f_el.text or "") == f.doc
+            assert el.find("description").text == m.doc
+            seen.add(m.name)
+    assert seen == {m.name for m in MESSAGES}
+    assert classes["datalink"].find("message[@name='RL_POLICY']").get("link") == "forwarded"
+
+
+def test_flight_plan_blocks(out, glue_h, params):
+    root = ET.parse(out / "conf/flight_plans/airflow_oa_training.xml").getroot()
+    assert root.tag == "flight_plan"
+    for a in ("name", "lat0", "lon0", "max_dist_from_home", "ground_alt", "security_height", "alt"):
+        assert root.get(a) is not None, a
+    wps = {w.get("name"): w for w in root.findall("waypoints/waypoint")}
+    assert float(wps["START"].get("height")) == pytest.approx(params.episode.start_height)
+    blocks = [b.get("name") for b in root.findall("blocks/block")]
+    order = ["Takeoff", "Rotor gain hover", "Go to start", "Episodes", "land", "flare", "landed"]
+    assert [b for b in blocks if b in order] == order
+    byname = {b.get("name"): b for b in root.findall("blocks/block")}
+    # 2 s of hover at the start height for the rotor gain (Eq 10), ended by the module
+    hover = byname["Rotor gain hover"]
+    stay = hover.find("stay")
+    assert wps[stay.get("wp")].get("height") == wps["START"].get("height")
+    until = stay.get("until")
+    assert f"stage_time @GT {params.episode.init_hover_time}" in until and "airflow_oa_gain_init_done()" in until
+    assert hover.find("call_once").get("fun") == "airflow_oa_gain_init_start()"
+    assert byname["Go to start"].find("go").get("wp") == "START"
+    # episodes under the module's control at START, left when the module says so
+    ep = byname["Episodes"]
+    assert ep.find("call_once").get("fun") == "airflow_oa_episodes_start()"
+    assert ep.find("stay").get("wp") == "START"
+    exc = ep.find("exception")
+    assert exc.get("cond") == "airflow_oa_episodes_finished()" and exc.get("deroute") in blocks
+    # every deroute goes to a block; every module function called is declared in the glue header
+    for el in root.iter():
+        if el.get("deroute"):
+            assert el.get("deroute") in blocks
+        if el.tag == "deroute":
+            assert el.get("block") in blocks
+        for attr in ("fun", "cond", "until"):
+            for name in re.findall(r"\b(airflow_oa_\w+)\(", el.get(attr) or ""):
+                assert re.search(rf"extern bool {name}\(void\);", glue_h), name
+    assert '#include "modules/airflow_oa/airflow_oa.h"' in root.find("header").text
