@@ -17,6 +17,14 @@ Per step, following Eq 3 and 4:
      non-greedy action); then E(s_k, a_k) <- min(E(s_k, a_k) + 1, 1);
   3. delta = r_k + gamma max_a Q(s_{k+1}, a) - Q(s_k, a_k)  (no max term if terminal);
   4. Q <- Q + alpha delta E; traces below trace_min are pruned to 0.
+
+Runs of identical self-transitions (same state, same action, reward 0, next
+state the same: most of a descent's no-action ticks) can be compressed into
+one step with a repeat count (`Steps.from_lists(..., compress=True)`, gamma =
+1 only). After the first of them, the rest are applied in closed form: if the
+action is greedy, delta is 0 and only the traces decay, by (gamma lambda)^m;
+if not, the trace is the indicator alone and the gap to the greedy value
+shrinks by (1 - alpha)^m. This is exact up to rounding (tested).
 """
 from __future__ import annotations
 
@@ -69,28 +77,51 @@ class Steps:
 
     states, actions: int (k, K) — state index and Q column of each decision;
     rewards: float (k, K); n_steps: int (k,) — valid steps per agent (the last
-    valid one is terminal).
+    valid one is terminal); repeat: int (k, K) — how many identical
+    self-transitions a step stands for (1 unless compressed).
     """
     states: np.ndarray
     actions: np.ndarray
     rewards: np.ndarray
     n_steps: np.ndarray
+    repeat: np.ndarray | None = None
 
     @classmethod
-    def from_lists(cls, episodes: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> "Steps":
-        eps = [tuple(np.asarray(x) for x in e) for e in episodes]
+    def from_lists(cls, episodes: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                   compress: bool = False) -> "Steps":
+        eps = []
+        for i, e in enumerate(episodes):
+            si, ai, ri = (np.asarray(x) for x in e)
+            if not (len(si) == len(ai) == len(ri)):
+                raise ValueError(f"episode {i}: states, actions and rewards differ in length")
+            eps.append(_compress(si, ai, ri) if compress else (si, ai, ri, np.ones(len(si), np.int64)))
         k = len(eps)
         width = max([len(e[0]) for e in eps] + [1])
         s = np.zeros((k, width), np.int64)
         a = np.zeros((k, width), np.int64)
         r = np.zeros((k, width), np.float64)
+        rep = np.ones((k, width), np.int64)
         n = np.zeros(k, np.int64)
-        for i, (si, ai, ri) in enumerate(eps):
+        for i, (si, ai, ri, mi) in enumerate(eps):
             m = len(si)
-            if not (len(ai) == len(ri) == m):
-                raise ValueError(f"episode {i}: states, actions and rewards differ in length")
-            s[i, :m], a[i, :m], r[i, :m], n[i] = si, ai, ri, m
-        return cls(s, a, r, n)
+            s[i, :m], a[i, :m], r[i, :m], rep[i, :m], n[i] = si, ai, ri, mi, m
+        return cls(s, a, r, n, rep)
+
+
+def _compress(s: np.ndarray, a: np.ndarray, r: np.ndarray):
+    """Merge each run of self-transitions (s, a, 0) -> s into one step with a repeat count."""
+    n = len(s)
+    if n < 2:
+        return s, a, r, np.ones(n, np.int64)
+    # step j is a self-transition when step j+1 repeats its state and action, and its reward is 0
+    selfloop = np.zeros(n, bool)
+    selfloop[:-1] = (s[1:] == s[:-1]) & (a[1:] == a[:-1]) & (r[:-1] == 0)
+    # a new group starts wherever step j is not the continuation of a self-loop run
+    start = np.ones(n, bool)
+    start[1:] = ~(selfloop[1:] & selfloop[:-1])
+    idx = np.flatnonzero(start)
+    rep = np.diff(np.append(idx, n))
+    return s[idx], a[idx], r[idx], rep.astype(np.int64)
 
 
 class QLambdaCritic:
@@ -117,6 +148,9 @@ class QLambdaCritic:
         alpha = cfg.alpha(self.episode[agents])  # (k,)
         rows = np.arange(k)
         gl = cfg.gamma * cfg.lambda_
+        repeat = steps.repeat if steps.repeat is not None else np.ones_like(steps.states)
+        if cfg.gamma != 1.0 and np.any(repeat > 1):
+            raise ValueError("compressed steps need gamma = 1 (delta of a greedy self-loop is 0 only then)")
         for t in range(steps.states.shape[1]):
             live = t < steps.n_steps
             if not live.any():
@@ -135,11 +169,33 @@ class QLambdaCritic:
             delta = np.where(live, steps.rewards[:, t] + boot - q_sa, 0.0)
             # Eq 4: every (s, a) moves along its trace
             q += (alpha * delta)[:, None, None] * e
+            extra = np.where(live, repeat[:, t] - 1, 0)
+            if extra.any():
+                self._self_loops(q, e, s, a, extra, alpha, gl)
             if cfg.trace_min > 0:
                 e[e < cfg.trace_min] = 0.0
         self.q[agents] = q
         self.episode[agents] += 1
         return self.greedy(agents)
+
+    @staticmethod
+    def _self_loops(q, e, s, a, extra, alpha, gl) -> None:
+        """Apply `extra` more self-transitions (s, a, 0) -> s in closed form (gamma = 1)."""
+        sel = np.flatnonzero(extra > 0)
+        ss, aa, m = s[sel], a[sel], extra[sel]
+        best = q[sel, ss].max(axis=1)
+        greedy = q[sel, ss, aa] == best
+        g = sel[greedy]
+        if g.size:  # delta = 0: Q unchanged, traces decay m times, E(s, a) stays 1
+            e[g] *= (gl ** m[greedy].astype(np.float64))[:, None, None]
+            e[g, ss[greedy], aa[greedy]] = 1.0
+        ng = ~greedy
+        if ng.any():  # trace = indicator; the gap to the best value shrinks by (1 - alpha) each time
+            b = sel[ng]
+            e[b] = 0.0
+            e[b, ss[ng], aa[ng]] = 1.0
+            gap = best[ng] - q[b, ss[ng], aa[ng]]
+            q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
 
     def state_dict(self) -> dict:
         return {"config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),

@@ -114,3 +114,51 @@ def test_state_round_trip_resumes_identically():
     for e in eps[4:]:
         b.update(np.arange(3), Steps.from_lists(e))
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def descent_like_episode(rng, n_states=27):
+    """Long runs of no-action self-transitions, as in a descent, then a hover or a save."""
+    s, a, r = [], [], []
+    state = int(rng.integers(18, 27))
+    for _ in range(int(rng.integers(1, 6))):
+        run = int(rng.integers(1, 80))
+        act = int(rng.choice([0, 0, 0, 2]))
+        s += [state] * run
+        a += [act] * run
+        r += [0.0 if act == 0 else -25.0] * run
+        state = int(rng.integers(0, n_states))
+    s.append(state)
+    a.append(1)
+    r.append(float(rng.choice([-12.5, -500.0, -2000.0])))
+    return np.array(s), np.array(a), np.array(r)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compressed_self_loops_equal_the_plain_loops(seed):
+    rng = np.random.default_rng(100 + seed)
+    cfg = CriticConfig(n_episodes=30, lambda_=float(rng.choice([0.1, 0.9])), gamma=1.0,
+                       alpha0=float(rng.choice([0.5, 1.0])), trace_min=1e-4)
+    n_agents = 4
+    critic = QLambdaCritic(n_agents, cfg)
+    critic.q[...] = np.round(rng.normal(0, 30, critic.q.shape)) * (rng.random(critic.q.shape) < 0.5)
+    plain = [critic.q[i].tolist() for i in range(n_agents)]
+    raw = merged = 0
+    for _ in range(30):
+        episodes = [descent_like_episode(rng) for _ in range(n_agents)]
+        for i, epi in enumerate(episodes):
+            alpha = cfg.alpha0 * cfg.n_episodes / (cfg.n_episodes + critic.episode[i])
+            plain[i] = plain_watkins(plain[i], [list(x) for x in epi], alpha, cfg.lambda_, cfg.gamma, cfg.trace_min)
+        steps = Steps.from_lists(episodes, compress=True)
+        raw += sum(len(e[0]) for e in episodes)
+        merged += int(steps.n_steps.sum())
+        critic.update(np.arange(n_agents), steps)
+    assert merged < raw / 3  # it did compress
+    for i in range(n_agents):
+        np.testing.assert_allclose(critic.q[i], np.array(plain[i]), rtol=0, atol=1e-9)
+
+
+def test_compression_refuses_discounting():
+    c = QLambdaCritic(1, CriticConfig(gamma=0.9))
+    with pytest.raises(ValueError, match="gamma = 1"):
+        c.update(np.array([0]), Steps.from_lists([([3, 3, 3, 4], [0, 0, 0, 1], [0.0, 0.0, 0.0, -5.0])],
+                                                  compress=True))
