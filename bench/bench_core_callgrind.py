@@ -119,7 +119,7 @@ def main() -> int:
         "core_instructions_per_csv_row": _callgrind(exe, ["3", str(n)], "measured_format", "fmt") / n,
     }
     targets = {"core_instructions_per_tick_with_log": 2000, "core_instructions_per_csv_row": 5000}
-    machine = f"{platform.machine()} {platform.processor() or ''} {platform.system()} {platform.release()}".strip()
+    machine = " ".join(x for x in (platform.machine(), platform.processor(), platform.system(), platform.release()) if x)
     cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     vg = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
     results = []
@@ -130,8 +130,15 @@ def main() -> int:
                         "ticks_measured": n, "target": targets.get(name),
                         "meets_target": (value <= targets[name]) if name in targets else None})
         print(f"{name:50s} {value:9.1f}" + (f"   (target <= {targets[name]})" if name in targets else ""))
+    head = results[0]
+    doc = {"name": "core_callgrind", "value": head["value"], "unit": "instructions/tick",
+           "description": "C core instructions per 512 Hz tick incl. the log record (flight mode, "
+                          "estimator on, agent deciding); see metrics for the others",
+           "command": head["command"], "machine": machine, "compiler": cc, "valgrind": vg,
+           "flags": " ".join(CFLAGS), "target": head["target"], "meets_target": head["meets_target"],
+           "metrics": results}
     OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(results, indent=2) + "\n")
+    OUT.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"wrote {OUT.relative_to(ROOT)}")
     return 0 if all(r["meets_target"] in (None, True) for r in results) else 1
 
