@@ -74,7 +74,6 @@ def derived(params) -> dict[str, Any]:
         "timeout_ticks": int(round(ep.timeout * freq)),
         "init_ticks": int(round(ep.init_hover_time * freq)),
         # no fresh height for this many ticks (0.25 s) aborts an episode
-        "z_stale_ticks": freq // 4,
         # RETURN: within this height band for settle_ticks -> WAIT_POLICY
         "return_tol": 0.05,
         "settle_ticks": freq // 4,

@@ -48,6 +48,7 @@ FAKE_PAPARAZZI_C = r'''/*
 #include <unistd.h>
 
 #include "state.h"
+#include "modules/gps/gps.h"
 #include "modules/core/abi.h"
 #include "firmwares/rotorcraft/guidance/guidance_v.h"
 #include "modules/datalink/datalink.h"
@@ -79,6 +80,7 @@ static abi_callbackIMU_ACCEL accel_cb = NULL;
 static telemetry_cb status_cb = NULL;
 
 bool stateIsLocalCoordinateValid(void) { return true; }
+struct GpsState gps = {GPS_FIX_3D};
 struct EnuCoor_f *stateGetPositionEnu_f(void) { return &pos; }
 struct EnuCoor_f *stateGetSpeedEnu_f(void) { return &speed_enu; }
 struct NedCoor_f *stateGetSpeedNed_f(void) { return &speed_ned; }

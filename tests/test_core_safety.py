@@ -97,11 +97,8 @@ def _bad_height_aborts(kind):
         cmd = fl.tick(valid=0)
     elif kind == "nan":
         cmd = fl.tick(z=np.nan)
-    else:  # stale: the same value again and again
-        for _ in range(P.episode.freq):
-            cmd = fl.tick(z=z_last)
-            if fl.core.out["phase"][0] == Phase.RETURN:
-                break
+    else:
+        raise ValueError(kind)
     assert fl.core.out["phase"][0] == Phase.RETURN
     assert fl.core.out["action"][0] == Action.ABORTED
     assert cmd["mode"] == HOVER and np.isfinite(cmd["z_sp"]) and abs(cmd["z_sp"] - z_last) < 0.01
@@ -119,8 +116,15 @@ def test_nan_height_aborts():
     _bad_height_aborts("nan")
 
 
-def test_stale_height_aborts():
-    _bad_height_aborts("stale")
+def test_unchanged_height_is_not_stale():
+    """A vehicle holding perfectly still (a settled simulation) keeps flying: staleness is
+    the glue's z_valid = 0 (positioning fix lost), never inferred from equal values."""
+    fl = Flight(seed=3)
+    fl.until(Phase.WAIT_POLICY)
+    z = np.float32(fl.z)
+    for _ in range(4 * P.episode.freq):
+        fl.tick(z=z)
+    assert fl.core.out["phase"][0] == Phase.WAIT_POLICY
 
 
 def test_full_chain_init_then_wait():
