@@ -116,3 +116,17 @@ def test_busy_during_an_episode():
     assert core.out["phase"][0] == Phase.DESCEND
     assert ACK_REASONS[core.uplink(0, policy_payload(AC, 2, 2, [1] * 27))] == "BUSY"
     assert core.policy(0)["seq"] == 1 and not core.out["has_pending"][0]
+
+
+def test_retransmission_is_acknowledged_again_and_changes_nothing():
+    """Retransmit-until-ACK needs it: the same RL_POLICY again (its ACK was lost) is OK,
+    also once its episode has started; the same seq with other content is stale."""
+    core = fresh()
+    same = policy_payload(AC, 10, 3, GOOD, explore=0b101, eps_step=0.25)
+    before = core.policy(0, pending=True)
+    assert core.uplink(0, same) == 0
+    assert core.ack(0) == {"seq": 10, "reason": 0}
+    assert core.policy(0, pending=True) == before
+    assert core.status(0)["uplink_rejected"] == 0
+    changed = policy_payload(AC, 10, 3, GOOD, explore=0b100, eps_step=0.25)
+    assert ACK_REASONS[core.uplink(0, changed)] == "STALE_SEQUENCE"
