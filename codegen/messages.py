@@ -51,7 +51,7 @@ class Message:
 
 ACK_REASONS: tuple[str, ...] = (
     "OK", "WRONG_AC_ID", "BAD_LENGTH", "BAD_COUNT", "BAD_ACTION", "STALE_SEQUENCE",
-    "BAD_FLOAT", "BAD_MSG_ID", "BUSY",
+    "BAD_FLOAT", "BAD_MSG_ID", "BUSY", "MALFORMED",
 )
 
 MESSAGES: tuple[Message, ...] = (

@@ -4,6 +4,9 @@ from __future__ import annotations
 import sys
 
 COMMANDS = {
+    "episodes": "train and evaluate an agent: simulated drone + ground critic over a real Ivy bus",
+    "drone": "one simulated drone (sim + generated C module) on the Ivy bus, logs over FTP",
+    "ground": "the ground-station critic (Q(lambda)) on the Ivy bus",
     "critic": "critic tools: `critic replay LOG.csv... --out Q.json`",
 }
 
@@ -22,7 +25,14 @@ def main(argv: list[str] | None = None) -> int:
             return 0 if rest and rest[0] in ("-h", "--help") else 2
         from harness.replay import main as replay_main
         return replay_main(rest[1:])
-    return 2
+    if cmd == "drone":
+        from harness.drone import main as drone_main
+        return drone_main(rest)
+    if cmd == "ground":
+        from harness.ground import main as ground_main
+        return ground_main(rest)
+    from harness.episodes import main as episodes_main
+    return episodes_main(rest)
 
 
 if __name__ == "__main__":

@@ -4,10 +4,10 @@ It knows only the Ivy bus, the aircraft id and where the drone's episode logs
 are (an FTP server, as on a Bebop, or a folder), so it works against a real
 Paparazzi setup as well as against `python -m harness drone`.
 
-Per episode i (0-based):
-  1. send RL_POLICY for episode i (seq = i + 1) and retransmit until the drone
+Per episode i (0-based; on the wire and in the logs episodes count from 1):
+  1. send RL_POLICY for episode i + 1 (seq = i + 1) and retransmit until the drone
      acknowledges it (a NACK is reported with its reason);
-  2. wait for RL_EPISODE i, fetch its log, check it (harness.episode_log) and,
+  2. wait for RL_EPISODE i + 1, fetch its log, check it (harness.episode_log) and,
      in a training episode, update Q (Watkins's Q(lambda), harness.critic);
   3. build the policy for episode i + 1 (greedy, plus the episode-long
      exploratory table and eps-greedy in training; fully greedy in
@@ -126,7 +126,7 @@ class GroundStation:
         else:
             pol, expl = greedy, np.zeros_like(greedy)
         mask = int(sum(1 << s for s in np.flatnonzero(expl)))
-        return {"ac_id": self.cfg.ac_id, "seq": (i + 1) & 0xFFFF, "episode": i & 0xFFFF,
+        return {"ac_id": self.cfg.ac_id, "seq": (i + 1) & 0xFFFF, "episode": (i + 1) & 0xFFFF,
                 "flags": 0 if training else 1,
                 "eps_step": float(self.critic.config.eps_step) if training else 0.0,
                 "explore": mask, "policy": [int(x) for x in pol]}
@@ -155,12 +155,12 @@ class GroundStation:
     def _wait_episode(self, i: int) -> dict[str, Any]:
         pending = getattr(self, "_pending_episode", None)
         self._pending_episode = None
-        if pending is not None and pending["episode"] == (i & 0xFFFF):
+        if pending is not None and pending["episode"] == ((i + 1) & 0xFFFF):
             return pending
         deadline = time.monotonic() + self.cfg.episode_timeout
         while time.monotonic() < deadline:
             m = self.link.receive(0.2)
-            if m and m[1] == "RL_EPISODE" and m[2]["episode"] == (i & 0xFFFF):
+            if m and m[1] == "RL_EPISODE" and m[2]["episode"] == ((i + 1) & 0xFFFF):
                 return m[2]
         raise GroundError(f"no RL_EPISODE {i} within {self.cfg.episode_timeout} s")
 
@@ -197,8 +197,6 @@ class GroundStation:
             res = self.step()
             if progress:
                 progress(res)
-        # tell the drone the run is over: a policy for an episode past the end
-        self.link.send("RL_POLICY", self.policy)
         return self.results
 
     def summary(self) -> dict[str, Any]:
@@ -209,3 +207,45 @@ class GroundStation:
                 "eval_correct_saves": len(saves) / len(ev) if ev else None,
                 "rejected": sum(r["outcome"] == "REJECTED" for r in self.results),
                 "greedy_policy": [int(x) for x in INDEX_TO_CODE[self.critic.greedy()[0]]]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import json
+    import sys
+
+    from codegen.schema import ParamError, load_params
+    from harness.ivylink import DEFAULT_BUS
+
+    ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bus", default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
+    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
+    ap.add_argument("--ftp", required=True, help="where the logs are: ftp://HOST:PORT/DIR or a folder")
+    ap.add_argument("--run-dir", default="runs/ground", help="checkpoint, fetched logs, results")
+    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
+    ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the exploration stream")
+    ap.add_argument("--alpha-k", choices=("n_episodes", "half"), default=None,
+                    help="K of Eq 21: N (paper) or N/2 (authors' critic); default from the profile")
+    ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
+    try:
+        params = load_params(args.params)
+    except ParamError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    critic = {"alpha_k": args.alpha_k} if args.alpha_k else {}
+    cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
+                       episode_timeout=args.episode_timeout, critic=critic)
+    with IvyLink(f"airflow_oa_ground_{args.ac_id}", args.bus) as link:
+        station = GroundStation(link, args.ftp, Path(args.run_dir), params, cfg)
+        try:
+            station.run(progress=lambda r: print(json.dumps(r), flush=True))
+        except GroundError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        write_json(Path(args.run_dir) / "ground_summary.json", station.summary())
+    return 0

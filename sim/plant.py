@@ -118,6 +118,12 @@ class VerticalPlant:
         if self.airflow:
             self._eq18.evaluate(self.z, self.f_ext)
 
+    def set_hover_height(self, z_sp: np.ndarray) -> None:
+        """Height set-point [m, up] of the vehicles in HOVER (Paparazzi's guidance_v_set_z);
+        a vehicle entering HOVER otherwise holds the height it entered at."""
+        hov = self.loop.mode == HOVER
+        self.loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
+
     def _ground(self) -> None:
         """Ground contact: height clamped at 0; downward motion stopped."""
         dyn = self.dyn

@@ -1,0 +1,275 @@
+"""A simulated drone: `python -m harness drone`.
+
+One vehicle of the simulator (sim.plant, paper mode: the state signal is
+Eq 18 at the true height plus the paper's noise) flown by the generated C
+module (harness.module, the same core that runs on the Bebop), talking to the
+ground station over a real Ivy bus with Paparazzi's conventions, and serving
+its episode logs over FTP on loopback as a Bebop does.
+
+- An RL_POLICY from the bus is applied only through the C uplink parser
+  (encoded as Paparazzi's link agent would hand it over: the pprzlink
+  payload), and answered with RL_POLICY_ACK (reason 0, or why it was refused).
+- The module waits, hovering at the start point, for a valid policy before
+  each episode; after `policy_timeout` seconds it says so (stderr and
+  RL_STATUS) and keeps hovering.
+- At each episode's end the log (the C logger's CSV, the episode's ticks) is
+  written atomically to `<flash>/ep<N>.csv`, then RL_EPISODE announces it.
+  While waiting for the next policy the last RL_EPISODE is repeated every
+  second, so a ground station that restarted learns about it.
+- `realtime` paces the simulation at 512 Hz wall clock.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from codegen.messages import ACK_REASONS
+from codegen.protocol import Phase, log_file_name
+from harness.codec import CodecError, encode_payload
+from harness.ivylink import IvyLink
+from harness.module import Core
+from sim.noise import StateNoise
+from sim.plant import VerticalPlant
+
+log = logging.getLogger("airflow_oa.drone")
+
+# aoa_command_t modes -> sim.plant modes
+AOA_CMD_NONE, AOA_CMD_CLIMB, AOA_CMD_HOVER, AOA_CMD_THROTTLE = 0, 1, 2, 3
+EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
+BLOCK = 64  # ticks simulated between two looks at the bus
+
+
+class FtpServer:
+    """A read-only anonymous FTP server on loopback (pyftpdlib) serving the flash folder."""
+
+    def __init__(self, root: Path, port: int = 0):
+        from pyftpdlib.authorizers import DummyAuthorizer
+        from pyftpdlib.handlers import FTPHandler
+        from pyftpdlib.servers import FTPServer
+
+        logging.getLogger("pyftpdlib").setLevel(logging.WARNING)
+        auth = DummyAuthorizer()
+        auth.add_anonymous(str(root), perm="elr")
+        handler = type("AoaFtpHandler", (FTPHandler,), {"authorizer": auth, "banner": "airflow-oa drone"})
+        self.server = FTPServer(("127.0.0.1", port), handler)
+        self.port = self.server.socket.getsockname()[1]
+        self.url = f"ftp://127.0.0.1:{self.port}/"
+        self._thread = threading.Thread(target=self.server.serve_forever, kwargs={"timeout": 0.2},
+                                        daemon=True)
+
+    def start(self) -> "FtpServer":
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self.server.close_all()
+
+
+class Drone:
+    def __init__(self, params, link: IvyLink, flash: Path, ac_id: int = 1, seed: int = 1,
+                 noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0):
+        self.params, self.link, self.ac_id = params, link, int(ac_id)
+        self.flash = Path(flash)
+        self.flash.mkdir(parents=True, exist_ok=True)
+        self.realtime, self.policy_timeout = realtime, policy_timeout
+        self.core = Core(1, params, seeds=np.array([seed], np.uint32), ac_id=ac_id, inject=True, log=True)
+        self.plant = VerticalPlant(1, params)
+        self.noise = StateNoise(1, params, noise_seed)
+        self.noise.reset(np.array([0]), np.array([0]))
+        self.header = self.core.header()
+        self._rows: list[str] = []
+        self._ep_start: int | None = None
+        self.last_episode: dict | None = None
+        self.episodes_flown = 0
+        self._mode = np.zeros(1, np.int64)
+        self._vz = np.zeros(1)
+        self._th = np.zeros(1)
+        self._zsp = np.zeros(1)
+        link.subscribe("RL_POLICY", "ground_dl", self._on_policy)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+
+    # -- uplink (Ivy thread) ---------------------------------------------------
+    def _on_policy(self, _sender: str, _name: str, fields: dict) -> None:
+        try:
+            payload = encode_payload("RL_POLICY", fields, sender=0, receiver=self.ac_id)
+        except CodecError as exc:
+            log.warning("RL_POLICY not encodable: %s", exc)
+            return
+        with self._lock:
+            self.core.uplink(0, payload)
+            ack = self.core.ack(0)
+        if ack is not None:
+            self.link.send("RL_POLICY_ACK", ack, ac_id=self.ac_id)
+
+    def _on_rejected_lines(self) -> None:
+        """Lines that do not even decode (non-numeric, wrong field count, out-of-range
+        numbers) never reach the C parser: NACK them as MALFORMED (BAD_FLOAT for NaN/inf)."""
+        while not self.link.rejected.empty():
+            line, reason = self.link.rejected.get_nowait()
+            parts = line.split(" ")
+            if len(parts) > 2 and parts[2] != str(self.ac_id):
+                continue
+            seq = int(parts[3]) if len(parts) > 3 and parts[3].isdigit() and int(parts[3]) < 65536 else 0
+            log.warning("malformed RL_POLICY refused: %s", reason)
+            with self._lock:
+                self.core.out["uplink_rejected"][0] += 1
+            code = ACK_REASONS.index("BAD_FLOAT" if "finite" in reason else "MALFORMED")
+            self.link.send("RL_POLICY_ACK", {"seq": seq, "reason": code}, ac_id=self.ac_id)
+
+    # -- simulation --------------------------------------------------------------
+    def _tick(self) -> None:
+        core, plant = self.core, self.plant
+        s = core.sensors
+        s["z"][0] = plant.z[0]
+        s["vz"][0] = plant.vz[0]
+        s["acc_z"][0] = plant.acc_z[0]
+        s["f_ext_inject"][0] = plant.f_ext[0] + self.noise.sample()[0]
+        cmd = core.step()
+        mode = int(cmd["mode"][0])
+        if mode == AOA_CMD_THROTTLE:
+            self._mode[0], self._th[0] = plant.THROTTLE, cmd["throttle"][0]
+        elif mode == AOA_CMD_HOVER or mode == AOA_CMD_NONE:
+            self._mode[0], self._zsp[0] = plant.HOVER, cmd["z_sp"][0]
+        else:
+            self._mode[0], self._vz[0] = plant.CLIMB, cmd["vz_sp"][0]
+        plant.step(self._mode, self._vz, self._th)
+        if self._mode[0] == plant.HOVER:
+            plant.set_hover_height(self._zsp)
+
+    def _collect_log(self) -> None:
+        text = self.core.drain(0)
+        if text:
+            self._rows.extend(text.splitlines())
+
+    def _episode_ended(self, summary: dict) -> None:
+        """Write ep<N>.csv (the episode's ticks only) atomically, then announce it."""
+        self._collect_log()
+        t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
+        rows = [r for r in self._rows if t0 <= int(r.split(",", 1)[0]) <= t1]
+        self._rows = [r for r in self._rows if int(r.split(",", 1)[0]) > t1]
+        name = log_file_name(summary["log_index"])
+        tmp = self.flash / (name + ".tmp")
+        try:
+            tmp.write_text(self.header + "\n".join(rows) + "\n")
+            tmp.replace(self.flash / name)
+        except OSError as exc:  # a full flash must not stop the flight
+            log.error("could not write %s: %s", name, exc)
+            self.core.lib.aoa_log_write_error(self.core.instance(0))
+        self.last_episode = summary
+        self.episodes_flown += 1
+        self.link.send("RL_EPISODE", summary, ac_id=self.ac_id)
+
+    def run(self, max_episodes: int | None = None) -> None:
+        period = 1.0 / self.params.episode.freq
+        last_status = last_ann = time.monotonic()
+        waiting_since: float | None = None
+        warned = False
+        t_wall = time.monotonic()
+        while not self._stop.is_set():
+            self._on_rejected_lines()
+            with self._lock:
+                phase = int(self.core.out["phase"][0])
+                waiting = phase == Phase.WAIT_POLICY and not self.core.out["has_pending"][0]
+                if not waiting or self.realtime:
+                    for _ in range(BLOCK):
+                        before = int(self.core.out["phase"][0])
+                        if before == Phase.WAIT_POLICY and self.core.out["has_pending"][0]:
+                            self.noise.reset(np.array([0]), np.array([self.core.policy(0, pending=True)["episode"]]))
+                            self._ep_start = int(self.core.out["tick"][0])
+                        self._tick()
+                        summary = self.core.episode(0)
+                        if summary is not None and self._ep_start is not None:
+                            self._episode_ended(summary)
+                        if int(self.core.out["phase"][0]) == Phase.WAIT_POLICY and not self.core.out["has_pending"][0]:
+                            break
+                    self._collect_log()  # every block: the C ring buffer must not overflow
+                    if self._ep_start is None:
+                        self._rows.clear()
+            now = time.monotonic()
+            if self.realtime:
+                t_wall += BLOCK * period
+                time.sleep(max(t_wall - now, 0.0))
+            if waiting:
+                waiting_since = waiting_since or now
+                if not self.realtime:
+                    time.sleep(0.002)
+                if self.last_episode is not None and now - last_ann >= 1.0:
+                    self.link.send("RL_EPISODE", self.last_episode, ac_id=self.ac_id)
+                    last_ann = now
+                if now - waiting_since > self.policy_timeout and not warned:
+                    print(f"drone {self.ac_id}: no valid RL_POLICY for {self.policy_timeout:.0f} s; "
+                          "hovering at the start point", file=sys.stderr)
+                    warned = True
+            else:
+                waiting_since, warned = None, False
+            if now - last_status >= 0.5:
+                with self._lock:
+                    st = self.core.status(0)
+                self.link.send("RL_STATUS", st, ac_id=self.ac_id)
+                last_status = now
+            if max_episodes is not None and self.episodes_flown >= max_episodes:
+                break
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import signal
+
+    from codegen.schema import ParamError, load_params
+    from harness.ivylink import DEFAULT_BUS
+
+    ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bus", default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
+    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
+    ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
+                    help="FTP address to serve the logs on (port 0: a free one), or 'none'")
+    ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
+    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the on-board random stream")
+    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state noise")
+    ap.add_argument("--realtime", action="store_true", help="pace the simulation at 512 Hz wall clock")
+    ap.add_argument("--policy-timeout", type=float, default=60.0,
+                    help="seconds without a valid policy before reporting it (keeps hovering)")
+    ap.add_argument("--episodes", type=int, default=None, help="stop after this many episodes")
+    ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
+    try:
+        params = load_params(args.params)
+    except ParamError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    from urllib.parse import urlparse
+    flash = Path(args.flash)
+    flash.mkdir(parents=True, exist_ok=True)
+    ftp = None
+    if args.ftp != "none":
+        u = urlparse(args.ftp)
+        if u.hostname not in ("127.0.0.1", "localhost"):
+            print("error: the simulated drone serves FTP on loopback only (ftp://127.0.0.1:PORT/)", file=sys.stderr)
+            return 2
+        ftp = FtpServer(flash, u.port or 0).start()
+    link = IvyLink(f"airflow_oa_drone_{args.ac_id}", args.bus).start()
+    drone = Drone(params, link, flash, args.ac_id, args.seed, args.noise_seed, args.realtime,
+                  args.policy_timeout)
+    signal.signal(signal.SIGTERM, lambda *_: drone.stop())
+    signal.signal(signal.SIGINT, lambda *_: drone.stop())
+    if args.ready_file:
+        Path(args.ready_file).write_text((ftp.url if ftp else str(flash.resolve())) + "\n")
+    try:
+        drone.run(args.episodes)
+    finally:
+        link.close()
+        if ftp:
+            ftp.close()
+    return 0
