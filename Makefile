@@ -25,7 +25,7 @@ test: setup  ## run the whole test suite
 bench: setup  ## run the benchmarks; results in bench/results/<name>.json
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b; done
 
-episodes: setup  ## the main job: run episodes on the embedded defaults
-	$(PY) -m sim episodes
+episodes: setup  ## the main job: train (50) and evaluate (20) an agent, drone + critic over a real Ivy bus
+	$(PY) -m harness episodes
 
 -include mk/*.mk

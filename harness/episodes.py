@@ -1,0 +1,109 @@
+"""python -m harness episodes — train and evaluate one agent as in flight.
+
+Starts a simulated drone (`python -m harness drone`: sim + the generated C
+module) and the ground-station critic (`python -m harness ground`) as two
+processes on a fresh Ivy bus, runs N training episodes (default 50, the
+paper's in-flight count) and then M greedy evaluation episodes (default 20),
+with Table 1's hyper-parameters on the Bebop 1 profile in paper mode.
+Writes runs/<timestamp>/: the drone's flash (episode logs), the ground's
+checkpoint and fetched logs, summary.json, and figures: the learning curve,
+the final policy (as the paper's Fig 10) and the Q convergence (Fig 11).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from harness.checkpoint import read_json, write_json
+from harness.ivylink import bus_address, free_port
+
+
+def _spawn(args: list[str], **kw) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "harness", *args], env=env, **kw)
+
+
+def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int = 1, ac_id: int = 1,
+        port: int | None = None, realtime: bool = False, progress: bool = True) -> dict:
+    """Run a whole training + evaluation over a real bus; returns the summary."""
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    bus = bus_address(port or free_port())
+    ready = out / "drone_ready"
+    ready.unlink(missing_ok=True)
+    drone_args = ["drone", "--bus", bus, "--ac-id", str(ac_id), "--flash", str(out / "flash"),
+                  "--params", params, "--seed", str(seed), "--noise-seed", str(seed),
+                  "--ready-file", str(ready)] + (["--realtime"] if realtime else [])
+    drone = _spawn(drone_args, stderr=open(out / "drone.log", "w"))
+    try:
+        deadline = time.monotonic() + 60
+        while not ready.exists():
+            if drone.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"the drone did not start; see {out / 'drone.log'}")
+            time.sleep(0.05)
+        ftp = ready.read_text().strip()
+        ground = _spawn(["ground", "--bus", bus, "--ac-id", str(ac_id), "--ftp", ftp,
+                         "--run-dir", str(out / "ground"), "--params", params,
+                         "--train", str(n_train), "--eval", str(n_eval), "--seed", str(seed)],
+                        stdout=subprocess.PIPE, stderr=open(out / "ground.log", "w"), text=True)
+        bar = tqdm(total=n_train + n_eval, desc="episodes", unit="ep", disable=not progress)
+        saves = seen = 0
+        for line in ground.stdout:
+            res = json.loads(line)
+            seen += 1
+            saves += res["outcome"] == "CORRECT_SAVE"
+            bar.set_postfix_str(f"{'train' if res['training'] else 'eval'} {res['outcome']}, "
+                                f"saves {saves / seen:.0%}")
+            bar.update(1)
+        bar.close()
+        if ground.wait() != 0:
+            raise RuntimeError(f"the ground station failed; see {out / 'ground.log'}")
+    finally:
+        drone.terminate()
+        try:
+            drone.wait(10)
+        except subprocess.TimeoutExpired:
+            drone.kill()
+    ck = read_json(out / "ground" / "ground_checkpoint.json")
+    summary = {"bus": bus, "ftp": ftp, "params": params, "seed": seed, "train": n_train, "eval": n_eval,
+               "critic": ck["critic"]["config"], **read_json(out / "ground" / "ground_summary.json"),
+               "results": ck["results"]}
+    write_json(out / "summary.json", summary)
+    from harness.figures import plot_run
+    plot_run(ck, out)
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m harness episodes", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
+    ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
+    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    ap.add_argument("--seed", type=int, default=1, help="seed (exploration, on-board stream, noise)")
+    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
+    ap.add_argument("--port", type=int, default=None, help="Ivy bus port (default: a free one)")
+    ap.add_argument("--realtime", action="store_true", help="fly at 512 Hz wall clock (slow)")
+    ap.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
+    args = ap.parse_args(argv)
+    out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.port, args.realtime)
+    except RuntimeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    mean = s["eval_mean_reward"]
+    print(f"{s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
+          f"{s['rejected']} logs rejected")
+    if mean is not None:
+        print(f"evaluation: mean reward {mean:.1f}, correct saves {s['eval_correct_saves']:.0%} "
+              "(paper, in flight: 80% after 50 episodes)")
+    print(f"results in {out}/ (summary.json, learning_curve.png, policy.png, q_convergence.png)")
+    return 0
