@@ -1,0 +1,602 @@
+"""The batch trainer: many agents in one process, the generated C core against the plant.
+
+Batch mode of the paper's simulation study (van Dam & van Kampen 2020, section V.A/V.B):
+``n_slots`` instances of the generated C core (``harness.module.Core``, paper mode: the
+state signal is injected as ``f_ext_inject = float32(plant.f_ext + noise)``, Eq 18 plus the
+filtered noise of section V.A.1) step against ``sim.plant.VerticalPlant`` and are taught by
+the ground-station critic (``harness.critic``, Watkins's Q(lambda), Eq 3, 4, 21), vectorised
+over agents. Nothing of the on-board side is re-implemented here: decisions, exploring
+starts, eps-greedy draws, safety controller and episode ends are the C core's; the policy
+reaches it through its real RL_POLICY parser (``aoa_uplink``).
+
+Per tick (``BatchTrainer.tick``)::
+
+    sensors z, vz, f_ext_inject  <- plant (+ noise)      one aoa_step_many for every slot
+    decisions (state, action, explore flag, z) -> in-memory decision log per slot
+    AOA_CMD_CLIMB / HOVER / THROTTLE -> plant modes        one plant step for every slot
+
+An episode ends when the core enters RETURN. The slot's plant is then teleported back to
+the start point hovering (``plant.reset``); the core settles there (RETURN) and waits in
+WAIT_POLICY. Every ``round_ticks`` ticks one learning round takes every slot whose episode
+ended: its semi-Markov steps and rewards (Eq 19, 20, exactly the rules of
+``harness/episode_log.py``; ``episode_steps`` works on the decision arrays and is tested
+against ``load_episode`` on the core's own CSV log), one ``QLambdaCritic.update`` for all of
+them, then each gets its next policy through ``core.uplink``: in training the greedy policy
+with the episode-long exploratory table (``sim.actor.build_episode_policy``, eps_episode
+decreasing linearly to 0 over the first half, section IV.D) and eps_step; in evaluation the
+greedy policy with flags bit 0 (no exploring start, no exploration, no learning). When the
+core is about to start the episode (WAIT_POLICY with a policy pending), the plant and the
+noise of the slot are reset, so tick 0 always starts from the same state however long the
+slot waited.
+
+Reproducibility: an agent's run depends only on its own numbers, never on the slot, the
+batch size, the number of workers or the scheduler: actor seed ``agent_seed(seed, gid)``,
+policy-building stream ``agent_seed(seed, gid | 2**31)``, noise
+``SeedSequence([seed, gid, episode])`` (sim.noise), with ``gid`` the agent's global id.
+Slots are refilled from a queue of agents, so agents of different lengths share one batch.
+Hyper-parameters (lambda, eps_step, alpha0, K of Eq 21, eps_episode0, episodes) and the
+noise sigma are per agent, so a whole grid runs in one batch.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from codegen.messages import HEADER_BYTES, PPRZ_TYPES, message
+from codegen.protocol import Action, Outcome, Phase
+from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.module import Core, policy_payload
+from sim.actor import CODE_TO_INDEX, INDEX_TO_CODE, build_episode_policy
+from sim.noise import StateNoise
+from sim.plant import VerticalPlant
+from sim.rewards import action_reward
+from sim.rng import XorShift32, agent_seed, thr
+
+N_STATES, N_ACT = 27, 3
+POLICY_STREAM_BIT = 1 << 31   # policy-building stream of agent gid: agent_seed(seed, gid | 2**31)
+MAX_GID = POLICY_STREAM_BIT - 1
+
+#: C core command mode (AOA_CMD_NONE/CLIMB/HOVER/THROTTLE) -> plant mode
+CMD_TO_PLANT = np.array([VerticalPlant.HOVER, VerticalPlant.CLIMB, VerticalPlant.HOVER,
+                         VerticalPlant.THROTTLE], dtype=np.int64)
+
+#: per-episode result columns (one row per finished episode)
+RESULT_FIELDS = ("gid", "episode", "evaluation", "reward", "outcome", "ticks", "z_save", "n_decisions")
+
+
+# --------------------------------------------------------------------------------------
+# agents
+# --------------------------------------------------------------------------------------
+@dataclass
+class Agents:
+    """The agents of one batch run, one entry per agent (arrays of equal length).
+
+    gid: global agent id (seeds); n_train, n_eval: training and greedy evaluation
+    episodes; sigma: unfiltered noise std (sim.noise); lambda_, eps_step, alpha0,
+    eps_episode0: Table 1 hyper-parameters; alpha_k: K of Eq 21 (episodes, e.g. n_train or
+    n_train / 2); schedule_n: episodes over which eps_episode decays (over its first half);
+    q0: initial Q tables (n, 27, 3) (continued training; default 0).
+    """
+    gid: np.ndarray
+    n_train: np.ndarray
+    n_eval: np.ndarray
+    sigma: np.ndarray
+    lambda_: np.ndarray
+    eps_step: np.ndarray
+    alpha0: np.ndarray
+    eps_episode0: np.ndarray
+    alpha_k: np.ndarray
+    schedule_n: np.ndarray
+    q0: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = len(np.asarray(self.gid))
+        for name in ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step", "alpha0", "eps_episode0",
+                     "alpha_k", "schedule_n"):
+            v = np.broadcast_to(np.asarray(getattr(self, name)), (n,)).copy()
+            setattr(self, name, v)
+        self.gid = self.gid.astype(np.int64)
+        self.n_train = self.n_train.astype(np.int64)
+        self.n_eval = self.n_eval.astype(np.int64)
+        for name in ("sigma", "lambda_", "eps_step", "alpha0", "eps_episode0", "alpha_k", "schedule_n"):
+            setattr(self, name, getattr(self, name).astype(np.float64))
+        if np.any((self.gid < 0) | (self.gid > MAX_GID)):
+            raise ValueError(f"agent ids must be in 0 .. {MAX_GID}")
+        if len(np.unique(self.gid)) != n:
+            raise ValueError("agent ids (gid) must be unique within a batch")
+        if np.any(self.n_train + self.n_eval > 65000):
+            raise ValueError("at most 65000 episodes per agent (RL_POLICY.episode is a uint16)")
+        if np.any(self.sigma < 0):
+            raise ValueError("noise sigma must be >= 0")
+        if self.q0 is not None:
+            self.q0 = np.asarray(self.q0, dtype=np.float64).reshape(n, N_STATES, N_ACT)
+
+    def __len__(self) -> int:
+        return len(self.gid)
+
+    @classmethod
+    def table1(cls, gids, n_train: int, n_eval: int, params, sigma: float | np.ndarray | None = None,
+               alpha_k: str | None = None, q0=None, **hyper) -> "Agents":
+        """Agents with the profile's [learning] values (Table 1), overridable per keyword (arrays ok).
+
+        alpha_k: "n_episodes" (Eq 21 as in the paper, K = N) or "half" (the authors' critic, K = N/2).
+        """
+        lp = params.learning
+        gids = np.asarray(gids, dtype=np.int64)
+        ak = lp.alpha_k if alpha_k is None else alpha_k
+        if ak not in ("n_episodes", "half"):
+            raise ValueError(f"alpha_k = {ak!r}: use 'n_episodes' (paper) or 'half' (authors' critic)")
+        n_tr = np.broadcast_to(np.asarray(n_train), gids.shape).astype(np.float64)
+        k = np.maximum(n_tr if ak == "n_episodes" else n_tr / 2.0, 1.0)
+        vals = dict(lambda_=lp.lambda_, eps_step=lp.eps_step, alpha0=lp.alpha0, eps_episode0=lp.eps_episode0)
+        vals.update(hyper)
+        return cls(gid=gids, n_train=n_train, n_eval=n_eval,
+                   sigma=params.filters.noise_sigma if sigma is None else sigma,
+                   alpha_k=k, schedule_n=n_tr, q0=q0, **vals)
+
+    def take(self, idx: np.ndarray) -> "Agents":
+        idx = np.asarray(idx, dtype=np.int64)
+        kw = {k: getattr(self, k)[idx] for k in ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step",
+                                                 "alpha0", "eps_episode0", "alpha_k", "schedule_n")}
+        return Agents(q0=None if self.q0 is None else self.q0[idx], **kw)
+
+
+# --------------------------------------------------------------------------------------
+# critic with per-agent hyper-parameters
+# --------------------------------------------------------------------------------------
+class AgentCritic(QLambdaCritic):
+    """QLambdaCritic with lambda, alpha0 and K of Eq 21 per agent (row), gamma = 1.
+
+    Each update runs the stock Eq 3/4 code with the selected agents' values as (k,) arrays;
+    element for element this is the arithmetic of a scalar configuration (tested).
+    """
+
+    def __init__(self, n_agents: int, trace_min: float = 1e-4):
+        super().__init__(n_agents, CriticConfig(), N_STATES)
+        self.lambda_ = np.zeros(n_agents)
+        self.alpha0 = np.zeros(n_agents)
+        self.k = np.ones(n_agents)
+        self.trace_min = trace_min
+
+    def update(self, agents: np.ndarray, steps: Steps) -> np.ndarray:
+        agents = np.asarray(agents, dtype=np.int64)
+        self.config = CriticConfig(n_episodes=self.k[agents], lambda_=self.lambda_[agents], gamma=1.0,
+                                   alpha0=self.alpha0[agents], alpha_k="n_episodes", trace_min=self.trace_min)
+        return super().update(agents, steps)
+
+    @staticmethod
+    def _self_loops(q, e, s, a, extra, alpha, gl) -> None:
+        """The parent's closed-form self-loops, with gamma * lambda per agent."""
+        gl = np.broadcast_to(np.asarray(gl, dtype=np.float64), extra.shape)
+        sel = np.flatnonzero(extra > 0)
+        ss, aa, m = s[sel], a[sel], extra[sel]
+        best = q[sel, ss].max(axis=1)
+        greedy = q[sel, ss, aa] == best
+        g = sel[greedy]
+        if g.size:
+            e[g] *= (gl[g] ** m[greedy].astype(np.float64))[:, None, None]
+            e[g, ss[greedy], aa[greedy]] = 1.0
+        ng = ~greedy
+        if ng.any():
+            b = sel[ng]
+            e[b] = 0.0
+            e[b, ss[ng], aa[ng]] = 1.0
+            gap = best[ng] - q[b, ss[ng], aa[ng]]
+            q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
+
+
+# --------------------------------------------------------------------------------------
+# episode steps from decision arrays (the rules of harness/episode_log.py, vectorised)
+# --------------------------------------------------------------------------------------
+def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.ndarray, params,
+                  compress: bool = True) -> tuple[Steps, np.ndarray]:
+    """Semi-Markov steps of k episodes from their decision logs.
+
+    codes: int (k, W) ``state * 9 + action_index * 3 + explore_flag`` per decision; z: float32
+    (k, W) logged height at each decision; n: decisions per episode; crashed: bool (k,).
+    Rewards as harness/episode_log.py: Eq 20 from the height at the decision; Eq 19's crash
+    penalty on the step during whose action the crash happened (the last one). With
+    ``compress`` the runs of identical self-transitions are merged exactly as
+    ``Steps.from_lists(..., compress=True)`` does. Returns (Steps, total reward per episode).
+    """
+    codes = np.asarray(codes, dtype=np.int64)
+    k, w = codes.shape
+    valid = np.arange(w)[None, :] < np.asarray(n)[:, None]
+    s = codes // 9
+    a = (codes // 3) % 3
+    r = np.where(valid, action_reward(np.asarray(z, dtype=np.float64), np.where(valid, a, 0), params), 0.0)
+    last = np.asarray(n) - 1
+    rows = np.arange(k)
+    crash = np.asarray(crashed, dtype=bool) & (last >= 0)
+    r[rows[crash], last[crash]] += params.rewards.crash
+    total = r.sum(axis=1)
+    if np.any(crashed & (last < 0)):   # a crash before the first decision: the episode total only
+        total[crashed & (last < 0)] += params.rewards.crash
+    s = np.where(valid, s, 0)
+    a = np.where(valid, a, 0)
+    if not compress:
+        return Steps(s, a, r, np.asarray(n, dtype=np.int64), np.ones_like(s)), total
+    selfloop = np.zeros((k, w), bool)
+    selfloop[:, :-1] = (s[:, 1:] == s[:, :-1]) & (a[:, 1:] == a[:, :-1]) & (r[:, :-1] == 0) & valid[:, 1:]
+    start = valid.copy()
+    start[:, 1:] &= ~(selfloop[:, 1:] & selfloop[:, :-1])
+    grp = np.cumsum(start, axis=1) - 1
+    ng = start.sum(axis=1)
+    wc = max(int(ng.max()) if k else 0, 1)
+    rr, cc = np.nonzero(start)
+    gi = grp[rr, cc]
+    S = np.zeros((k, wc), np.int64)
+    Aa = np.zeros((k, wc), np.int64)
+    R = np.zeros((k, wc), np.float64)
+    S[rr, gi], Aa[rr, gi], R[rr, gi] = s[rr, cc], a[rr, cc], r[rr, cc]
+    vr, vc = np.nonzero(valid)
+    rep = np.bincount(vr * wc + grp[vr, vc], minlength=k * wc).reshape(k, wc)
+    rep[rep == 0] = 1
+    return Steps(S, Aa, R, ng.astype(np.int64), rep.astype(np.int64)), total
+
+
+# --------------------------------------------------------------------------------------
+# RL_POLICY payloads, many at once
+# --------------------------------------------------------------------------------------
+def _payload_dtype() -> tuple[np.dtype, int]:
+    msg = message("RL_POLICY")
+    names, formats = ["hdr"], [("u1", (HEADER_BYTES,))]
+    np_of = {"B": "u1", "H": "<u2", "I": "<u4", "f": "<f4", "b": "i1", "h": "<i2", "i": "<i4"}
+    for f in msg.fields:
+        code = np_of[PPRZ_TYPES[f.base][0]]
+        if f.is_array:
+            names += [f.name + "_count", f.name]
+            formats += ["u1", (code, (N_STATES,))]
+        else:
+            names.append(f.name)
+            formats.append(code)
+    dt = np.dtype({"names": names, "formats": formats})  # packed (no alignment), as on the wire
+    return dt, msg.id
+
+
+_PAYLOAD_DT, _POLICY_ID = _payload_dtype()
+
+
+def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np.ndarray,
+                    explore_mask: np.ndarray, eps_step: np.ndarray, flags: np.ndarray) -> list[bytes]:
+    """RL_POLICY payloads for k agents (same bytes as harness.module.policy_payload; tested)."""
+    k = len(seq)
+    p = np.zeros(k, _PAYLOAD_DT)
+    p["hdr"][:, 3] = _POLICY_ID
+    p["ac_id"] = ac_id
+    p["seq"] = seq
+    p["episode"] = episode
+    p["flags"] = flags
+    p["eps_step"] = eps_step
+    p["explore"] = explore_mask
+    p["policy_count"] = N_STATES
+    p["policy"] = policy
+    raw = p.tobytes()
+    sz = _PAYLOAD_DT.itemsize
+    return [raw[i * sz:(i + 1) * sz] for i in range(k)]
+
+
+_BITS = (np.uint64(1) << np.arange(N_STATES, dtype=np.uint64))
+
+
+# --------------------------------------------------------------------------------------
+# the trainer
+# --------------------------------------------------------------------------------------
+@dataclass
+class AgentResult:
+    """Everything kept of one agent (arrays; see BatchTrainer.results)."""
+    gid: int
+    q: np.ndarray                  # (27, 3) final Q
+    greedy: np.ndarray             # (27,) greedy action codes after training
+    train_reward: np.ndarray       # (n_train,)
+    train_outcome: np.ndarray      # (n_train,) codegen.protocol.Outcome
+    eval_reward: np.ndarray        # (n_eval,)
+    eval_outcome: np.ndarray       # (n_eval,)
+    eval_visits: np.ndarray        # (27,) evaluation episodes in which each state was visited
+    eval_save_state: np.ndarray    # (27,) evaluation saves decided in each state
+    last_change: int               # training episode after which the greedy policy last changed (-1 never)
+    mean_q: np.ndarray             # (n_train,) mean Q after each training episode
+    policy_changes: np.ndarray     # (n_train,) states whose greedy action changed in each episode
+    ticks: int = 0                 # ticks the agent's episodes lasted (agent-steps)
+
+
+class BatchTrainer:
+    """n_slots agents at a time; slots are refilled from the queue of ``agents``.
+
+    ``run()`` returns {gid: AgentResult}. ``keep_logs`` (a folder) writes each episode's
+    decision log as CSV (codegen.logio.write_log, codegen.columns names: tick, episode, z,
+    state, action, explore, one row per decision) to ``<keep_logs>/agent<gid>/ep<k>.csv``.
+    """
+
+    def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
+                 round_ticks: int = 32, keep_logs: str | Path | None = None,
+                 progress: Callable[[int], None] | None = None, check_summary: bool = False):
+        self.params = params
+        self.agents = agents
+        self.seed = int(seed)
+        if not 0 <= self.seed < 1 << 32:
+            raise ValueError(f"seed {seed}: must be in 0 .. 2**32-1")
+        n = len(agents) if n_slots is None else min(int(n_slots), len(agents))
+        if n < 1:
+            raise ValueError("no agents to run")
+        self.n = n
+        self.round_ticks = int(round_ticks)
+        self.keep_logs = None if keep_logs is None else Path(keep_logs)
+        self.progress = progress
+        self.check_summary = check_summary
+        ep = params.episode
+        self.start = float(ep.start_height)
+        self.cap = int(round(ep.timeout * ep.freq)) + 2
+        self.z_ge32 = np.float32(ep.z_ge)
+        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False)
+        ffi = self.core.ffi
+        size = ffi.sizeof("aoa_t")
+        off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")
+        buf = np.frombuffer(ffi.buffer(self.core._m), np.uint8)
+        self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
+        self.plant = VerticalPlant(n, params)
+        self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64))
+        self.critic = AgentCritic(n, params.learning.trace_min)
+        self.stream = XorShift32(np.ones(n, np.uint32))
+        # per-slot bookkeeping
+        self.slot_agent = np.full(n, -1, np.int64)      # index into agents, -1 free
+        self.episode = np.zeros(n, np.int64)             # episodes finished by the slot's agent
+        self.live = np.zeros(n, bool)
+        self.armed = np.zeros(n, bool)                   # policy uplinked, episode not started
+        self.ready = np.zeros(n, bool)                   # episode over, waiting for a round
+        self.crashed = np.zeros(n, bool)
+        self.ndec = np.zeros(n, np.int64)
+        self.codes = np.zeros((n, self.cap), np.int16)
+        self.zdec = np.zeros((n, self.cap), np.float32)
+        self.tdec = np.zeros((n, self.cap), np.int32) if keep_logs is not None else None
+        self._cflat, self._zflat = self.codes.reshape(-1), self.zdec.reshape(-1)
+        self._row = np.arange(n, dtype=np.int64) * self.cap
+        self.ep_ticks = np.zeros(n, np.int64)
+        self._f = np.zeros(n)
+        self._mode = np.zeros(n, np.int64)
+        self._queue = 0
+        self.results: dict[int, AgentResult] = {}
+        self._cur: dict[int, dict] = {}
+        self.ticks = 0
+        self.agent_ticks = 0   # ticks of agents inside episodes
+        self.wall = 0.0
+
+    # --- assignment -----------------------------------------------------------------
+    def _assign(self, slots: np.ndarray) -> None:
+        """Give free slots the next agents of the queue (or leave them idle)."""
+        ag = self.agents
+        lib = self.core.lib
+        take = []
+        for s in slots.tolist():
+            if self._queue >= len(ag):
+                self.slot_agent[s] = -1
+                continue
+            j = self._queue
+            self._queue += 1
+            gid = int(ag.gid[j])
+            self.slot_agent[s] = j
+            lib.aoa_init(self.core.instance(s), self.core.ac_id, agent_seed(self.seed, gid), 1)
+            self.core._m[s].log_on = 0
+            self.stream.state[s] = agent_seed(self.seed, gid | POLICY_STREAM_BIT)
+            self.noise.vehicle_ids[s] = gid
+            self.noise.sigma[s] = ag.sigma[j]
+            self.critic.q[s] = 0.0 if ag.q0 is None else ag.q0[j]
+            self.critic.episode[s] = 0
+            self.critic.lambda_[s] = ag.lambda_[j]
+            self.critic.alpha0[s] = ag.alpha0[j]
+            self.critic.k[s] = ag.alpha_k[j]
+            self.episode[s] = 0
+            nt, ne = int(ag.n_train[j]), int(ag.n_eval[j])
+            self._cur[s] = dict(gid=gid, train_reward=np.zeros(nt), train_outcome=np.zeros(nt, np.int8),
+                                eval_reward=np.zeros(ne), eval_outcome=np.zeros(ne, np.int8),
+                                eval_visits=np.zeros(N_STATES, np.int64), eval_save=np.zeros(N_STATES, np.int64),
+                                last_change=-1, mean_q=np.zeros(nt), changes=np.zeros(nt, np.int16), ticks=0)
+            take.append(s)
+        if take:
+            t = np.array(take, np.int64)
+            mask = np.zeros(self.n, bool)
+            mask[t] = True
+            self.plant.reset(mask, self.start)
+            self._send(t)
+
+    # --- policies -------------------------------------------------------------------
+    def _send(self, slots: np.ndarray) -> None:
+        """Uplink the next episode's policy to each slot (training or evaluation)."""
+        ag = self.agents
+        j = self.slot_agent[slots]
+        k = self.episode[slots]
+        ntr = ag.n_train[j]
+        train = k < ntr
+        greedy = INDEX_TO_CODE[self.critic.greedy(slots)]
+        policy = greedy.copy()
+        mask = np.zeros(len(slots), np.uint64)
+        if train.any():
+            ts = slots[train]
+            jt = j[train]
+            half = np.maximum(ag.schedule_n[jt] / 2.0, 1.0)
+            eps_ep = ag.eps_episode0[jt] * np.clip(1.0 - k[train] / half, 0.0, 1.0)
+            pol, exp = build_episode_policy(greedy[train], eps_ep, self.stream, ts)
+            policy[train] = pol
+            mask[train] = (exp.astype(np.uint64) * _BITS).sum(axis=1)
+        eps = np.where(train, ag.eps_step[j], 0.0).astype(np.float32)
+        flags = np.where(train, 0, 1).astype(np.uint8)
+        pays = policy_payloads(self.core.ac_id, k + 1, k, policy, mask.astype(np.uint32), eps, flags)
+        up = self.core.uplink
+        for s, pay in zip(slots.tolist(), pays):
+            r = up(s, pay)
+            if r != 0:
+                raise RuntimeError(f"slot {s}: the C core rejected the RL_POLICY (ACK reason {r}); "
+                                   "the payload layout no longer matches codegen/messages.py")
+        self.armed[slots] = True
+
+    # --- learning round -------------------------------------------------------------
+    def _round(self) -> None:
+        slots = np.flatnonzero(self.ready)
+        if not slots.size:
+            return
+        self.ready[slots] = False
+        ag = self.agents
+        j = self.slot_agent[slots]
+        k = self.episode[slots]
+        n = self.ndec[slots]
+        w = max(int(n.max()), 1)
+        codes = self.codes[slots, :w]
+        zd = self.zdec[slots, :w]
+        steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
+        outcome = self._outcome(slots, codes, zd, n)
+        if self.keep_logs is not None:
+            self._write_logs(slots, codes, zd, n, outcome)
+        ntr = ag.n_train[j]
+        train = k < ntr
+        if train.any():
+            ts = slots[train]
+            before = self.critic.greedy(ts)
+            st = Steps(steps.states[train], steps.actions[train], steps.rewards[train], steps.n_steps[train],
+                       steps.repeat[train])
+            after = self.critic.update(ts, st)
+            changes = (after != before).sum(axis=1)
+            meanq = self.critic.q[ts].mean(axis=(1, 2))
+        ti = 0
+        for idx, s in enumerate(slots.tolist()):
+            c = self._cur[s]
+            e = int(k[idx])
+            c["ticks"] += int(self.ep_ticks[s])
+            if train[idx]:
+                c["train_reward"][e] = total[idx]
+                c["train_outcome"][e] = outcome[idx]
+                c["mean_q"][e] = meanq[ti]
+                c["changes"][e] = changes[ti]
+                if changes[ti]:
+                    c["last_change"] = e
+                ti += 1
+            else:
+                m = e - int(ntr[idx])
+                c["eval_reward"][m] = total[idx]
+                c["eval_outcome"][m] = outcome[idx]
+                vs = np.unique(steps.states[idx, :steps.n_steps[idx]])
+                c["eval_visits"][vs] += 1
+                if outcome[idx] in (int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE)):
+                    c["eval_save"][int(codes[idx, n[idx] - 1]) // 9] += 1
+        self.episode[slots] += 1
+        done = self.episode[slots] >= ntr + ag.n_eval[j]
+        if done.any():
+            for s in slots[done].tolist():
+                self._close(s)
+            self._assign(slots[done])
+        more = slots[~done]
+        if more.size:
+            self._send(more)
+
+    def _outcome(self, slots, codes, zd, n) -> np.ndarray:
+        """Outcome of each episode: the core's own RL_EPISODE summary (checked against the log)."""
+        out = self._summary_outcome[slots].astype(np.int64)
+        if self.check_summary:
+            last = codes[np.arange(len(slots)), np.maximum(n - 1, 0)] if codes.shape[1] else np.zeros(len(slots))
+            saved = (n > 0) & ((last // 3) % 3 == 1)
+            zs = zd[np.arange(len(slots)), np.maximum(n - 1, 0)]
+            want = np.where(self.crashed[slots], int(Outcome.CRASH),
+                            np.where(saved, np.where(zs <= self.z_ge32, int(Outcome.CORRECT_SAVE),
+                                                     int(Outcome.FALSE_SAVE)), int(Outcome.TIMEOUT)))
+            if np.any(want != out):
+                raise AssertionError(f"core summaries {out.tolist()} differ from the decision logs {want.tolist()}")
+        return out
+
+    def _close(self, s: int) -> None:
+        c = self._cur.pop(s)
+        q = self.critic.q[s].copy()
+        self.results[c["gid"]] = AgentResult(
+            gid=c["gid"], q=q, greedy=INDEX_TO_CODE[np.argmax(q, axis=1)], train_reward=c["train_reward"],
+            train_outcome=c["train_outcome"], eval_reward=c["eval_reward"], eval_outcome=c["eval_outcome"],
+            eval_visits=c["eval_visits"], eval_save_state=c["eval_save"], last_change=c["last_change"],
+            mean_q=c["mean_q"], policy_changes=c["changes"], ticks=c["ticks"])
+        if self.progress is not None:
+            self.progress(1)
+
+    def _write_logs(self, slots, codes, zd, n, outcome) -> None:
+        from codegen.logio import write_log
+
+        for idx, s in enumerate(slots.tolist()):
+            gid = self._cur[s]["gid"]
+            m = int(n[idx])
+            c = codes[idx, :m].astype(np.int64)
+            end_code = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
+            d = self.keep_logs / f"agent{gid}"
+            d.mkdir(parents=True, exist_ok=True)
+            write_log(d / f"ep{int(self.episode[s])}.csv", {
+                "tick": np.append(self.tdec[s, :m], self.ep_ticks[s]).astype(np.int64),
+                "episode": np.full(m + 1, int(self.episode[s]), np.int64),
+                "z": np.append(zd[idx, :m], np.nan).astype(np.float64),
+                "state": np.append(c // 9, -1), "action": np.append(INDEX_TO_CODE[(c // 3) % 3], end_code),
+                "explore": np.append(c % 3, 0)})
+
+    # --- the tick -------------------------------------------------------------------
+    def tick(self) -> None:
+        core, plant, sens = self.core, self.plant, self.core.sensors
+        sens["z"] = plant.z
+        sens["vz"] = plant.vz
+        np.add(plant.f_ext, self.noise.current(), out=self._f)
+        sens["f_ext_inject"] = self._f
+        cmd = core.step()
+        out = core.out
+        st = out["state"]
+        dec = np.flatnonzero(st >= 0)
+        if dec.size:
+            a = CODE_TO_INDEX[out["action"][dec]]
+            pos = self._row[dec] + self.ndec[dec]
+            self._cflat[pos] = st[dec] * 9 + a * 3 + out["explore"][dec]
+            self._zflat[pos] = sens["z"][dec]
+            if self.tdec is not None:
+                self.tdec.reshape(-1)[pos] = out["ep_tick"][dec] - 1
+            self.ndec[dec] += 1
+        phase = out["phase"]
+        ended = np.flatnonzero(self.live & (phase == Phase.RETURN))
+        starting = np.flatnonzero(self.armed & (phase == Phase.WAIT_POLICY))
+        np.take(CMD_TO_PLANT, cmd["mode"], out=self._mode)
+        plant.step(self._mode, cmd["vz_sp"], cmd["throttle"])
+        self.noise.advance()
+        if ended.size:
+            self.live[ended] = False
+            self.ready[ended] = True
+            self.crashed[ended] = out["action"][ended] == int(Action.ABORTED)
+            self.ep_ticks[ended] = out["ep_tick"][ended]
+            self.agent_ticks += int(self.ep_ticks[ended].sum())
+        if ended.size or starting.size:
+            mask = np.zeros(self.n, bool)
+            mask[ended] = True
+            mask[starting] = True
+            plant.reset(mask, self.start)
+        if starting.size:
+            self.armed[starting] = False
+            self.live[starting] = True
+            self.ndec[starting] = 0
+            self.noise.reset(starting, self.episode[starting])
+        self.ticks += 1
+        if self.ticks % self.round_ticks == 0 or (not self.live.any() and not self.armed.any()):
+            self._round()
+
+    def run(self, max_ticks: int | None = None) -> dict[int, AgentResult]:
+        """Run every agent of the queue to the end; return {gid: AgentResult}."""
+        t0 = time.perf_counter()
+        self._assign(np.arange(self.n))
+        limit = np.iinfo(np.int64).max if max_ticks is None else int(max_ticks)
+        while (self.slot_agent >= 0).any():
+            if self.ticks >= limit:
+                raise RuntimeError(f"batch did not finish within {limit} ticks")
+            self.tick()
+        self.wall += time.perf_counter() - t0
+        return self.results
+
+
+def run_agents(params, agents: Agents, seed: int = 0, n_slots: int | None = None, **kw) -> dict[int, AgentResult]:
+    """Train and evaluate ``agents`` in one batch (see BatchTrainer); {gid: AgentResult}."""
+    return BatchTrainer(params, agents, seed=seed, n_slots=n_slots, **kw).run()
+
+
+def reference_payload(ac_id: int, seq: int, episode: int, policy, explore: int, eps_step: float,
+                      flags: int) -> bytes:
+    """harness.module.policy_payload, for checking ``policy_payloads``."""
+    return policy_payload(ac_id, seq, episode, policy, explore, eps_step, flags)

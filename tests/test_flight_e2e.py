@@ -1,0 +1,171 @@
+"""Flight-like training end to end over a real Ivy bus: drone and ground as processes,
+logs over FTP, the ground killed and restarted, malformed uplinks from a test agent."""
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.messages import ACK_REASONS
+from codegen.schema import load_params
+from harness.checkpoint import read_json
+from harness.drone import Drone
+from harness.episodes import run
+from harness.ivylink import IvyLink, bus_address, free_port
+from harness.replay import replay
+
+P = load_params("bebop1")
+
+
+def test_twenty_episodes_over_ivy_and_ftp_equal_the_offline_critic(tmp_path):
+    s = run(tmp_path / "run", n_train=16, n_eval=4, seed=5, progress=False)
+    assert s["episodes"] == 20 and s["rejected"] == 0
+    ck = read_json(tmp_path / "run" / "ground" / "ground_checkpoint.json")
+    # every episode's log came over FTP (the ground's copy equals the drone's flash)
+    for r in ck["results"]:
+        fetched = Path(r["log"])
+        assert fetched.read_bytes() == (tmp_path / "run" / "flash" / fetched.name).read_bytes()
+    # every policy was acknowledged: each episode flew the policy sent for it
+    for i, r in enumerate(ck["results"]):
+        log = np.genfromtxt(r["log"], delimiter=",", names=True)
+        assert set(log["episode"].astype(int)) == {i + 1}
+    # the critic over the same logs, offline, gives the same Q
+    critic, problems = replay([r["log"] for r in ck["results"] if r["training"]], P, n_episodes=16)
+    assert not problems
+    np.testing.assert_array_equal(critic.q[0], np.asarray(ck["critic"]["q"])[0])
+    assert (tmp_path / "run" / "policy.png").stat().st_size > 1000
+
+
+def _ground(bus, ftp, run_dir, n_train, seed=2):
+    return subprocess.Popen([sys.executable, "-m", "harness", "ground", "--bus", bus, "--ftp", ftp,
+                             "--run-dir", str(run_dir), "--train", str(n_train), "--eval", "0",
+                             "--seed", str(seed)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_ground_killed_and_restarted_loses_nothing(tmp_path):
+    bus = bus_address(free_port())
+    ready = tmp_path / "ready"
+    drone = subprocess.Popen([sys.executable, "-m", "harness", "drone", "--bus", bus, "--flash",
+                              str(tmp_path / "flash"), "--seed", "2", "--ready-file", str(ready)],
+                             stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(600):
+            if ready.exists():
+                break
+            time.sleep(0.05)
+        ftp = ready.read_text().strip()
+        g = _ground(bus, ftp, tmp_path / "ground", 14)
+        for _ in range(5):
+            g.stdout.readline()
+        g.send_signal(signal.SIGKILL)  # no chance to clean up
+        g.wait()
+        time.sleep(1.5)  # the drone finishes what it flies and waits, announcing it
+        g = _ground(bus, ftp, tmp_path / "ground", 14)
+        out, err = g.communicate(timeout=240)
+        assert g.returncode == 0, err
+    finally:
+        drone.terminate()
+        drone.wait(10)
+    ck = read_json(tmp_path / "ground" / "ground_checkpoint.json")
+    assert [r["episode"] for r in ck["results"]] == list(range(14))  # none lost, none twice
+    assert [int(np.asarray(ck["critic"]["episode"])[0])] == [14]
+    # one uninterrupted critic over the same logs agrees exactly
+    critic, problems = replay([r["log"] for r in ck["results"]], P, n_episodes=14)
+    assert not problems
+    np.testing.assert_array_equal(critic.q[0], np.asarray(ck["critic"]["q"])[0])
+
+
+@pytest.fixture
+def live_drone(tmp_path):
+    bus = bus_address(free_port())
+    link = IvyLink("test_drone", bus).start()
+    drone = Drone(P, link, tmp_path / "flash", ac_id=7, policy_timeout=600)
+    th = threading.Thread(target=drone.run, daemon=True)
+    th.start()
+    agent = IvyLink("test_agent", bus).start()
+    agent.subscribe("RL_POLICY_ACK", "7")
+    yield drone, agent
+    drone.stop()
+    th.join(5)
+    agent.close()
+    link.close()
+
+
+GOOD = "ground_dl RL_POLICY 7 {seq} 1 0 0.01 0 " + ",".join(["1"] * 27)
+
+
+def _ask(agent, line, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if agent.send_line(line) > 0:
+            m = agent.receive(3)
+            if m is not None:
+                return ACK_REASONS[m[2]["reason"]], m[2]["seq"]
+        time.sleep(0.05)
+    raise AssertionError(f"no answer to {line!r}")
+
+
+def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
+    drone, agent = live_drone
+    for _ in range(200):  # wait until the module hovers at the start point, waiting for a policy
+        if drone.core.out["phase"][0] == 2:
+            break
+        time.sleep(0.02)
+    assert _ask(agent, GOOD.format(seq=5)) == ("OK", 5)
+    kept = drone.core.policy(0, pending=True)
+    cases = [
+        ("ground_dl RL_POLICY 8 6 1 0 0.01 0 " + ",".join(["1"] * 27), "WRONG_AC_ID"),
+        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26), "BAD_COUNT"),
+        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26 + ["4"]), "BAD_ACTION"),
+        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["0"] + ["1"] * 26), "BAD_ACTION"),
+        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["x"] + ["1"] * 26), "MALFORMED"),
+        ("ground_dl RL_POLICY 7 6 1 0 nan 0 " + ",".join(["1"] * 27), "BAD_FLOAT"),
+        ("ground_dl RL_POLICY 7 6 1 0 0.01", "MALFORMED"),
+        (GOOD.format(seq=4), "STALE_SEQUENCE"),
+    ]
+    for line, reason in cases:
+        assert _ask(agent, line)[0] == reason, line
+        assert drone.core.policy(0, pending=True) == kept
+
+
+def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
+    from harness.ground import GroundConfig, GroundStation
+
+    original = Drone._episode_ended
+
+    def corrupting(self, summary):
+        original(self, summary)
+        if summary["episode"] == 3:  # cut the log mid-row, as a full flash would
+            f = self.flash / f"ep{summary['log_index']}.csv"
+            f.write_bytes(f.read_bytes()[:-7])
+
+    monkeypatch.setattr(Drone, "_episode_ended", corrupting)
+    bus = bus_address(free_port())
+    with IvyLink("t_drone", bus) as dl, IvyLink("t_ground", bus) as gl:
+        drone = Drone(P, dl, tmp_path / "flash", ac_id=1, seed=3)
+        th = threading.Thread(target=drone.run, daemon=True)
+        th.start()
+        try:
+            st = GroundStation(gl, str(tmp_path / "flash"), tmp_path / "ground", P,
+                               GroundConfig(ac_id=1, n_train=6, n_eval=0, seed=3))
+            q_before = None
+            for i in range(6):
+                if i == 2:
+                    q_before = st.critic.q.copy()
+                res = st.step()
+                if i == 2:
+                    assert res["outcome"] == "REJECTED"
+                    assert "line" in res["reason"] and "fields" in res["reason"]
+                    np.testing.assert_array_equal(st.critic.q, q_before)
+        finally:
+            drone.stop()
+            th.join(5)
+    assert int(st.critic.episode[0]) == 5
+    good = [r["log"] for r in st.results if r["outcome"] != "REJECTED"]
+    critic, problems = replay(good, P, n_episodes=6)
+    np.testing.assert_array_equal(critic.q, st.critic.q)
