@@ -29,3 +29,7 @@ episodes: setup  ## the main job: train (50) and evaluate (20) an agent, drone +
 	$(PY) -m harness episodes
 
 -include mk/*.mk
+
+paparazzi-module: setup  ## re-render the committed paparazzi_module/ from params/bebop1.toml
+	rm -rf paparazzi_module
+	$(PY) -m codegen generate --params params/bebop1.toml --out paparazzi_module

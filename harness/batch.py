@@ -340,6 +340,7 @@ class BatchTrainer:
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
         self.plant = VerticalPlant(n, params)
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64))
+        self.noise.reset(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
         self.critic = AgentCritic(n, params.learning.trace_min)
         self.stream = XorShift32(np.ones(n, np.uint32))
         # per-slot bookkeeping
@@ -431,7 +432,20 @@ class BatchTrainer:
             if r != 0:
                 raise RuntimeError(f"slot {s}: the C core rejected the RL_POLICY (ACK reason {r}); "
                                    "the payload layout no longer matches codegen/messages.py")
-        self.armed[slots] = True
+        waiting = self.core.out["phase"][slots] == Phase.WAIT_POLICY
+        self.armed[slots[~waiting]] = True
+        if waiting.any():   # already waiting: the next step starts the episode
+            self._start(slots[waiting])
+
+    def _start(self, slots: np.ndarray) -> None:
+        """The next step starts these slots' episodes: plant at the start point, fresh noise (tick 0)."""
+        mask = np.zeros(self.n, bool)
+        mask[slots] = True
+        self.plant.reset(mask, self.start)
+        self.armed[slots] = False
+        self.live[slots] = True
+        self.ndec[slots] = 0
+        self.noise.reset(slots, self.episode[slots])
 
     # --- learning round -------------------------------------------------------------
     def _round(self) -> None:
@@ -564,16 +578,12 @@ class BatchTrainer:
             self.crashed[ended] = out["action"][ended] == int(Action.ABORTED)
             self.ep_ticks[ended] = out["ep_tick"][ended]
             self.agent_ticks += int(self.ep_ticks[ended].sum())
-        if ended.size or starting.size:
+        if ended.size:
             mask = np.zeros(self.n, bool)
             mask[ended] = True
-            mask[starting] = True
             plant.reset(mask, self.start)
         if starting.size:
-            self.armed[starting] = False
-            self.live[starting] = True
-            self.ndec[starting] = 0
-            self.noise.reset(starting, self.episode[starting])
+            self._start(starting)
         self.ticks += 1
         if self.ticks % self.round_ticks == 0 or (not self.live.any() and not self.armed.any()):
             self._round()

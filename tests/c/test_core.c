@@ -83,7 +83,10 @@ static void test_uplink(void)
   aoa_init(m, 5, 1u, 1);
   good_policy(ok, 5, 1);
   CHECK(aoa_uplink(m, ok, AOA_POLICY_BYTES) == AOA_ACK_OK);
+  CHECK(aoa_uplink(m, ok, AOA_POLICY_BYTES) == AOA_ACK_OK);  /* a retransmission: OK again */
+  ok[19] = 2;  /* same seq, other content */
   CHECK(aoa_uplink(m, ok, AOA_POLICY_BYTES) == AOA_ACK_STALE_SEQUENCE);
+  ok[19] = 1;
   CHECK(aoa_uplink(m, 0, 0) == AOA_ACK_BAD_LENGTH);
   /* every truncation, each from an exact-size heap copy (ASan sees any over-read) */
   for (len = 0; len < AOA_POLICY_BYTES; len++) {
