@@ -57,7 +57,7 @@ ACK_REASONS: tuple[str, ...] = (
 MESSAGES: tuple[Message, ...] = (
     Message("RL_EPISODE", 240, "telemetry", "one finished episode (sent once at its end)", (
         MsgField("episode", "uint16", "", "episode number"),
-        MsgField("outcome", "uint8", "", "how it ended", "RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT"),
+        MsgField("outcome", "uint8", "", "how it ended", "RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT|ABORTED"),
         MsgField("ticks", "uint16", "1/512 s", "episode length"),
         MsgField("z_end", "float", "m", "height at the end"),
         MsgField("policy_seq", "uint16", "", "sequence number of the policy flown"),

@@ -43,6 +43,7 @@ class Outcome(enum.IntEnum):
     FALSE_SAVE = 2    # save at z > z_ge
     CRASH = 3         # z <= z_term (the safety controller intervened)
     TIMEOUT = 4       # 10 s without save or crash
+    ABORTED = 5       # invalid or lost height: the safety controller stopped the episode
 
 
 def n_states(n_bins: int) -> int:

@@ -339,7 +339,7 @@ class BatchTrainer:
         buf = np.frombuffer(ffi.buffer(self.core._m), np.uint8)
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
         self.plant = VerticalPlant(n, params)
-        self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64))
+        self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
         self.noise.reset(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
         self.critic = AgentCritic(n, params.learning.trace_min)
         self.stream = XorShift32(np.ones(n, np.uint32))
@@ -347,7 +347,7 @@ class BatchTrainer:
         self.slot_agent = np.full(n, -1, np.int64)      # index into agents, -1 free
         self.episode = np.zeros(n, np.int64)             # episodes finished by the slot's agent
         self.live = np.zeros(n, bool)
-        self.armed = np.zeros(n, bool)                   # policy uplinked, episode not started
+        self.need_policy = np.zeros(n, bool)             # waiting for its next policy
         self.ready = np.zeros(n, bool)                   # episode over, waiting for a round
         self.crashed = np.zeros(n, bool)
         self.ndec = np.zeros(n, np.int64)
@@ -360,6 +360,12 @@ class BatchTrainer:
         self._f = np.zeros(n)
         self._mode = np.zeros(n, np.int64)
         self._queue = 0
+        core = self.core
+        self._sz, self._svz, self._sf = core.sensors["z"], core.sensors["vz"], core.sensors["f_ext_inject"]
+        self._state, self._action, self._explore = core.out["state"], core.out["action"], core.out["explore"]
+        self._phase, self._ep_tick = core.out["phase"], core.out["ep_tick"]
+        self._cmode, self._cvz, self._cthr = core.cmd["mode"], core.cmd["vz_sp"], core.cmd["throttle"]
+        self._zbuf = np.zeros(n)
         self.results: dict[int, AgentResult] = {}
         self._cur: dict[int, dict] = {}
         self.ticks = 0
@@ -398,11 +404,7 @@ class BatchTrainer:
                                 last_change=-1, mean_q=np.zeros(nt), changes=np.zeros(nt, np.int16), ticks=0)
             take.append(s)
         if take:
-            t = np.array(take, np.int64)
-            mask = np.zeros(self.n, bool)
-            mask[t] = True
-            self.plant.reset(mask, self.start)
-            self._send(t)
+            self.need_policy[np.array(take, np.int64)] = True
 
     # --- policies -------------------------------------------------------------------
     def _send(self, slots: np.ndarray) -> None:
@@ -432,23 +434,27 @@ class BatchTrainer:
             if r != 0:
                 raise RuntimeError(f"slot {s}: the C core rejected the RL_POLICY (ACK reason {r}); "
                                    "the payload layout no longer matches codegen/messages.py")
-        waiting = self.core.out["phase"][slots] == Phase.WAIT_POLICY
-        self.armed[slots[~waiting]] = True
-        if waiting.any():   # already waiting: the next step starts the episode
-            self._start(slots[waiting])
+        self._start(slots)
 
     def _start(self, slots: np.ndarray) -> None:
         """The next step starts these slots' episodes: plant at the start point, fresh noise (tick 0)."""
         mask = np.zeros(self.n, bool)
         mask[slots] = True
         self.plant.reset(mask, self.start)
-        self.armed[slots] = False
+        self.need_policy[slots] = False
         self.live[slots] = True
         self.ndec[slots] = 0
         self.noise.reset(slots, self.episode[slots])
 
     # --- learning round -------------------------------------------------------------
     def _round(self) -> None:
+        """Learn every finished episode, then send the next policies to the slots that wait for one."""
+        self._learn()
+        send = np.flatnonzero(self.need_policy & (self._phase == Phase.WAIT_POLICY))
+        if send.size:
+            self._send(send)
+
+    def _learn(self) -> None:
         slots = np.flatnonzero(self.ready)
         if not slots.size:
             return
@@ -501,9 +507,7 @@ class BatchTrainer:
             for s in slots[done].tolist():
                 self._close(s)
             self._assign(slots[done])
-        more = slots[~done]
-        if more.size:
-            self._send(more)
+        self.need_policy[slots[~done]] = True
 
     def _outcome(self, slots, codes, zd, n) -> np.ndarray:
         """Outcome of each episode: the core's own RL_EPISODE summary (checked against the log)."""
@@ -549,43 +553,38 @@ class BatchTrainer:
 
     # --- the tick -------------------------------------------------------------------
     def tick(self) -> None:
-        core, plant, sens = self.core, self.plant, self.core.sensors
-        sens["z"] = plant.z
-        sens["vz"] = plant.vz
+        """One 1/512 s tick of every slot (see the module docstring)."""
+        plant = self.plant
+        # the C core of a slot outside its episode sees it at the start point (teleported back)
+        np.copyto(self._zbuf, plant.z)
+        self._zbuf[~self.live] = self.start
+        self._sz[:] = self._zbuf
+        self._svz[:] = plant.vz
         np.add(plant.f_ext, self.noise.current(), out=self._f)
-        sens["f_ext_inject"] = self._f
-        cmd = core.step()
-        out = core.out
-        st = out["state"]
+        self._sf[:] = self._f
+        self.core.step()
+        st = self._state
         dec = np.flatnonzero(st >= 0)
         if dec.size:
-            a = CODE_TO_INDEX[out["action"][dec]]
+            a = CODE_TO_INDEX[self._action[dec]]
             pos = self._row[dec] + self.ndec[dec]
-            self._cflat[pos] = st[dec] * 9 + a * 3 + out["explore"][dec]
-            self._zflat[pos] = sens["z"][dec]
+            self._cflat[pos] = st[dec] * 9 + a * 3 + self._explore[dec]
+            self._zflat[pos] = self._sz[dec]
             if self.tdec is not None:
-                self.tdec.reshape(-1)[pos] = out["ep_tick"][dec] - 1
+                self.tdec.reshape(-1)[pos] = self._ep_tick[dec] - 1
             self.ndec[dec] += 1
-        phase = out["phase"]
-        ended = np.flatnonzero(self.live & (phase == Phase.RETURN))
-        starting = np.flatnonzero(self.armed & (phase == Phase.WAIT_POLICY))
-        np.take(CMD_TO_PLANT, cmd["mode"], out=self._mode)
-        plant.step(self._mode, cmd["vz_sp"], cmd["throttle"])
+        ended = np.flatnonzero(self.live & (self._phase == Phase.RETURN))
+        np.take(CMD_TO_PLANT, self._cmode, out=self._mode)
+        plant.step(self._mode, self._cvz, self._cthr)
         self.noise.advance()
         if ended.size:
             self.live[ended] = False
             self.ready[ended] = True
-            self.crashed[ended] = out["action"][ended] == int(Action.ABORTED)
-            self.ep_ticks[ended] = out["ep_tick"][ended]
+            self.crashed[ended] = self._action[ended] == int(Action.ABORTED)
+            self.ep_ticks[ended] = self._ep_tick[ended]
             self.agent_ticks += int(self.ep_ticks[ended].sum())
-        if ended.size:
-            mask = np.zeros(self.n, bool)
-            mask[ended] = True
-            plant.reset(mask, self.start)
-        if starting.size:
-            self._start(starting)
         self.ticks += 1
-        if self.ticks % self.round_ticks == 0 or (not self.live.any() and not self.armed.any()):
+        if self.ticks % self.round_ticks == 0:
             self._round()
 
     def run(self, max_ticks: int | None = None) -> dict[int, AgentResult]:

@@ -86,10 +86,16 @@ def load_episode(source: str | Path | Mapping[str, np.ndarray], params) -> Episo
         k = int(np.argmax(s % N_PREV != prev))
         raise EpisodeLogError(f"{name}: decision at tick {int(tick[idx[k]])} has state {int(s[k])} whose "
                               "previous action does not match the decision before it (corrupt log)")
+    after = np.arange(len(z)) >= idx[0]
+    crash = is_crash(np.nan_to_num(z, nan=np.inf), params) & after
+    aborted = (code == int(Action.ABORTED)) & ~crash & after
+    if aborted.any():
+        raise EpisodeLogError(f"{name}: aborted by the safety controller at tick {int(tick[aborted][0])} "
+                              "(height invalid or lost); an aborted episode is not learned from")
     if not np.all(np.isfinite(z[idx[0]:])):
         raise EpisodeLogError(f"{name}: non-finite height after the agent started; cannot compute rewards")
-    # the step during which the crash (or the safety abort) happened gets Eq 19's penalty
-    crashed_tick = np.flatnonzero((is_crash(z, params) | (code == int(Action.ABORTED))) & (np.arange(len(z)) >= idx[0]))
+    # the step during which the crash happened gets Eq 19's penalty
+    crashed_tick = np.flatnonzero(crash)
     rewards = action_reward(z[idx], a, params).astype(np.float64)
     outcome = Outcome.TIMEOUT
     if len(crashed_tick):

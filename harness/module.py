@@ -9,16 +9,14 @@
     core.episode(i), core.ack(i), core.status(i)   # telemetry (dicts; consumed)
     core.drain(i)                       # log rows as CSV text (header via core.header())
 
-`policy_payload` encodes an RL_POLICY exactly as codegen/messages.py describes it.
+`policy_payload` encodes an RL_POLICY with harness.codec, from codegen/messages.py.
 """
 from __future__ import annotations
 
-import struct
-
 import numpy as np
 
-from codegen.messages import HEADER_BYTES, PPRZ_TYPES, message
 from harness.build import build
+from harness.codec import encode_payload
 
 _NP = {"float": "<f4", "aoa_real": "<f4", "int32_t": "<i4", "uint32_t": "<u4", "uint16_t": "<u2",
        "int16_t": "<i2", "uint8_t": "u1", "int8_t": "i1"}
@@ -54,20 +52,14 @@ def _dtype(ffi, ctype: str, fields=None) -> np.dtype:
 def policy_payload(ac_id: int, seq: int, episode: int, policy, explore: int = 0, eps_step: float = 0.0,
                    flags: int = 0, sender: int = 0, receiver: int = 0, count: int | None = None,
                    msg_id: int | None = None) -> bytes:
-    """RL_POLICY datalink payload: 4 header bytes, fields little-endian, uint8 array with its count."""
-    msg = message("RL_POLICY")
+    """RL_POLICY datalink payload (harness.codec); `count` and `msg_id` forge malformed ones for tests."""
     vals = {"ac_id": ac_id, "seq": seq, "episode": episode, "flags": flags, "eps_step": eps_step,
             "explore": explore, "policy": list(policy)}
-    out = bytearray([sender, receiver, 0, msg.id if msg_id is None else msg_id])
-    assert len(out) == HEADER_BYTES
-    for f in msg.fields:
-        fmt = PPRZ_TYPES[f.base][0]
-        if f.is_array:
-            arr = vals[f.name]
-            out += struct.pack("<B", len(arr) if count is None else count)
-            out += struct.pack(f"<{len(arr)}{fmt}", *arr)
-        else:
-            out += struct.pack(f"<{fmt}", vals[f.name])
+    out = bytearray(encode_payload("RL_POLICY", vals, sender=sender, receiver=receiver))
+    if msg_id is not None:
+        out[3] = msg_id
+    if count is not None:
+        out[len(out) - len(vals["policy"]) - 1] = count
     return bytes(out)
 
 

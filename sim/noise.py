@@ -9,9 +9,8 @@ The filter has unit DC gain, so the noise is computed as
 The filter is Paparazzi's Butterworth2 (``filters/low_pass_filter.h``):
 ``K = tan(Ts / (2 tau))``, ``tau = 1 / (2 pi fc)``, Q = 0.7071, ``poly = K^2 + K/Q + 1``,
 ``a0 = 2 (K^2 - 1) / poly``, ``a1 = (K^2 - K/Q + 1) / poly``, ``b0 = K^2 / poly``, ``b1 = 2 b0``,
-``b2 = b0``, ``y = b0 x + b1 x1 + b2 x2 - a0 y1 - a1 y2`` (implemented here in the equivalent
-transposed direct form II; the coefficients are computed locally, not shared with the
-vehicle-side filter code).
+``b2 = b0``, ``y = b0 x + b1 x1 + b2 x2 - a0 y1 - a1 y2`` (coefficients from sim.filters;
+applied here in the equivalent transposed direct form II).
 
 Reproducibility contract (docs/contracts.md, "Noise"): the noise of vehicle ``v`` in its
 episode ``k`` is drawn at its reset from
@@ -32,22 +31,17 @@ import math
 import numpy as np
 from numpy.random import PCG64, Generator, SeedSequence
 
-Q_BUTTER2 = 0.7071
+from sim.filters import Q_BUTTER2, section_coeffs
+from sim.groundeffect import GroundEffect, f_ext_eq18
+
 SNR_HEIGHT = 0.15  # m, where Eq 22 takes the signal strength
 N_NOISE_LEVELS = 26
 
 
 def butterworth2_coeffs(cutoff: float, freq: float) -> tuple[float, float, float, float, float]:
-    """Paparazzi Butterworth2 coefficients (b0, b1, b2, a0, a1) for ``cutoff`` Hz at ``freq`` Hz."""
-    if not 0.0 < cutoff < freq / 2:
-        raise ValueError(f"cutoff {cutoff} Hz must be in (0, freq/2 = {freq / 2}) Hz")
-    tau = 1.0 / (2.0 * math.pi * cutoff)
-    k = math.tan((1.0 / freq) / (2.0 * tau))
-    poly = k * k + k / Q_BUTTER2 + 1.0
-    a0 = 2.0 * (k * k - 1.0) / poly
-    a1 = (k * k - k / Q_BUTTER2 + 1.0) / poly
-    b0 = k * k / poly
-    return b0, 2.0 * b0, b0, a0, a1
+    """Paparazzi Butterworth2 (sim.filters) as (b0, b1, b2, a0, a1) for ``cutoff`` Hz at ``freq`` Hz."""
+    b0, b1, a0, a1 = section_coeffs(cutoff, freq, Q_BUTTER2)
+    return b0, b1, b0, a0, a1
 
 
 def _state_space(coeffs):
@@ -73,15 +67,8 @@ def filtered_std_ratio(cutoff: float, freq: float) -> float:
 
 
 def eq18(z: np.ndarray | float, params) -> np.ndarray:
-    """Eq 18 F_ext,z/m [N/kg] at height z (clamped at ground_effect.z_min)."""
-    ge = params.ground_effect
-    z = np.maximum(np.asarray(z, dtype=np.float64), ge.z_min)
-    r2 = ge.R ** 2
-    den = (1.0 - (ge.R / (4.0 * z)) ** 2
-           - r2 * z / np.sqrt((ge.d ** 2 + 4 * z ** 2) ** 3)
-           - 0.5 * r2 * z / np.sqrt((2 * ge.d ** 2 + 4 * z ** 2) ** 3)
-           - 2.0 * r2 * z / np.sqrt((ge.b ** 2 + 4 * z ** 2) ** 3) * ge.Kb)
-    return -9.81 * (1.0 / den - 1.0) + ge.e
+    """Eq 18 F_ext,z/m [N/kg] at height z (sim.groundeffect, the profile's fit)."""
+    return f_ext_eq18(z, GroundEffect.from_params(params))
 
 
 def signal_amplitude(params, z: float = SNR_HEIGHT) -> float:

@@ -102,7 +102,7 @@ def _bad_height_aborts(kind):
     assert fl.core.out["phase"][0] == Phase.RETURN
     assert fl.core.out["action"][0] == Action.ABORTED
     assert cmd["mode"] == HOVER and np.isfinite(cmd["z_sp"]) and abs(cmd["z_sp"] - z_last) < 0.01
-    assert fl.core.episode(0)["outcome"] == Outcome.RUNNING  # did not complete
+    assert fl.core.episode(0)["outcome"] == Outcome.ABORTED
     for _ in range(10):  # still no height: keep hovering
         cmd = fl.tick(valid=0)
         assert cmd["mode"] == HOVER

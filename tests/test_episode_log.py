@@ -81,3 +81,10 @@ def test_replay_cli_skips_a_truncated_log_and_keeps_q(tmp_path):
     # the no-action before it (same state, trace gamma*lambda = 0.1) gets 0.5 * -12.5 * 0.1
     assert q["q"][24][0] == pytest.approx(-0.625)
     assert q["greedy"][24] == 3  # hover, the only action still at 0
+
+
+def test_aborted_episode_is_not_learned():
+    log = make_log({t: (8, 1) for t in range(10)}, 12, lambda t: np.full(len(t), 0.6))
+    log["action"][11] = 4  # safety abort at 0.6 m: the height was lost, not a crash
+    with pytest.raises(EpisodeLogError, match="aborted by the safety controller at tick 111"):
+        load_episode(log, P)

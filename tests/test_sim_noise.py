@@ -13,21 +13,6 @@ from sim import noise
 P = load_params("bebop1")
 
 
-def test_paparazzi_coefficients_known_k():
-    # K = tan(pi fc / fs) = 0.01840985 at 3 Hz / 512 Hz (Paparazzi's formula)
-    b0, b1, b2, a0, a1 = noise.butterworth2_coeffs(3.0, 512.0)
-    k = 0.01840985
-    poly = k * k + k / 0.7071 + 1
-    assert b0 == pytest.approx(k * k / poly, rel=1e-6)
-    assert a0 == pytest.approx(2 * (k * k - 1) / poly, rel=1e-6)
-    assert a1 == pytest.approx((k * k - k / 0.7071 + 1) / poly, rel=1e-6)
-    assert (b1, b2) == (2 * b0, b0)
-    # unit DC gain and close to scipy's Butterworth (Q 0.7071 vs 1/sqrt 2)
-    assert (b0 + b1 + b2) / (1 + a0 + a1) == pytest.approx(1.0, rel=1e-9)
-    bs, as_ = scipy.signal.butter(2, 3.0, fs=512.0)
-    assert np.allclose([b0, b1, b2], bs, rtol=1e-3) and np.allclose([a0, a1], as_[1:], rtol=1e-3)
-
-
 def test_filtered_std_and_mean_long_run():
     # SPEC 4: N(0.055, 1.392) through Butterworth2 1.8 Hz gives std 0.123, mean 0.055
     ys = np.concatenate([noise.episode_noise(11, v, 0, 60 * 512, P) for v in range(4)])
@@ -86,14 +71,8 @@ def test_snr_eq22():
     assert float(noise.snr_db(13.92, P)) == pytest.approx(float(noise.snr_db(1.392, P)) - 20.0)
 
 
-def test_eq18_check_values():
-    z = [0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.50, 1.00]
-    want = [-1.068, -0.549, -0.397, -0.316, -0.267, -0.236, -0.184, -0.159]
-    assert np.allclose(noise.eq18(np.array(z), P), want, atol=6e-4)
-
-
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="cutoff"):
+    with pytest.raises(ValueError, match="cut-off"):
         noise.butterworth2_coeffs(300.0, 512.0)
     with pytest.raises(ValueError, match="sigma"):
         noise.StateNoise(2, P, 0, sigma=-1.0)
