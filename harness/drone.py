@@ -153,17 +153,20 @@ class Drone:
         t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
         rows = [r for r in self._rows if t0 <= int(r.split(",", 1)[0]) <= t1]
         self._rows = [r for r in self._rows if int(r.split(",", 1)[0]) > t1]
-        name = log_file_name(summary["log_index"])
-        tmp = self.flash / (name + ".tmp")
-        try:
-            tmp.write_text(self.header + "\n".join(rows) + "\n")
-            tmp.replace(self.flash / name)
-        except OSError as exc:  # a full flash must not stop the flight
-            log.error("could not write %s: %s", name, exc)
-            self.core.lib.aoa_log_write_error(self.core.instance(0))
+        self._write_log(log_file_name(summary["log_index"]), self.header + "\n".join(rows) + "\n")
         self.last_episode = summary
         self.episodes_flown += 1
         self.link.send("RL_EPISODE", summary, ac_id=self.ac_id)
+
+    def _write_log(self, name: str, text: str) -> None:
+        """Atomically (temporary file, then rename); a full flash is counted, never fatal."""
+        tmp = self.flash / (name + ".tmp")
+        try:
+            tmp.write_text(text)
+            tmp.replace(self.flash / name)
+        except OSError as exc:
+            log.error("could not write %s: %s", name, exc)
+            self.core.lib.aoa_log_write_error(self.core.instance(0))
 
     def run(self, max_episodes: int | None = None) -> None:
         period = 1.0 / self.params.episode.freq

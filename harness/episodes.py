@@ -30,17 +30,18 @@ def _spawn(args: list[str], **kw) -> subprocess.Popen:
 
 
 def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int = 1, ac_id: int = 1,
-        port: int | None = None, realtime: bool = False, progress: bool = True) -> dict:
+        bus: str | None = None, ftp: str = "ftp://127.0.0.1:0/", realtime: bool = False,
+        progress: bool = True) -> dict:
     """Run a whole training + evaluation over a real bus; returns the summary."""
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
-    bus = bus_address(port or free_port())
+    bus = bus or bus_address(free_port())
     ready = out / "drone_ready"
     ready.unlink(missing_ok=True)
     drone_args = ["drone", "--bus", bus, "--ac-id", str(ac_id), "--flash", str(out / "flash"),
                   "--params", params, "--seed", str(seed), "--noise-seed", str(seed),
-                  "--ready-file", str(ready)] + (["--realtime"] if realtime else [])
+                  "--ftp", ftp, "--ready-file", str(ready)] + (["--realtime"] if realtime else [])
     drone = _spawn(drone_args, stderr=open(out / "drone.log", "w"))
     try:
         deadline = time.monotonic() + 60
@@ -89,13 +90,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
     ap.add_argument("--seed", type=int, default=1, help="seed (exploration, on-board stream, noise)")
     ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
-    ap.add_argument("--port", type=int, default=None, help="Ivy bus port (default: a free one)")
+    ap.add_argument("--bus", default=None,
+                    help="Ivy bus, e.g. 127.255.255.255:2010 (default: loopback, a free port)")
+    ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
+                    help="FTP address the drone serves its logs on (port 0: a free one)")
     ap.add_argument("--realtime", action="store_true", help="fly at 512 Hz wall clock (slow)")
     ap.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     args = ap.parse_args(argv)
     out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
-        s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.port, args.realtime)
+        s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.bus, args.ftp,
+                args.realtime)
     except RuntimeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -29,6 +29,8 @@ def plot_policy(q: np.ndarray, bin_centres: np.ndarray, path: Path, title: str =
     ax.imshow(np.where(visited, greedy, np.nan), cmap=cmap, vmin=-0.5, vmax=2.5, aspect="auto")
     for (p, b), a in np.ndenumerate(greedy):
         ax.text(b, p, ACTION_LABELS[a] if visited[p, b] else "-", ha="center", va="center", fontsize=7)
+        if p == 0 and a == 1 and visited[p, b]:  # key intervention state: save after a no-action
+            ax.add_patch(plt.Rectangle((b - 0.5, p - 0.5), 1, 1, fill=False, ec="red", lw=2))
     ax.set_xticks(range(len(bin_centres)), [f"{c:.1f}" for c in bin_centres])
     ax.set_yticks(range(N_PREV), [f"prev {a}" for a in ACTION_LABELS])
     ax.set_xlabel("F_ext,z/m bin centre [N/kg]")

@@ -134,6 +134,9 @@ class GroundStation:
     # -- one episode ------------------------------------------------------------
     def _send_policy(self) -> None:
         seq = self.policy["seq"]
+        pol_dir = self.run_dir / "policies"
+        pol_dir.mkdir(exist_ok=True)
+        write_json(pol_dir / f"ep{self.policy['episode']}.json", self.policy)
         deadline = time.monotonic() + self.cfg.policy_timeout
         while time.monotonic() < deadline:
             self.link.send("RL_POLICY", self.policy)

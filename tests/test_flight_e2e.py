@@ -136,15 +136,14 @@ def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
 def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
     from harness.ground import GroundConfig, GroundStation
 
-    original = Drone._episode_ended
+    original = Drone._write_log
 
-    def corrupting(self, summary):
-        original(self, summary)
-        if summary["episode"] == 3:  # cut the log mid-row, as a full flash would
-            f = self.flash / f"ep{summary['log_index']}.csv"
-            f.write_bytes(f.read_bytes()[:-7])
+    def corrupting(self, name, text):
+        if name == "ep3.csv":  # cut the log mid-row, as a full flash would
+            text = text[:-7]
+        original(self, name, text)
 
-    monkeypatch.setattr(Drone, "_episode_ended", corrupting)
+    monkeypatch.setattr(Drone, "_write_log", corrupting)
     bus = bus_address(free_port())
     with IvyLink("t_drone", bus) as dl, IvyLink("t_ground", bus) as gl:
         drone = Drone(P, dl, tmp_path / "flash", ac_id=1, seed=3)

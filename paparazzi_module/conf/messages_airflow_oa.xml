@@ -10,7 +10,7 @@
     <message name="RL_EPISODE" id="240">
       <description>one finished episode (sent once at its end)</description>
       <field name="episode" type="uint16">episode number</field>
-      <field name="outcome" type="uint8" values="RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT">how it ended</field>
+      <field name="outcome" type="uint8" values="RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT|ABORTED">how it ended</field>
       <field name="ticks" type="uint16" unit="1/512 s">episode length</field>
       <field name="z_end" type="float" unit="m">height at the end</field>
       <field name="policy_seq" type="uint16">sequence number of the policy flown</field>

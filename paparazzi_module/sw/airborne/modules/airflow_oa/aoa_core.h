@@ -105,6 +105,7 @@ enum {
   AOA_OUTCOME_FALSE_SAVE = 2,
   AOA_OUTCOME_CRASH = 3,
   AOA_OUTCOME_TIMEOUT = 4,
+  AOA_OUTCOME_ABORTED = 5,
 };
 
 /* RL_POLICY_ACK reasons (codegen.messages.ACK_REASONS) */

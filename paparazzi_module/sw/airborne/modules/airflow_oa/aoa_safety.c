@@ -97,7 +97,7 @@ static void aoa_episode_tick(aoa_t *m, uint8_t z_ok, aoa_real z)
 {
   if (!z_ok) {  /* invalid or stale height: abort, hover at the last good height */
     m->action = AOA_ACTION_ABORTED;
-    aoa_episode_end(m, AOA_OUTCOME_RUNNING, m->z_good);
+    aoa_episode_end(m, AOA_OUTCOME_ABORTED, m->z_good);
     aoa_cmd_hover(m, m->z_good);
     return;
   }
