@@ -259,6 +259,8 @@ def _payload_dtype() -> tuple[np.dtype, int]:
 
 
 _PAYLOAD_DT, _POLICY_ID = _payload_dtype()
+#: the 4 header bytes exactly as harness.module.policy_payload writes them
+_HEADER = policy_payload(1, 1, 0, [1] * N_STATES)[:HEADER_BYTES]
 
 
 def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np.ndarray,
@@ -266,7 +268,7 @@ def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np
     """RL_POLICY payloads for k agents (same bytes as harness.module.policy_payload; tested)."""
     k = len(seq)
     p = np.zeros(k, _PAYLOAD_DT)
-    p["hdr"][:, 3] = _POLICY_ID
+    p["hdr"][:] = np.frombuffer(_HEADER, np.uint8)
     p["ac_id"] = ac_id
     p["seq"] = seq
     p["episode"] = episode

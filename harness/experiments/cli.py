@@ -1,0 +1,101 @@
+"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper}`: the paper's
+simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch).
+
+Every command writes results/<name>/ (REPORT.md with our numbers next to the paper's, JSON/CSV
+data, PNG figures, tasks/<hash>.json cache) and resumes from the cache when re-run.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+VARIANTS = {
+    "authors_guidance": ({"guidance__variant": "authors"}, None, "the authors' Python replica of the vertical loop"),
+    "authors_z_expl": ({"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45}, None,
+                       "exploring start z_expl ~ U(0.1, 0.45) as in the authors' module"),
+    "k_half": ({}, "half", "Eq 21 with K = N/2 (the authors' critic)"),
+    "save_climb": ({"episode__save_form": "climb"}, None, "save = climb at +1 m/s (authors' simulator)"),
+}
+
+
+def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
+    from harness.experiments.common import parse_changes  # noqa: F401  (documented in --set)
+
+    g = p.add_argument_group("scale")
+    g.add_argument("--agents", type=int, default=agents, help=f"agents (per level / set / N) (default {agents})")
+    g.add_argument("--episodes", type=int, default=episodes, help=f"training episodes per agent (default {episodes})")
+    g.add_argument("--eval-episodes", type=int, default=eval_episodes,
+                   help=f"greedy evaluation episodes per agent (default {eval_episodes})")
+    g.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
+    m = p.add_argument_group("model")
+    m.add_argument("--profile", default="bebop1", help="vehicle profile in params/ (default bebop1)")
+    m.add_argument("--set", dest="set_", action="append", metavar="SECTION__KEY=VALUE",
+                   help="change a profile key, e.g. --set guidance__variant=authors (repeatable)")
+    m.add_argument("--alpha-k", choices=("n_episodes", "half"), default="n_episodes",
+                   help="K of Eq 21: N (paper, default) or N/2 (authors' critic)")
+    x = p.add_argument_group("execution")
+    x.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    x.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786", help="run the tasks on this Dask cluster")
+    x.add_argument("--block", type=int, default=520, help="agents per task (default 520)")
+    x.add_argument("--slots", type=int, default=1000, help="agents stepped at once per task (default 1000)")
+    x.add_argument("--out", default="results", help="results folder (default results/)")
+    x.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m harness experiments",
+                                 description="The paper's simulation study (section V.B) in batch mode.")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("train", help="100 agents x 500 episodes, 100 evaluations each (Fig 9, 10, 11)")
+    _common(p, 100, 500, 100)
+    p = sub.add_parser("evaluate", help="one policy over 10,000 greedy episodes (100 blocks of 100)")
+    _common(p, 100, 0, 100)
+    p.add_argument("--policy", help="JSON file with 'policy': 27 action codes (default results/train/top_policy.json)")
+    p.add_argument("--blocks", type=int, default=100, help="blocks (default 100)")
+    p.add_argument("--per-block", type=int, default=100, help="episodes per block (default 100)")
+    p = sub.add_parser("snr", help="26 noise levels, 100 agents x 500 episodes each (Fig 12, 13)")
+    _common(p, 100, 500, 100)
+    p.add_argument("--levels", type=int, default=26, help="how many of the 26 levels (spread; default 26)")
+    p = sub.add_parser("episodes", help="N in {25, 50, 100, 500, 1000} training episodes (Fig 14)")
+    _common(p, 100, 0, 100)
+    p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"], help="training lengths")
+    p = sub.add_parser("grid", help="216 hyper-parameter sets x 10 agents, initial and continued training (Table 1)")
+    _common(p, 10, 500, 100)
+    p.add_argument("--sets", type=int, default=216, help="how many of the 216 sets (spread; default 216)")
+    p = sub.add_parser("paper", help="all of the above into results/paper/REPORT.md")
+    _common(p, 100, 500, 100)
+    p.add_argument("--levels", type=int, default=26)
+    p.add_argument("--sets", type=int, default=216)
+    p.add_argument("--grid-agents", type=int, default=10, help="agents per grid set (default 10)")
+    p.add_argument("--blocks", type=int, default=100)
+    p.add_argument("--per-block", type=int, default=100)
+    p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"])
+    p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS),
+                   help="modelling variants to train as well (default all)")
+    p.add_argument("--only", nargs="*", default=None,
+                   choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from harness.experiments.common import parse_changes
+
+    args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    args.changes = parse_changes(args.set_)
+    for k in ("agents", "eval_episodes", "block", "slots"):
+        if getattr(args, k) < (0 if k == "eval_episodes" else 1):
+            raise SystemExit(f"--{k.replace('_', '-')} must be positive")
+    if args.workers is None:
+        args.workers = os.cpu_count() or 1
+    t0 = time.perf_counter()
+    if args.cmd == "paper":
+        from harness.experiments.study import run as run_paper
+        run_paper(args)
+    else:
+        mod = __import__(f"harness.experiments.{args.cmd}", fromlist=["run"])
+        mod.run(args)
+    print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {args.out}/"
+          f"{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md")
+    return 0

@@ -1,0 +1,80 @@
+"""`evaluate`: one policy over 10,000 greedy episodes, reported as mean and sigma across
+100 blocks of 100 (section V.B: -86.5, sigma 32.1; 96.4% correct saves, sigma 2.0)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from codegen.protocol import Outcome
+from harness.batch import Agents
+from harness.experiments import metrics
+from harness.experiments.common import out_dir, params_of, runner_of, tasks_for
+from harness.experiments.report import comparison_table, fmt, write_json
+from harness.experiments.tasks import merge_agents
+from sim.actor import CODE_TO_INDEX
+
+EVAL_SEED_OFFSET = 7919   # evaluation draws are independent of the training seeds
+
+
+def q_for_policy(policy) -> np.ndarray:
+    """A Q table (27, 3) whose greedy policy is ``policy`` (action codes)."""
+    idx = CODE_TO_INDEX[np.asarray(policy, dtype=np.int64)]
+    q = np.zeros((len(idx), 3))
+    q[np.arange(len(idx)), idx] = 1.0
+    return q
+
+
+def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate") -> dict:
+    params, changes = params_of(args)
+    n = blocks
+    ag = Agents.table1(np.arange(n), 0, per_block, params, q0=np.broadcast_to(q_for_policy(policy), (n, 27, 3)))
+    seed = (args.seed + EVAL_SEED_OFFSET) % (1 << 32)
+    res = merge_agents(runner.run(tasks_for(study, args, ag, changes, seed=seed), desc=study))
+    r = np.concatenate([res[g]["eval_reward"] for g in sorted(res)])
+    c = np.concatenate([np.asarray(res[g]["eval_outcome"]) == int(Outcome.CORRECT_SAVE) for g in sorted(res)])
+    st = metrics.block_stats(r, c, per_block)
+    st["episodes"] = int(len(r))
+    st["outcomes"] = {o.name: int(np.sum(np.concatenate([res[g]["eval_outcome"] for g in sorted(res)]) == int(o)))
+                      for o in (Outcome.CORRECT_SAVE, Outcome.FALSE_SAVE, Outcome.CRASH, Outcome.TIMEOUT)}
+    return st
+
+
+def load_policy(args) -> tuple[list[int], str]:
+    p = Path(args.policy) if args.policy else Path(args.out) / "train" / "top_policy.json"
+    if not p.is_file():
+        raise SystemExit(f"no policy at {p}: run `python -m harness experiments train` first or pass --policy FILE "
+                         "(JSON with a 'policy' list of 27 action codes)")
+    data = json.loads(p.read_text())
+    pol = data["policy"] if isinstance(data, dict) else data
+    if len(pol) != 27 or not set(pol) <= {1, 2, 3}:
+        raise SystemExit(f"{p}: 'policy' must be 27 action codes 1/2/3")
+    return pol, str(p)
+
+
+def run(args) -> dict:
+    runner = runner_of(args)
+    policy, src = load_policy(args)
+    st = evaluate_policy(args, runner, policy, args.blocks, args.per_block)
+    st["policy"], st["policy_source"] = policy, src
+    d = out_dir(args, "evaluate")
+    write_json(d / "summary.json", {**st, "runner": runner.stats})
+    (d / "REPORT.md").write_text(report(st, args))
+    return st
+
+
+def report(st: dict, args) -> str:
+    rows = [("average reward", "optimal_reward", st["reward"]),
+            ("sigma of the block means", "optimal_reward_sigma", st["reward_sigma"]),
+            ("correct saves [%]", "optimal_correct", st["correct"]),
+            ("sigma of the block % [%]", "optimal_correct_sigma", st["correct_sigma"])]
+    return f"""# Evaluation of one policy (section V.B)
+
+Policy {st["policy"]} from {st["policy_source"]}; {st["episodes"]} greedy episodes in {st["blocks"]} blocks of
+{args.per_block}, profile {args.profile} {args.changes or ""}, seed {args.seed} + {EVAL_SEED_OFFSET}.
+
+{comparison_table(rows)}
+
+Outcomes: {st["outcomes"]}.
+"""

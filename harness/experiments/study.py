@@ -1,0 +1,118 @@
+"""`paper`: every experiment of section V.B, then results/paper/REPORT.md side by side with the paper."""
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+
+from harness.experiments import episodes, evaluate, grid, snr, train
+from harness.experiments.cli import VARIANTS
+from harness.experiments.report import comparison_table, fmt, write_json
+
+
+def run(args) -> dict:
+    only = set(args.only) if args.only else {"train", "evaluate", "snr", "episodes", "grid", "variants"}
+    out: dict = {}
+    times: dict = {}
+    ticks = 0
+
+    def timed(name, fn):
+        nonlocal ticks
+        t = time.perf_counter()
+        r = fn()
+        times[name] = time.perf_counter() - t
+        return r
+
+    if "train" in only or "evaluate" in only:
+        out["train"] = timed("train", lambda: train.run(args))
+    if "evaluate" in only:
+        a = copy.copy(args)
+        a.policy = str(Path(args.out) / "train" / "top_policy.json")
+        out["evaluate"] = timed("evaluate", lambda: evaluate.run(a))
+    if "snr" in only:
+        out["snr"] = timed("snr", lambda: snr.run(args))
+    if "episodes" in only:
+        out["episodes"] = timed("episodes", lambda: episodes.run(args))
+    if "grid" in only:
+        a = copy.copy(args)
+        a.agents = args.grid_agents
+        out["grid"] = timed("grid", lambda: grid.run(a))
+    if "variants" in only:
+        out["variants"] = {}
+        for v in args.variants:
+            ch, ak, _ = VARIANTS[v]
+            a = copy.copy(args)
+            if ak:
+                a.alpha_k = ak
+            out["variants"][v] = timed(f"variant {v}", lambda: train.run(a, name=f"variants/{v}", extra_changes=ch,
+                                                                        title=f"Variant {v}"))
+    d = Path(args.out) / "paper"
+    d.mkdir(parents=True, exist_ok=True)
+    write_json(d / "summary.json", {k: v for k, v in out.items()}, )
+    (d / "REPORT.md").write_text(report(out, args, times))
+    return out
+
+
+def report(out: dict, args, times: dict) -> str:
+    rows = []
+    tr = out.get("train")
+    if tr:
+        rows += [("share with the optimal policy [%]", "share_optimal", tr["share_optimal"]),
+                 ("share with >= 80% correct saves [%]", "share_80pct_saves", tr["share_80pct_saves"])]
+    ev = out.get("evaluate")
+    if ev:
+        rows += [("top policy: average reward (10,000 episodes)", "optimal_reward", ev["reward"]),
+                 ("top policy: sigma across blocks", "optimal_reward_sigma", ev["reward_sigma"]),
+                 ("top policy: correct saves [%]", "optimal_correct", ev["correct"]),
+                 ("top policy: sigma of correct saves [%]", "optimal_correct_sigma", ev["correct_sigma"])]
+    sn = out.get("snr")
+    if sn:
+        th = sn["thresholds"]
+        rows += [("SNR: all agents always save below [dB]", "snr_all_save", th["snr_all_save"]),
+                 ("SNR: some agents beat always-save from [dB]", "snr_some_beat", th["snr_some_beat"]),
+                 ("SNR: almost all beat it, >= 70% saves, from [dB]", "snr_most_beat", th["snr_most_beat"])]
+    ep = out.get("episodes")
+    if ep:
+        for n, k in episodes.PAPER_KEYS.items():
+            if n in ep["per_n"]:
+                rows.append((f"% optimal after {n} episodes", k, ep["per_n"][n]["share_optimal"]))
+    parts = [f"""# The simulation study of van Dam & van Kampen (AIAA SciTech 2020), reproduced
+
+Batch mode: the generated C core (paper mode) against sim.plant, the Q(lambda) critic of
+harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {args.agents} agents x
+{args.episodes} training episodes x {args.eval_episodes} evaluation episodes (train, snr, episodes per N),
+{args.grid_agents} agents per grid set. Per-experiment details: ../train, ../evaluate, ../snr,
+../episodes, ../grid, ../variants (each has its own REPORT.md and figures).
+
+{comparison_table(rows)}
+"""]
+    if tr:
+        parts.append(f"Top agent's key intervention state: {tr['key_state']} = {tr['key_state_label']} "
+                     "(paper: -0.65 < F <= -0.55 after no-action, our state 12).\n")
+    gr = out.get("grid")
+    if gr:
+        parts.append("## Table 1 from the grid\n\n| | lambda | eps_step | alpha0 | eps_episode0 | score |\n|---|---|---|---|---|---|")
+        from harness.experiments.paper import TABLE1
+        for ph in ("initial", "continued"):
+            t = TABLE1[ph]
+            parts.append(f"| paper, {ph} | {t['lambda_']} | {t['eps_step']} | {t['alpha0']} | {t['eps_episode0']} | "
+                         f"rank {gr['table1_rank'][ph].get('rank')} of {gr['table1_rank'][ph]['of']} |")
+            b = gr[ph][0]
+            parts.append(f"| ours, {ph} | {b['lambda_']} | {b['eps_step']} | {b['alpha0']} | {b['eps_episode0']} | "
+                         f"{fmt(b['mean_reward'])} |")
+        parts.append("")
+    va = out.get("variants")
+    if va:
+        parts.append("## Modelling variants (same scale as train)\n\n| variant | what | % optimal | % >= 80% saves | "
+                     "mean reward | top agent reward / % correct | key state |\n|---|---|---|---|---|---|---|")
+        if tr:
+            parts.append(f"| default | paper's text | {fmt(tr['share_optimal'])} | {fmt(tr['share_80pct_saves'])} | "
+                         f"{fmt(tr['mean_reward'])} | {fmt(tr['top_reward'])} / {fmt(tr['top_correct'])} | "
+                         f"{tr['key_state']} |")
+        for v, r in va.items():
+            parts.append(f"| {v} | {VARIANTS[v][2]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
+                         f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
+                         f"{r['key_state']} |")
+        parts.append("")
+    parts.append("Wall time per part [s]: " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()) + ".\n")
+    return "\n".join(parts)

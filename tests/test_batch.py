@@ -1,0 +1,165 @@
+"""The batch trainer (harness.batch) against independent references.
+
+- its RL_POLICY payloads are harness.module.policy_payload's bytes;
+- its reward rules are harness/episode_log.py's (a full per-tick log through load_episode);
+- its per-agent-hyper-parameter critic is the stock QLambdaCritic, one configuration at a time;
+- with a fixed greedy policy it reproduces the pure-Python reference environment sim.env
+  episode for episode (same seeds: same rewards and outcomes);
+- an agent's results do not depend on the batch size or the round length.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from codegen.protocol import Action
+from codegen.schema import load_params
+from harness.batch import AgentCritic, Agents, BatchTrainer, episode_steps, policy_payloads
+from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.episode_log import load_episode
+from harness.module import policy_payload
+from sim.actor import INDEX_TO_CODE
+from sim.env import run_episodes
+
+P = load_params("bebop1")
+
+
+def test_payloads_are_the_modules_bytes():
+    rng = np.random.default_rng(0)
+    k = 5
+    pol = rng.integers(1, 4, (k, 27))
+    mask = rng.integers(0, 1 << 27, k).astype(np.uint32)
+    eps = rng.random(k).astype(np.float32)
+    flags = rng.integers(0, 2, k).astype(np.uint8)
+    seq, ep = np.arange(1, k + 1), np.arange(k) + 300
+    got = policy_payloads(1, seq, ep, pol, mask, eps, flags)
+    for i in range(k):
+        assert got[i] == policy_payload(1, int(seq[i]), int(ep[i]), pol[i].tolist(), int(mask[i]), float(eps[i]),
+                                        int(flags[i]))
+
+
+def _synthetic_episode(rng, crash: bool):
+    """A per-tick log (as the core writes it: frozen ticks state -1 / action 0) and its decision arrays."""
+    z, prev = 0.9, 0
+    rows, codes, zs = [], [], []
+
+    def row(zz, s, code, flag):
+        rows.append((len(rows), zz, s, code, flag))
+
+    while True:
+        if crash and np.float32(z) <= np.float32(P.episode.z_term):
+            row(z, -1, int(Action.ABORTED), 0)
+            break
+        b = int(rng.integers(0, 9))
+        a = int(rng.choice(3, p=[0.85, 0.03, 0.12] if not crash else [0.88, 0.0, 0.12]))
+        flag = int(rng.integers(0, 3))
+        s = b * 3 + prev
+        row(z, s, int(INDEX_TO_CODE[a]), flag)
+        codes.append(s * 9 + a * 3 + flag)
+        zs.append(np.float32(z))
+        prev = a
+        if a == 1:       # save: frozen until the end
+            for _ in range(5):
+                z += 0.002
+                row(z, -1, 0, 0)
+            break
+        if a == 2:       # hover: frozen for a few ticks
+            for _ in range(3):
+                if np.float32(z - 0.0005) <= np.float32(P.episode.z_term):
+                    z -= 0.0005
+                    break        # the crash tick follows at the top of the loop
+                z -= 0.0005
+                row(z, -1, 0, 0)
+        else:
+            z -= 0.01
+        if not crash and (len(rows) > 400 or z < 0.1):   # a timeout before the ground
+            break
+    r = np.array(rows)
+    log = {"tick": r[:, 0].astype(np.int64), "episode": np.full(len(r), 7), "z": r[:, 1].astype(np.float32),
+           "state": r[:, 2].astype(np.int64), "action": r[:, 3].astype(np.int64), "explore": r[:, 4].astype(np.int64)}
+    return log, np.array(codes), np.array(zs, np.float32)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_episode_steps_follow_episode_log_rules(seed):
+    rng = np.random.default_rng(seed)
+    logs = [_synthetic_episode(rng, crash=bool(i % 2)) for i in range(4)]
+    w = max(len(c) for _, c, _ in logs)
+    codes = np.zeros((4, w), np.int64)
+    zs = np.zeros((4, w), np.float32)
+    n = np.array([len(c) for _, c, _ in logs])
+    for i, (_, c, z) in enumerate(logs):
+        codes[i, :len(c)], zs[i, :len(c)] = c, z
+    crashed = np.array([bool(i % 2) for i in range(4)])
+    steps, total = episode_steps(codes, zs, n, crashed, P)
+    ref = [load_episode(lg, P) for lg, _, _ in logs]
+    want = Steps.from_lists([(e.states, e.actions, e.rewards) for e in ref], compress=True)
+    for i, e in enumerate(ref):
+        m = want.n_steps[i]
+        assert steps.n_steps[i] == m
+        np.testing.assert_array_equal(steps.states[i, :m], want.states[i, :m])
+        np.testing.assert_array_equal(steps.actions[i, :m], want.actions[i, :m])
+        np.testing.assert_array_equal(steps.rewards[i, :m], want.rewards[i, :m])
+        np.testing.assert_array_equal(steps.repeat[i, :m], want.repeat[i, :m])
+        assert total[i] == pytest.approx(e.total_reward, abs=1e-9)
+
+
+def test_per_agent_critic_equals_stock_critic_per_configuration():
+    rng = np.random.default_rng(3)
+    configs = [(0.1, 0.5, 500.0), (0.9, 0.1, 250.0), (0.0, 0.9, 40.0)]
+    k = len(configs)
+    mixed = AgentCritic(k)
+    for i, (lam, a0, kk) in enumerate(configs):
+        mixed.lambda_[i], mixed.alpha0[i], mixed.k[i] = lam, a0, kk
+    stock = [QLambdaCritic(1, CriticConfig(n_episodes=int(kk), lambda_=lam, alpha0=a0)) for lam, a0, kk in configs]
+    for _ in range(30):
+        eps = []
+        for i in range(k):
+            m = int(rng.integers(1, 40))
+            s = np.repeat(rng.integers(0, 27, 4), m // 4 + 1)[:m]
+            a = np.where(rng.random(m) < 0.8, 0, rng.integers(0, 3, m))
+            r = np.where(a == 0, 0.0, -rng.integers(1, 500, m).astype(float))
+            eps.append((s, a, r))
+        steps = Steps.from_lists(eps, compress=True)
+        mixed.update(np.arange(k), steps)
+        for i in range(k):
+            stock[i].update(np.array([0]), Steps.from_lists([eps[i]], compress=True))
+    for i in range(k):
+        np.testing.assert_array_equal(mixed.q[i], stock[i].q[0])
+
+
+def _q_for(policy):
+    """A Q table whose greedy policy is ``policy`` (codes 1 no-action, 2 save, 3 hover -> columns 0, 1, 2)."""
+    q = np.zeros((27, 3))
+    q[np.arange(27), np.asarray(policy) - 1] = 1.0
+    return q
+
+
+def test_fixed_policy_reproduces_the_reference_environment():
+    policy = np.ones(27, np.int64)
+    policy[12:15] = 2          # save from the bin -0.65..-0.55 on
+    policy[9:12] = 3           # hover one bin above
+    n, eps, seed = 6, 5, 11
+    ag = Agents.table1(np.arange(n), 0, eps, P, q0=np.broadcast_to(_q_for(policy), (n, 27, 3)))
+    res = BatchTrainer(P, ag, seed=seed, check_summary=True).run()
+    ref = run_episodes(P, n, eps, policy, seed=seed, evaluation=True)
+    for v in range(n):
+        sel = ref["vehicle"] == v
+        # the C core commands float32 set-points (-0.3f m/s), the reference float64: heights agree to ~1 ulp
+        np.testing.assert_allclose(res[v].eval_reward, ref["reward"][sel], rtol=0, atol=1e-3)
+        np.testing.assert_array_equal(res[v].eval_outcome, ref["outcome"][sel])
+
+
+def test_results_do_not_depend_on_batch_size_or_rounds():
+    ag = Agents.table1(np.arange(6), 6, 3, P, lambda_=np.array([0.1, 0.1, 0.5, 0.5, 0.9, 0.0]),
+                       eps_episode0=np.array([0.5, 0.2, 0.5, 0.2, 0.5, 0.7]))
+    a = BatchTrainer(P, ag, seed=5).run()
+    b = BatchTrainer(P, ag, seed=5, n_slots=2, round_ticks=17).run()
+    c = BatchTrainer(P, ag.take(np.array([4, 1])), seed=5, n_slots=1, round_ticks=64).run()
+    for g in range(6):
+        np.testing.assert_array_equal(a[g].q, b[g].q)
+        np.testing.assert_array_equal(a[g].train_reward, b[g].train_reward)
+        np.testing.assert_array_equal(a[g].eval_reward, b[g].eval_reward)
+    for g in (4, 1):
+        np.testing.assert_array_equal(a[g].q, c[g].q)
+        np.testing.assert_array_equal(a[g].eval_outcome, c[g].eval_outcome)

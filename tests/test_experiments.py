@@ -1,0 +1,100 @@
+"""The experiments at small scale: the paper's qualitative findings (section V.B) and the
+invariance of results to workers, scheduler, task split and interruption."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.schema import load_params
+from harness.batch import Agents
+from harness.experiments import metrics
+from harness.experiments.paper import ALWAYS_CRASH, ALWAYS_SAVE_START
+from harness.experiments.snr import levels
+from harness.experiments.tasks import Runner, Task, merge_agents, split_agents
+
+P = load_params("bebop1")
+
+
+def _tasks(agents, block, study="t"):
+    return [Task(study, "bebop1", {}, 3, a, slots=50) for a in split_agents(agents, block)]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """20 agents x 100 episodes (Table 1), 30 evaluation episodes each, on 2 workers."""
+    ag = Agents.table1(np.arange(20), 100, 30, P)
+    r = Runner(tmp_path_factory.mktemp("train"), workers=2, progress=False)
+    return merge_agents(r.run(_tasks(ag, 10)))
+
+
+def test_trained_agents_beat_always_crash_and_mostly_always_save(trained):
+    s = metrics.summarise(trained)
+    assert np.mean(s["reward"]) > ALWAYS_CRASH
+    # 65% beat it at 100 x 500 (results/train); after 100 episodes only a few do (see docs/experiments.md)
+    assert np.mean(s["reward"] > ALWAYS_SAVE_START) >= 0.15
+    assert s["reward"].max() > -150
+
+
+def test_key_intervention_state_is_near_the_papers(trained):
+    """Paper: save when -0.65 < F <= -0.55 after no-action (state 12). At 100 x 500 every agent with
+    the optimal policy saves in state 12 (results/train); after only 100 episodes the agents that
+    save reliably do so after a no-action in state 12 or one or two bins lower (saving later)."""
+    s = metrics.summarise(trained)
+    good = s["correct"] >= 80
+    assert good.any()
+    keys = s["key_state"][good]
+    assert np.all(keys % 3 == 0)
+    assert np.all(np.isin(keys, [6, 9, 12, 15]))
+    assert s["key_state"][metrics.top_agent(s)] in (9, 12, 15)
+
+
+def test_correct_saves_rise_with_snr(tmp_path):
+    sig, db = levels(P)
+    pick = [25, 12, 7, 1]              # from low noise to 10x the Bebop noise
+    parts = [Agents.table1(i * 100 + np.arange(8), 60, 20, P, sigma=sig[li]) for i, li in enumerate(pick)]
+    from harness.experiments.snr import concat
+    res = merge_agents(Runner(tmp_path, workers=2, progress=False).run(_tasks(concat(parts), 16)))
+    corr = [np.mean(metrics.summarise({g: a for g, a in res.items() if g // 100 == i})["correct"])
+            for i in range(len(pick))]
+    assert corr[0] > corr[-1] + 20
+    assert corr[0] >= corr[1] - 10 and corr[1] >= corr[3]
+
+
+def test_same_results_for_workers_scheduler_split_and_resume(tmp_path):
+    ag = Agents.table1(np.arange(6), 8, 4, P, lambda_=np.array([0.1, 0.5, 0.9, 0.1, 0.0, 0.3]))
+    one = merge_agents(Runner(tmp_path / "a", workers=1, progress=False).run(_tasks(ag, 6)))
+    two_runner = Runner(tmp_path / "b", workers=2, progress=False)
+    tasks = _tasks(ag, 2)
+    two = merge_agents(two_runner.run(tasks))
+    # interrupted: one task's cache lost, resumed run recomputes only it
+    files = sorted((tmp_path / "b" / "t" / "tasks").glob("*.json"))
+    assert len(files) == 3
+    files[1].unlink()
+    resumed_runner = Runner(tmp_path / "b", workers=2, progress=False)
+    resumed = merge_agents(resumed_runner.run(tasks))
+    assert resumed_runner.stats["tasks_run"] == 1 and resumed_runner.stats["tasks_cached"] == 2
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cl, \
+            Client(cl) as client:
+        dsk = merge_agents(Runner(tmp_path / "c", scheduler=client, progress=False).run(_tasks(ag, 3)))
+    for other in (two, resumed, dsk):
+        assert sorted(other) == sorted(one)
+        for g in one:
+            assert other[g]["q"] == one[g]["q"]
+            assert other[g]["train_reward"] == one[g]["train_reward"]
+            assert other[g]["eval_outcome"] == one[g]["eval_outcome"]
+
+
+def test_cli_writes_a_report(tmp_path):
+    from harness.experiments.cli import main
+
+    assert main(["train", "--agents", "3", "--episodes", "4", "--eval-episodes", "3", "--out", str(tmp_path),
+                 "--workers", "1", "--no-progress"]) == 0
+    rep = (tmp_path / "train" / "REPORT.md").read_text()
+    assert "| share with the optimal policy [%] |" in rep and "22 (range 10..35)" in rep
+    for f in ("fig9.png", "fig10.png", "fig11.png", "agents.csv", "summary.json", "top_policy.json"):
+        assert (tmp_path / "train" / f).is_file()
