@@ -8,6 +8,7 @@ COMMANDS = {
     "drone": "one simulated drone (sim + generated C module) on the Ivy bus, logs over FTP",
     "ground": "the ground-station critic (Q(lambda)) on the Ivy bus",
     "critic": "critic tools: `critic replay LOG.csv... --out Q.json`",
+    "experiments": "the paper's simulation study in batch: train, evaluate, snr, episodes, grid, paper",
 }
 
 
@@ -25,6 +26,9 @@ def main(argv: list[str] | None = None) -> int:
             return 0 if rest and rest[0] in ("-h", "--help") else 2
         from harness.replay import main as replay_main
         return replay_main(rest[1:])
+    if cmd == "experiments":
+        from harness.experiments.cli import main as experiments_main
+        return experiments_main(rest)
     if cmd == "drone":
         from harness.drone import main as drone_main
         return drone_main(rest)

@@ -334,7 +334,9 @@ class BatchTrainer:
         self.start = float(ep.start_height)
         self.cap = int(round(ep.timeout * ep.freq)) + 2
         self.z_ge32 = np.float32(ep.z_ge)
-        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False)
+        # no on-board log in batch mode: a one-record ring keeps each instance small (cache)
+        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False,
+                         defines={"AOA_LOG_RING": 1})
         ffi = self.core.ffi
         size = ffi.sizeof("aoa_t")
         off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")

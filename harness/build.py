@@ -60,11 +60,13 @@ def _strip_inline_bodies(text: str) -> str:
     return "".join(out)
 
 
-def cdef_text(overlay: Path, cc: str = "gcc") -> str:
-    """cffi declarations from the generated headers (preprocessed, never retyped)."""
+def cdef_text(overlay: Path, cc: str = "gcc", defines: dict[str, int] | None = None) -> str:
+    """cffi declarations from the generated headers (preprocessed, never retyped), with the
+    same -D defines as the build so struct layouts agree."""
     d = core_dir(overlay)
     stub = "".join(f'#include "{h}"\n' for h in HEADERS)
-    res = subprocess.run([cc, "-E", "-P", "-DAOA_CDEF", f"-I{d}", "-x", "c", "-"], input=stub,
+    dflags = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
+    res = subprocess.run([cc, "-E", "-P", "-DAOA_CDEF", *dflags, f"-I{d}", "-x", "c", "-"], input=stub,
                          capture_output=True, text=True, check=False)
     if res.returncode:
         raise RuntimeError(f"preprocessing the generated headers in {d} failed:\n{res.stderr}")
@@ -109,7 +111,7 @@ def build(params=None, overlay: Path | None = None, defines: dict[str, int] | No
         except ImportError:
             import cffi
             ffi = cffi.FFI()
-            ffi.cdef(cdef_text(overlay))
+            ffi.cdef(cdef_text(overlay, defines=defines))
             d = core_dir(overlay)
             ffi.set_source(modname, "".join(f'#include "{h}"\n' for h in HEADERS),
                            sources=[str(p) for p in core_sources(overlay)], include_dirs=[str(d)],
