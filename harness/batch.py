@@ -168,26 +168,6 @@ class AgentCritic(QLambdaCritic):
                                    alpha0=self.alpha0[agents], alpha_k="n_episodes", trace_min=self.trace_min)
         return super().update(agents, steps)
 
-    @staticmethod
-    def _self_loops(q, e, s, a, extra, alpha, gl) -> None:
-        """The parent's closed-form self-loops, with gamma * lambda per agent."""
-        gl = np.broadcast_to(np.asarray(gl, dtype=np.float64), extra.shape)
-        sel = np.flatnonzero(extra > 0)
-        ss, aa, m = s[sel], a[sel], extra[sel]
-        best = q[sel, ss].max(axis=1)
-        greedy = q[sel, ss, aa] == best
-        g = sel[greedy]
-        if g.size:
-            e[g] *= (gl[g] ** m[greedy].astype(np.float64))[:, None, None]
-            e[g, ss[greedy], aa[greedy]] = 1.0
-        ng = ~greedy
-        if ng.any():
-            b = sel[ng]
-            e[b] = 0.0
-            e[b, ss[ng], aa[ng]] = 1.0
-            gap = best[ng] - q[b, ss[ng], aa[ng]]
-            q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
-
 
 # --------------------------------------------------------------------------------------
 # episode steps from decision arrays (the rules of harness/episode_log.py, vectorised)
@@ -218,25 +198,7 @@ def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.n
         total[crashed & (last < 0)] += params.rewards.crash
     s = np.where(valid, s, 0)
     a = np.where(valid, a, 0)
-    if not compress:
-        return Steps(s, a, r, np.asarray(n, dtype=np.int64), np.ones_like(s)), total
-    selfloop = np.zeros((k, w), bool)
-    selfloop[:, :-1] = (s[:, 1:] == s[:, :-1]) & (a[:, 1:] == a[:, :-1]) & (r[:, :-1] == 0) & valid[:, 1:]
-    start = valid.copy()
-    start[:, 1:] &= ~(selfloop[:, 1:] & selfloop[:, :-1])
-    grp = np.cumsum(start, axis=1) - 1
-    ng = start.sum(axis=1)
-    wc = max(int(ng.max()) if k else 0, 1)
-    rr, cc = np.nonzero(start)
-    gi = grp[rr, cc]
-    S = np.zeros((k, wc), np.int64)
-    Aa = np.zeros((k, wc), np.int64)
-    R = np.zeros((k, wc), np.float64)
-    S[rr, gi], Aa[rr, gi], R[rr, gi] = s[rr, cc], a[rr, cc], r[rr, cc]
-    vr, vc = np.nonzero(valid)
-    rep = np.bincount(vr * wc + grp[vr, vc], minlength=k * wc).reshape(k, wc)
-    rep[rep == 0] = 1
-    return Steps(S, Aa, R, ng.astype(np.int64), rep.astype(np.int64)), total
+    return Steps.from_padded(s, a, r, n, compress), total
 
 
 # --------------------------------------------------------------------------------------

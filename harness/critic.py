@@ -89,39 +89,54 @@ class Steps:
     @classmethod
     def from_lists(cls, episodes: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]],
                    compress: bool = False) -> "Steps":
+        """From one (states, actions, rewards) triple per agent."""
         eps = []
         for i, e in enumerate(episodes):
             si, ai, ri = (np.asarray(x) for x in e)
             if not (len(si) == len(ai) == len(ri)):
                 raise ValueError(f"episode {i}: states, actions and rewards differ in length")
-            eps.append(_compress(si, ai, ri) if compress else (si, ai, ri, np.ones(len(si), np.int64)))
+            eps.append((si, ai, ri))
         k = len(eps)
         width = max([len(e[0]) for e in eps] + [1])
         s = np.zeros((k, width), np.int64)
         a = np.zeros((k, width), np.int64)
         r = np.zeros((k, width), np.float64)
-        rep = np.ones((k, width), np.int64)
         n = np.zeros(k, np.int64)
-        for i, (si, ai, ri, mi) in enumerate(eps):
+        for i, (si, ai, ri) in enumerate(eps):
             m = len(si)
-            s[i, :m], a[i, :m], r[i, :m], rep[i, :m], n[i] = si, ai, ri, mi, m
-        return cls(s, a, r, n, rep)
+            s[i, :m], a[i, :m], r[i, :m], n[i] = si, ai, ri, m
+        return cls.from_padded(s, a, r, n, compress)
 
-
-def _compress(s: np.ndarray, a: np.ndarray, r: np.ndarray):
-    """Merge each run of self-transitions (s, a, 0) -> s into one step with a repeat count."""
-    n = len(s)
-    if n < 2:
-        return s, a, r, np.ones(n, np.int64)
-    # step j is a self-transition when step j+1 repeats its state and action, and its reward is 0
-    selfloop = np.zeros(n, bool)
-    selfloop[:-1] = (s[1:] == s[:-1]) & (a[1:] == a[:-1]) & (r[:-1] == 0)
-    # a new group starts wherever step j is not the continuation of a self-loop run
-    start = np.ones(n, bool)
-    start[1:] = ~(selfloop[1:] & selfloop[:-1])
-    idx = np.flatnonzero(start)
-    rep = np.diff(np.append(idx, n))
-    return s[idx], a[idx], r[idx], rep.astype(np.int64)
+    @classmethod
+    def from_padded(cls, s: np.ndarray, a: np.ndarray, r: np.ndarray, n: np.ndarray,
+                    compress: bool = False) -> "Steps":
+        """From padded (k, W) arrays with n valid steps per row; optionally compressed:
+        each run of self-transitions (s, a, 0) -> s becomes one step with a repeat count."""
+        s, a = np.asarray(s, np.int64), np.asarray(a, np.int64)
+        r, n = np.asarray(r, np.float64), np.asarray(n, np.int64)
+        k, w = s.shape
+        if not compress:
+            return cls(s, a, r, n, np.ones_like(s))
+        valid = np.arange(w)[None, :] < n[:, None]
+        # step j is a self-transition when step j+1 repeats its state and action, and its reward is 0
+        selfloop = np.zeros((k, w), bool)
+        selfloop[:, :-1] = (s[:, 1:] == s[:, :-1]) & (a[:, 1:] == a[:, :-1]) & (r[:, :-1] == 0) & valid[:, 1:]
+        # a new group starts wherever step j is not the continuation of a self-loop run
+        start = valid.copy()
+        start[:, 1:] &= ~(selfloop[:, 1:] & selfloop[:, :-1])
+        grp = np.cumsum(start, axis=1) - 1
+        ng = start.sum(axis=1)
+        wc = max(int(ng.max()) if k else 0, 1)
+        rr, cc = np.nonzero(start)
+        gi = grp[rr, cc]
+        S = np.zeros((k, wc), np.int64)
+        A = np.zeros((k, wc), np.int64)
+        R = np.zeros((k, wc), np.float64)
+        S[rr, gi], A[rr, gi], R[rr, gi] = s[rr, cc], a[rr, cc], r[rr, cc]
+        vr, vc = np.nonzero(valid)
+        rep = np.bincount(vr * wc + grp[vr, vc], minlength=k * wc).reshape(k, wc)
+        rep[rep == 0] = 1
+        return cls(S, A, R, ng.astype(np.int64), rep.astype(np.int64))
 
 
 class QLambdaCritic:
@@ -180,14 +195,16 @@ class QLambdaCritic:
 
     @staticmethod
     def _self_loops(q, e, s, a, extra, alpha, gl) -> None:
-        """Apply `extra` more self-transitions (s, a, 0) -> s in closed form (gamma = 1)."""
+        """Apply `extra` more self-transitions (s, a, 0) -> s in closed form (gamma = 1);
+        gl = gamma * lambda, a scalar or one value per agent."""
+        gl = np.broadcast_to(np.asarray(gl, dtype=np.float64), extra.shape)
         sel = np.flatnonzero(extra > 0)
         ss, aa, m = s[sel], a[sel], extra[sel]
         best = q[sel, ss].max(axis=1)
         greedy = q[sel, ss, aa] == best
         g = sel[greedy]
         if g.size:  # delta = 0: Q unchanged, traces decay m times, E(s, a) stays 1
-            e[g] *= (gl ** m[greedy].astype(np.float64))[:, None, None]
+            e[g] *= (gl[g] ** m[greedy].astype(np.float64))[:, None, None]
             e[g, ss[greedy], aa[greedy]] = 1.0
         ng = ~greedy
         if ng.any():  # trace = indicator; the gap to the best value shrinks by (1 - alpha) each time
