@@ -51,6 +51,7 @@ from codegen.protocol import Action, Outcome, Phase
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.module import Core, policy_payload
 from sim.actor import CODE_TO_INDEX, INDEX_TO_CODE, build_episode_policy
+from sim.cplant import make_plant
 from sim.noise import StateNoise
 from sim.plant import VerticalPlant
 from sim.rewards import action_reward
@@ -278,7 +279,8 @@ class BatchTrainer:
 
     def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
                  round_ticks: int = 32, keep_logs: str | Path | None = None,
-                 progress: Callable[[int], None] | None = None, check_summary: bool = False):
+                 progress: Callable[[int], None] | None = None, check_summary: bool = False,
+                 plant: str = "c"):
         self.params = params
         self.agents = agents
         self.seed = int(seed)
@@ -304,7 +306,7 @@ class BatchTrainer:
         off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")
         buf = np.frombuffer(ffi.buffer(self.core._m), np.uint8)
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
-        self.plant = VerticalPlant(n, params)
+        self.plant = make_plant(n, params, plant)   # "c": sim.cplant (bit-identical), or "numpy"
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
         self.noise.reset(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
         self.critic = AgentCritic(n, params.learning.trace_min)

@@ -1,6 +1,8 @@
 """What every experiment shares: loading the profile, building agent tables and tasks."""
 from __future__ import annotations
 
+import os
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +44,9 @@ def runner_of(args) -> Runner:
 
 
 def tasks_for(study: str, args, agents: Agents, changes: dict, seed: int | None = None, tag: str = "") -> list[Task]:
-    block = max(1, args.block)
+    # at least one task per worker, so a small study (100 agents) still uses every core
+    workers = args.workers or os.cpu_count() or 1
+    block = max(1, min(args.block, -(-len(agents) // workers)))
     return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag)
             for a in split_agents(agents, block)]
 

@@ -1,0 +1,239 @@
+"""The closed-loop vertical plant in C (sim/cplant/plant.c): a drop-in for sim.plant.VerticalPlant.
+
+`CVerticalPlant(n, params, variant=None, airflow=True)` has VerticalPlant's constructor,
+methods (step, reset, set_hover_height, hover_state) and attributes (z, vz, acc_z, omega,
+f_ext: float64 arrays of shape (n,), updated in place). The arrays are numpy's; the C
+state struct points at them, so they are views on the C state. One C call steps all N
+vehicles; reset is one C call over the selected indices.
+
+Same results bit for bit: the C code performs numpy's IEEE double operations in numpy's
+order (compiled with -ffp-contract=off, no FMA; -fno-math-errno and the dynamic vector cost
+model only let gcc vectorise the Eq 18 loop with the same correctly rounded divpd/sqrtpd), and
+every constant is computed here with
+the numpy plant's own objects (VerticalLoop, ThrottleMap, VerticalDynamics, Eq18Batch).
+Inputs of step: mode as int64 (other integer types are converted), vz_sp and throttle as
+float64 or float32 arrays, strided views allowed (a float32 throttle is multiplied by
+9600 in float32, as numpy's multiply does); anything else is converted to float64 first.
+
+The extension is built with cffi (API mode) into build/host/, named by a hash of the C
+sources, the flags and this file (as harness/build.py does for the core): an unchanged
+plant is never rebuilt, a changed one never reused.
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import importlib
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from sim.groundeffect import Eq18Batch, GroundEffect
+from sim.plant import G, VerticalPlant
+from sim.quadrotor import VerticalDynamics
+from sim.vertical_loop import (CLIMB, FF_MAX, HOVER, REF_OMEGA, REF_ZETA, THROTTLE, ThrottleMap,
+                               VerticalLoop)
+
+SRC_DIR = Path(__file__).resolve().parent / "cplant"
+SOURCES = ("plant.h", "plant.c")
+CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-fno-strict-aliasing",
+          "-fno-math-errno", "-fvect-cost-model=dynamic"]
+
+_loaded: dict[str, tuple] = {}
+
+
+def _build_dir() -> Path:
+    from harness.build import BUILD_DIR   # the project's host build directory (and its lock)
+    return BUILD_DIR
+
+
+def _cdef() -> str:
+    """cffi declarations: plant.h without its preprocessor lines (nothing is retyped)."""
+    text = (SRC_DIR / "plant.h").read_text()
+    return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+
+
+def _digest() -> str:
+    h = hashlib.sha256()
+    for name in SOURCES:
+        h.update(name.encode() + b"\0" + (SRC_DIR / name).read_bytes() + b"\0")
+    h.update(repr(CFLAGS).encode())
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def build(verbose: bool = False):
+    """Build the plant extension if needed and import it; returns (ffi, lib)."""
+    modname = f"_cplant_{_digest()}"
+    if modname in _loaded:
+        return _loaded[modname]
+    bdir = _build_dir()
+    bdir.mkdir(parents=True, exist_ok=True)
+    lock = open(bdir / ".lock", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)  # other processes may build at the same time
+    try:
+        if str(bdir) not in sys.path:
+            sys.path.insert(0, str(bdir))
+        try:
+            mod = importlib.import_module(modname)
+        except ImportError:
+            import cffi
+            ffi = cffi.FFI()
+            ffi.cdef(_cdef())
+            ffi.set_source(modname, '#include "plant.h"\n', sources=[str(SRC_DIR / "plant.c")],
+                           include_dirs=[str(SRC_DIR)], extra_compile_args=CFLAGS)
+            tmp = bdir / f"tmp_{modname}"
+            ffi.compile(tmpdir=str(tmp), verbose=verbose)
+            for so in tmp.glob(f"{modname}*.so"):
+                so.replace(bdir / so.name)
+            importlib.invalidate_caches()
+            mod = importlib.import_module(modname)
+        _loaded[modname] = (mod.ffi, mod.lib)
+        return _loaded[modname]
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
+
+
+_LOOP_ARRAYS = ("z_ref", "zd_ref", "zdd_ref", "z_sp", "sum_err", "x", "p", "cmd")
+_STATE_ARRAYS = ("z", "vz", "acc_z", "f_ext", "z_ned", "w", "wd", "omega", "act_x1", "act_x2", "act_y2",
+                 "spd_y", "spd_x1", "spd_x2", "spd_y2") + _LOOP_ARRAYS
+
+
+class CVerticalPlant:
+    """N vehicles in closed loop, vertical axis only, stepped in C (see sim.plant.VerticalPlant).
+
+    Also `loop` (variant, adapt, z_ref, zd_ref, zdd_ref, z_sp, sum_err, x, p, cmd, mode) and
+    `dyn` (k4, z_ned, w, wd, acc_z, omega) expose the internal state as shared numpy views.
+    """
+
+    CLIMB, HOVER, THROTTLE = CLIMB, HOVER, THROTTLE
+
+    hover_state = VerticalPlant.hover_state
+    _f_ext_at = VerticalPlant._f_ext_at
+    set_hover_height = VerticalPlant.set_hover_height
+
+    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True):
+        if n < 1:
+            raise ValueError(f"n = {n}: need at least one vehicle")
+        self.ffi, self.lib = ffi, lib = build()
+        self.n = n
+        self.params = params
+        self.airflow = bool(airflow)
+        lp = VerticalLoop(1, params, variant)          # constants, exactly as the numpy loop has them
+        dy = VerticalDynamics(1, params)
+        self.variant = lp.variant
+        self.map = ThrottleMap(params)
+        self.ge = GroundEffect.from_params(params)
+        eq = Eq18Batch(1, self.ge)
+        if lp.dt != dy.dt:
+            raise ValueError("loop and dynamics tick lengths differ")
+
+        self._buf = np.zeros((len(_STATE_ARRAYS), n))
+        st = {name: self._buf[k] for k, name in enumerate(_STATE_ARRAYS)}
+        self._mode_state = np.full(n, CLIMB, dtype=np.int64)
+        pl = self._pl = ffi.new("cplant_t *")
+        for name, arr in st.items():
+            setattr(pl, name, ffi.cast("double *", arr.ctypes.data))
+        pl.mode = ffi.cast("int64_t *", self._mode_state.ctypes.data)
+        pl.n = n
+        pl.authors, pl.adapt, pl.airflow = int(lp.authors), int(lp.adapt), int(self.airflow)
+        pl.pi, pl.ki_pos = int(bool(lp.kp or lp.ki)), int(lp.ki > 0)
+        pl.dt, pl.neg_inv_tau, pl.zd_lo, pl.zd_hi = lp.dt, -lp.inv_tau, lp.zd_lo, lp.zd_hi
+        pl.ref_damp, pl.ref_omega2 = -2.0 * REF_ZETA * REF_OMEGA, REF_OMEGA ** 2
+        pl.neg_kd8, pl.neg_kp2, pl.neg_ki256, pl.ki256 = -lp.kd8, -lp.kp2, -lp.ki256, lp.ki256
+        pl.x_nominal, pl.inv_x_nominal = lp.x_nominal, 1.0 / lp.x_nominal
+        pl.ff_nominal = min(G / lp.x_nominal, FF_MAX)
+        m = self.map
+        pl.map_scale, pl.omega_cap = m.scale, m.omega_cap
+        pl.hover_den = m.n_rotors * m.k_over_m * m.omega_max ** 2
+        pl.k4, pl.neg_k4, pl.kd_z = dy.k4, -dy.k4, dy.kd_z
+        pl.act.b0, pl.act.b1, pl.act.a0, pl.act.a1 = dy.actuator._c[0]
+        if lp.speed_filter is not None:
+            pl.spd.b0, pl.spd.b1, pl.spd.a0, pl.spd.a1 = lp.speed_filter._c[0]
+        pl.ge_zmin, pl.ge_c1, pl.ge_g_e = self.ge.z_min, eq._c1, G + self.ge.e
+        for k, (c2, coef) in enumerate(eq._terms):
+            pl.ge_c2[k], pl.ge_coef[k] = c2, coef
+
+        self.z, self.vz, self.acc_z, self.omega, self.f_ext = (st[k] for k in ("z", "vz", "acc_z", "omega", "f_ext"))
+        self.loop = SimpleNamespace(variant=lp.variant, authors=lp.authors, adapt=lp.adapt, mode=self._mode_state,
+                                    **{k: st[k] for k in _LOOP_ARRAYS})
+        self.dyn = SimpleNamespace(k4=dy.k4, z_ned=st["z_ned"], w=st["w"], wd=st["wd"], acc_z=self.acc_z,
+                                   omega=self.omega)
+        # step inputs: the last array seen (kept alive, so its address stays valid) and fallbacks
+        self._inputs = [[None, ffi.new("cplant_in_t *"), np.zeros(n)] for _ in range(2)]
+        self._mode_in, self._mode_ptr = None, None
+        self._mode_buf = np.zeros(n, dtype=np.int64)
+        self.reset(None, params.episode.start_height)
+
+    # ---------------------------------------------------------------- inputs
+    def _mode(self, mode) -> object:
+        if mode is self._mode_in:
+            return self._mode_ptr
+        if (isinstance(mode, np.ndarray) and mode.dtype == np.int64 and mode.shape == (self.n,)
+                and mode.flags.c_contiguous):
+            self._mode_in, self._mode_ptr = mode, self.ffi.cast("int64_t *", mode.ctypes.data)
+            return self._mode_ptr
+        np.copyto(self._mode_buf, mode, casting="unsafe")
+        return self.ffi.cast("int64_t *", self._mode_buf.ctypes.data)
+
+    def _input(self, k: int, a) -> object:
+        slot = self._inputs[k]
+        if a is slot[0]:
+            return slot[1]
+        cin = slot[1]
+        if (isinstance(a, np.ndarray) and a.dtype in (np.float64, np.float32) and a.shape == (self.n,)
+                and a.flags.aligned):
+            slot[0] = a
+            cin.data = self.ffi.cast("char *", a.ctypes.data)
+            cin.stride = a.strides[0]
+            cin.is_float = int(a.dtype == np.float32)
+            return cin
+        slot[0] = None                       # converted each call (contents may change)
+        buf = slot[2]
+        np.copyto(buf, a, casting="unsafe")
+        cin.data = self.ffi.cast("char *", buf.ctypes.data)
+        cin.stride, cin.is_float = 8, 0
+        return cin
+
+    # ------------------------------------------------------------------ API
+    def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
+        """Selected vehicles (all if mask is None) hover at rest at height z0 (VerticalPlant.reset)."""
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != (self.n,):
+                raise ValueError(f"mask has shape {mask.shape}; expected ({self.n},) booleans")
+            if not mask.any():
+                return
+        sel = slice(None) if mask is None else mask
+        n_sel = self.n if mask is None else int(mask.sum())
+        z0a = np.broadcast_to(np.asarray(z0, dtype=np.float64), (self.n,))[sel] if np.ndim(z0) else \
+            np.full(n_sel, float(z0))
+        if np.any(z0a < 0):
+            raise ValueError("z0 must be >= 0 (height above the ground)")
+        idx = np.arange(self.n, dtype=np.int64) if mask is None else np.flatnonzero(mask).astype(np.int64)
+        z0a = np.ascontiguousarray(z0a, dtype=np.float64)
+        self.lib.cplant_reset(self._pl, self.ffi.from_buffer("int64_t[]", idx), idx.size,
+                              self.ffi.from_buffer("double[]", z0a))
+
+    def step(self, mode: np.ndarray, vz_sp: np.ndarray, throttle: np.ndarray) -> None:
+        """One 1/512 s tick for all vehicles (VerticalPlant.step), one C call."""
+        self.lib.cplant_step(self._pl, self._mode(mode), self._input(0, vz_sp), self._input(1, throttle))
+
+
+def make_plant(n: int, params, kind: str = "c", **kw):
+    """The batch plant: kind "c" (CVerticalPlant, or VerticalPlant with a warning when the C
+    extension cannot be built) or "numpy" (VerticalPlant). kw: variant, airflow."""
+    if kind not in ("c", "numpy"):
+        raise ValueError(f"plant {kind!r}: use 'c' or 'numpy'")
+    if kind == "c":
+        try:
+            build()
+        except Exception as exc:  # no compiler or cffi: the numpy plant gives the same results
+            import warnings
+            warnings.warn(f"C plant unavailable ({exc}); using the numpy plant", RuntimeWarning, stacklevel=2)
+        else:
+            return CVerticalPlant(n, params, **kw)
+    return VerticalPlant(n, params, **kw)

@@ -1,0 +1,286 @@
+/*
+ * plant.c -- the batched closed-loop vertical plant (see plant.h).
+ *
+ * Each function mirrors the numpy code named in its comment, operation by operation:
+ * numpy's elementwise ufuncs are correctly rounded IEEE double operations, so the same
+ * operations in the same order give the same bits. Clips are written as numpy's clip
+ * ufunc behaves (x < lo ? lo : x, then > hi; NaN passes, -0.0 stays -0.0).
+ */
+#include <math.h>
+
+#include "plant.h"
+
+#define G 9.81
+#define MAX_PPRZ 9600.0
+#define CLIMB 0
+#define HOVER 1
+#define THROTTLE 2
+
+/* sim/vertical_loop.py constants */
+#define ZDD_MIN (-2.0 * G)
+#define ZDD_MAX (0.8 * G)
+#define ERR_Z_MAX 10.0
+#define ERR_ZD_MAX 10.0
+#define SUM_ERR_MAX (2000000 / 256.0)
+#define FF_MAX 8640.0
+#define ADAPT_P0 0.1
+#define ADAPT_Q 5e-5
+#define ADAPT_R_HOVER 50.0
+#define ADAPT_R_ZD 100.0
+#define ADAPT_MIN_CMD (0.1 * MAX_PPRZ)
+#define ADAPT_MAX_CMD (0.9 * MAX_PPRZ)
+#define ADAPT_MAX_ACCEL 4.0
+#define ADAPT_X_MIN (G / (0.75 * MAX_PPRZ))
+#define ADAPT_X_MAX (G / (0.2 * MAX_PPRZ))
+
+static inline double clip(double x, double lo, double hi)
+{
+  x = x < lo ? lo : x;
+  return x > hi ? hi : x;
+}
+
+static inline double in_at(cplant_in_t a, long i)
+{
+  const char *p = a.data + i * a.stride;
+  return a.is_float ? (double)*(const float *)p : *(const double *)p;
+}
+
+/* THROTTLE command t = throttle * MAX_PPRZ, in the input's precision as numpy's multiply */
+static inline double throttle_cmd(cplant_in_t a, long i)
+{
+  const char *p = a.data + i * a.stride;
+  if (a.is_float) {
+    return (double)(*(const float *)p * 9600.0f);
+  }
+  return *(const double *)p * MAX_PPRZ;
+}
+
+/* Eq 18 (sim/groundeffect.py Eq18Batch.evaluate):
+   F_ext,z/m = -g (1 / (1 - (R/4z)^2 - sum_k coef_k z / (c2_k + 4 z^2)^1.5) - 1) + e,
+   one term of the sum: */
+static inline double eq18_term(double z4, double zc, double c2, double coef)
+{
+  double t = z4 + c2;
+  t = t * sqrt(t);
+  return zc / t * coef;
+}
+
+static inline double eq18(const cplant_t *pl, double z)
+{
+  double zc = z < pl->ge_zmin ? pl->ge_zmin : z;   /* clamped below the pole */
+  double z4 = zc * zc;
+  double out = 1.0 - pl->ge_c1 / z4;
+  z4 = z4 * 4.0;
+  out = out - eq18_term(z4, zc, pl->ge_c2[0], pl->ge_coef[0]);
+  out = out - eq18_term(z4, zc, pl->ge_c2[1], pl->ge_coef[1]);
+  out = out - eq18_term(z4, zc, pl->ge_c2[2], pl->ge_coef[2]);
+  return -G / out + pl->ge_g_e;
+}
+
+double cplant_eq18(const cplant_t *pl, double z)
+{
+  return eq18(pl, z);
+}
+
+/* VerticalPlant.reset: hover_state, VerticalLoop.reset, VerticalDynamics.reset, SosFilter.reset */
+void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0)
+{
+  long j;
+  for (j = 0; j < m; j++) {
+    long i = (long)idx[j];
+    double z = z0[j];
+    double f = pl->airflow ? eq18(pl, z) : 0.0;
+    /* hover_state: wd = g - thrust + F_ext = 0 */
+    double thrust = G + f;
+    double om = sqrt(thrust / pl->k4);
+    double hc = thrust / pl->hover_den * MAX_PPRZ;
+    double ff;
+    /* loop: reference at (z, 0, 0), climb mode, adaptive estimate converged */
+    pl->z_ref[i] = -z;
+    pl->z_sp[i] = -z;
+    pl->zd_ref[i] = 0.0;
+    pl->zdd_ref[i] = 0.0;
+    pl->mode[i] = CLIMB;
+    pl->p[i] = ADAPT_P0;
+    pl->cmd[i] = hc;
+    if (pl->adapt) {
+      pl->x[i] = clip(G / hc, ADAPT_X_MIN, ADAPT_X_MAX);
+      ff = G / pl->x[i];
+      ff = ff > FF_MAX ? FF_MAX : ff;
+    } else {
+      pl->x[i] = pl->x_nominal;
+      ff = pl->ff_nominal;
+    }
+    pl->sum_err[i] = pl->ki_pos ? clip(-(hc - ff) / pl->ki256, -SUM_ERR_MAX, SUM_ERR_MAX) : 0.0;
+    pl->spd_y[i] = pl->spd_x1[i] = pl->spd_x2[i] = pl->spd_y2[i] = 0.0;
+    /* dynamics: at rest, actuator filter at steady state */
+    pl->z_ned[i] = -z;
+    pl->w[i] = 0.0;
+    pl->wd[i] = 0.0;
+    pl->omega[i] = pl->act_x1[i] = pl->act_x2[i] = pl->act_y2[i] = om;
+    pl->acc_z[i] = pl->neg_k4 * (om * om);
+    pl->z[i] = z;
+    pl->vz[i] = 0.0;
+    pl->f_ext[i] = pl->airflow ? eq18(pl, z) : 0.0;
+  }
+}
+
+/* guidance_v_adapt.c (VerticalLoop._adapt): 1-D Kalman filter on X = inv_m with the
+   previous command; K quantised down to 1/4096 as Paparazzi's integer gain */
+static inline void adapt(cplant_t *pl, long i)
+{
+  double thrust = pl->cmd[i];
+  double zdd = pl->wd[i];
+  double p = pl->p[i];
+  double k, u, x;
+  int ok = thrust >= ADAPT_MIN_CMD && thrust <= ADAPT_MAX_CMD && fabs(zdd) <= ADAPT_MAX_ACCEL;
+  thrust = thrust < ADAPT_MIN_CMD ? ADAPT_MIN_CMD : thrust;
+  p = p + (ok ? ADAPT_Q : 0.0);
+  /* K = floor(4096 P / E) / 4096, E = P + 50 + 100 |zd_ref| */
+  k = fabs(pl->zd_ref[i]) * ADAPT_R_ZD + ADAPT_R_HOVER + p;
+  k = floor(p / k * 4096.0) * (1.0 / 4096.0);
+  k = ok ? k : k * 0.0;
+  /* P -= K P, capped at P0 */
+  p = p - k * p;
+  pl->p[i] = p > ADAPT_P0 ? ADAPT_P0 : p;
+  /* X += K (X_meas - X), X_meas = (g - zdd) / thrust */
+  x = pl->x[i];
+  u = ((G - zdd) / thrust - x) * k;
+  pl->x[i] = clip(x + u, ADAPT_X_MIN, ADAPT_X_MAX);
+}
+
+/* Paparazzi second-order low-pass section (filters/low_pass_filter.h, SosFilter.step) */
+static inline double sos_step(const cplant_sos_t *c, double in, double *x1, double *x2, double *y1,
+                              double *y2)
+{
+  double y = in * c->b0;
+  y = y + *x1 * c->b1;
+  y = y + *x2 * c->b0;
+  y = y - *y1 * c->a0;
+  y = y - *y2 * c->a1;
+  *x2 = *x1;
+  *x1 = in;
+  *y2 = *y1;
+  *y1 = y;
+  return y;
+}
+
+/* VerticalPlant.step for vehicle i */
+static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cplant_in_t throttle)
+{
+  double z_ned = pl->z_ned[i], w = pl->w[i];
+  double z_ref, zd_ref, zdd, ff, t, cmd, om_cmd, om, acc, wd;
+
+  /* mode change (guidance_v_mode_changed, VerticalLoop.enter) */
+  if (mode != pl->mode[i]) {
+    pl->mode[i] = mode;
+    pl->sum_err[i] = 0.0;
+    pl->z_ref[i] = z_ned;
+    pl->z_sp[i] = z_ned;
+    pl->zd_ref[i] = mode == HOVER ? 0.0 : w;
+    pl->zdd_ref[i] = 0.0;
+  }
+  if (pl->adapt) {
+    adapt(pl, i);
+  }
+
+  /* reference model (guidance_v_ref.c): integrate, then the new acceleration */
+  z_ref = pl->z_ref[i] + pl->zd_ref[i] * pl->dt;
+  zd_ref = pl->zd_ref[i] + pl->zdd_ref[i] * pl->dt;
+  if (pl->authors) {
+    zd_sp = clip(zd_sp, pl->zd_lo, pl->zd_hi);
+  }
+  zdd = (zd_ref - zd_sp) * pl->neg_inv_tau;
+  if (mode == HOVER) {
+    zdd = zd_ref * pl->ref_damp + (pl->z_sp[i] - z_ref) * pl->ref_omega2;
+  }
+  zdd = clip(zdd, ZDD_MIN, ZDD_MAX);
+  {
+    int lo = zd_ref <= pl->zd_lo, hi = zd_ref >= pl->zd_hi;
+    if (lo) {
+      zd_ref = pl->zd_lo;
+    }
+    if (hi) {
+      zd_ref = pl->zd_hi;
+    }
+    if ((lo && zdd < 0) || (hi && zdd > 0)) {
+      zdd = 0.0;
+    }
+  }
+  pl->z_ref[i] = z_ref;
+  pl->zd_ref[i] = zd_ref;
+  pl->zdd_ref[i] = zdd;
+
+  /* feed-forward (g - zdd_ref) / inv_m, bounded to 0.9 MAX_PPRZ */
+  ff = G - zdd;
+  ff = pl->adapt ? ff / pl->x[i] : ff * pl->inv_x_nominal;
+  ff = clip(ff, 0.0, FF_MAX);
+
+  /* feedback -8 KD e_zd - 2 KP e_z - KI/256 sum(e_z); the authors' D acts on filtered speed */
+  t = pl->authors ? sos_step(&pl->spd, w, &pl->spd_x1[i], &pl->spd_x2[i], &pl->spd_y[i], &pl->spd_y2[i]) : w;
+  t = clip(zd_ref - t, -ERR_ZD_MAX, ERR_ZD_MAX);
+  cmd = ff + t * pl->neg_kd8;
+  if (pl->pi) {
+    double s;
+    t = clip(z_ref - z_ned, -ERR_Z_MAX, ERR_Z_MAX);
+    s = clip(pl->sum_err[i] + t, -SUM_ERR_MAX, SUM_ERR_MAX);
+    pl->sum_err[i] = s;
+    cmd = cmd + t * pl->neg_kp2;
+    cmd = cmd + s * pl->neg_ki256;
+  }
+  cmd = clip(cmd, 0.0, MAX_PPRZ);
+  if (mode == THROTTLE) {
+    cmd = clip(throttle_cmd(throttle, i), 0.0, MAX_PPRZ);
+  }
+  pl->cmd[i] = cmd;
+
+  /* ThrottleMap.omega: omega = omega_max sqrt(cmd / 9600), capped at rpm_max */
+  om_cmd = sqrt(cmd) * pl->map_scale;
+  om_cmd = om_cmd > pl->omega_cap ? pl->omega_cap : om_cmd;
+
+  /* VerticalDynamics.step: actuator Butterworth2, then Eq 5 z row in level flight,
+     wd = g - sum k/m omega^2 + F_ext,z/m - kD w|w|, semi-implicit Euler */
+  om = sos_step(&pl->act, om_cmd, &pl->act_x1[i], &pl->act_x2[i], &pl->omega[i], &pl->act_y2[i]);
+  acc = om * om * pl->neg_k4;
+  if (pl->airflow) {
+    acc = acc + pl->f_ext[i];
+  }
+  acc = acc - fabs(w) * w * pl->kd_z;
+  wd = acc + G;
+  w = w + wd * pl->dt;
+  z_ned = z_ned + w * pl->dt;
+
+  /* ground contact (VerticalPlant._ground): height clamped at 0, downward motion stopped */
+  if (z_ned >= 0.0) {
+    z_ned = 0.0;
+    if (w > 0.0) {
+      w = 0.0;
+      wd = 0.0;
+    }
+    acc = acc > -G ? -G : acc;   /* np.minimum(acc, -g) */
+  }
+  pl->acc_z[i] = acc;
+  pl->wd[i] = wd;
+  pl->w[i] = w;
+  pl->z_ned[i] = z_ned;
+  pl->z[i] = -z_ned;
+  pl->vz[i] = -w;
+}
+
+void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, const cplant_in_t *throttle)
+{
+  const cplant_in_t vz = *vz_sp, thr = *throttle;
+  long i;
+  for (i = 0; i < pl->n; i++) {
+    step_one(pl, i, mode[i], -in_at(vz, i), thr);
+  }
+  /* Eq 18 at the new heights, for the next tick (a separate, branch-free loop) */
+  if (pl->airflow) {
+    const cplant_t c = *pl;
+    double *restrict f = pl->f_ext;
+    const double *restrict z = pl->z;
+    for (i = 0; i < c.n; i++) {
+      f[i] = eq18(&c, z[i]);
+    }
+  }
+}

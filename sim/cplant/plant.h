@@ -1,0 +1,73 @@
+/*
+ * plant.h -- the batched closed-loop vertical plant (sim/plant.py VerticalPlant) in C.
+ *
+ * N vehicles at 512 Hz, vertical axis only, level flight. Per tick and vehicle:
+ * Paparazzi vertical guidance (guidance_v.c, guidance_v_ref.c, guidance_v_adapt.c as
+ * replicated in sim/vertical_loop.py, variant "paparazzi" or "authors") -> throttle to
+ * rotor speed -> actuator Butterworth2 (filters/low_pass_filter.h) -> Eq 5 (z row, level
+ * flight) with the Eq 18 ground effect -> ground contact.
+ *
+ * Every operation is the IEEE double operation of the numpy code, in its order, so the
+ * results are bit-identical to it (build with -ffp-contract=off: no fused multiply-add).
+ * The constants are computed by Python with the numpy plant's own expressions and handed
+ * over in cplant_t; the state arrays belong to Python (numpy) and are shared.
+ *
+ * Units and signs as sim/plant.py: z_ned, w, wd NED (down positive); z, vz up positive;
+ * throttle commands in 1/9600 (MAX_PPRZ).
+ */
+#ifndef CPLANT_H
+#define CPLANT_H
+
+#include <stdint.h>
+
+/* one second-order section, y = b0 x + b1 x1 + b0 x2 - a0 y1 - a1 y2 (sim/filters.py) */
+typedef struct {
+  double b0, b1, a0, a1;
+} cplant_sos_t;
+
+typedef struct {
+  long n;
+  /* switches */
+  int authors;      /* the authors' replica: clipped speed set-point, filtered speed */
+  int adapt;        /* adaptive hover throttle (guidance_v_adapt.c) */
+  int airflow;      /* Eq 18 force applied */
+  int pi;           /* P and I terms present (kp or ki nonzero) */
+  int ki_pos;       /* ki > 0: reset puts the integrator at the hover command */
+  /* vertical loop (sim/vertical_loop.py VerticalLoop) */
+  double dt, neg_inv_tau, zd_lo, zd_hi;
+  double ref_damp, ref_omega2;            /* -2 zeta omega, omega^2 (HOVER reference) */
+  double neg_kd8, neg_kp2, neg_ki256, ki256;
+  double x_nominal, inv_x_nominal, ff_nominal;
+  /* throttle map, dynamics (ThrottleMap, VerticalDynamics) */
+  double map_scale, omega_cap, hover_den;  /* hover_den = n k/m omega_max^2 */
+  double k4, neg_k4, kd_z;
+  cplant_sos_t act, spd;                  /* actuator and (authors) speed filter */
+  /* Eq 18 (Eq18Batch) */
+  double ge_zmin, ge_c1, ge_c2[3], ge_coef[3], ge_g_e;
+  /* state, n doubles each (numpy arrays) */
+  double *z, *vz, *acc_z, *f_ext;
+  double *z_ned, *w, *wd;
+  double *omega, *act_x1, *act_x2, *act_y2;       /* omega is the actuator output = y1 */
+  double *spd_y, *spd_x1, *spd_x2, *spd_y2;       /* spd_y is the speed filter output = y1 */
+  double *z_ref, *zd_ref, *zdd_ref, *z_sp, *sum_err, *x, *p, *cmd;
+  int64_t *mode;
+} cplant_t;
+
+/* one input array of step: doubles or floats, `stride` bytes apart */
+typedef struct {
+  const char *data;
+  long stride;
+  int is_float;
+} cplant_in_t;
+
+/* Eq 18 F_ext,z/m [N/kg] at height z (clamped at z_min), as Eq18Batch.evaluate */
+double cplant_eq18(const cplant_t *pl, double z);
+
+/* vehicles idx[0..m-1] hover at rest at heights z0[0..m-1] (VerticalPlant.reset) */
+void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0);
+
+/* one 1/512 s tick of every vehicle (VerticalPlant.step); mode CLIMB 0, HOVER 1, THROTTLE 2;
+   vz_sp up positive [m/s]; throttle in [0, 1] */
+void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, const cplant_in_t *throttle);
+
+#endif /* CPLANT_H */
