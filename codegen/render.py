@@ -8,6 +8,7 @@ profile -> same bytes (no timestamps, sorted traversal, one trailing newline).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -49,7 +50,9 @@ def render(params, out_dir: str | Path, numeric: str = "float32", only: str | No
         dest.parent.mkdir(parents=True, exist_ok=True)
         data = text.encode("utf-8")
         if not dest.is_file() or dest.read_bytes() != data:  # keep mtimes for make
-            dest.write_bytes(data)
+            tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+            tmp.write_bytes(data)
+            os.replace(tmp, dest)  # atomic: a parallel build never reads half a file
         written.append(dest)
     return written
 

@@ -10,21 +10,14 @@ file, so an unchanged core is never rebuilt and a changed one never reused.
 """
 from __future__ import annotations
 
-import fcntl
-import hashlib
-import importlib
 import re
 import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-BUILD_DIR = ROOT / "build" / "host"
+from sim.cffi_build import BUILD_DIR, ROOT, digest, load_or_build
 CORE_SUBDIR = Path("sw/airborne/modules/airflow_oa")
 HEADERS = ("aoa_types.h", "aoa_core.h", "aoa_filters.h")
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-strict-aliasing"]
-
-_loaded: dict[str, tuple] = {}
 
 
 def core_dir(overlay: Path) -> Path:
@@ -75,13 +68,9 @@ def cdef_text(overlay: Path, cc: str = "gcc", defines: dict[str, int] | None = N
 
 
 def _digest(overlay: Path, defines: dict[str, int]) -> str:
-    h = hashlib.sha256()
-    for p in core_sources(overlay) + [core_dir(overlay) / x for x in HEADERS] + \
-            sorted(core_dir(overlay).glob("aoa_*.h")):
-        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
-    h.update(repr((CFLAGS, sorted(defines.items()))).encode())
-    h.update(Path(__file__).read_bytes())
-    return h.hexdigest()[:16]
+    files = core_sources(overlay) + [core_dir(overlay) / x for x in HEADERS] + \
+        sorted(core_dir(overlay).glob("aoa_*.h")) + [Path(__file__)]
+    return digest(files, CFLAGS, sorted(defines.items()))
 
 
 def build(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None,
@@ -90,44 +79,17 @@ def build(params=None, overlay: Path | None = None, defines: dict[str, int] | No
     from codegen.render import render
     from codegen.schema import load_params
     defines = dict(defines or {})
-    BUILD_DIR.mkdir(parents=True, exist_ok=True)
-    lock = open(BUILD_DIR / ".lock", "w")
-    fcntl.flock(lock, fcntl.LOCK_EX)  # other test processes may build at the same time
-    try:
-        if overlay is None:
-            params = load_params("bebop1") if params is None else params
-            name = Path(str(params.vehicle.name)).name
-            overlay = BUILD_DIR / f"overlay_{name}"
-            render(params, overlay, only="aoa_*")  # the core alone
-        overlay = Path(overlay)
-        tag = _digest(overlay, defines)
-        modname = f"_aoa_{tag}"
-        if modname in _loaded:
-            return _loaded[modname]
-        if str(BUILD_DIR) not in sys.path:
-            sys.path.insert(0, str(BUILD_DIR))
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:
-            import cffi
-            ffi = cffi.FFI()
-            ffi.cdef(cdef_text(overlay, defines=defines))
-            d = core_dir(overlay)
-            ffi.set_source(modname, "".join(f'#include "{h}"\n' for h in HEADERS),
-                           sources=[str(p) for p in core_sources(overlay)], include_dirs=[str(d)],
-                           define_macros=[(k, str(v)) for k, v in sorted(defines.items())],
-                           extra_compile_args=CFLAGS)
-            tmp = BUILD_DIR / f"tmp_{modname}"
-            ffi.compile(tmpdir=str(tmp), verbose=verbose)
-            for so in tmp.glob(f"{modname}*.so"):
-                so.replace(BUILD_DIR / so.name)
-            importlib.invalidate_caches()
-            mod = importlib.import_module(modname)
-        _loaded[modname] = (mod.ffi, mod.lib)
-        return _loaded[modname]
-    finally:
-        fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+    if overlay is None:
+        params = load_params("bebop1") if params is None else params
+        name = Path(str(params.vehicle.name)).name
+        overlay = BUILD_DIR / f"overlay_{name}"
+        render(params, overlay, only="aoa_*")  # the core alone (rendering is deterministic)
+    overlay = Path(overlay)
+    d = core_dir(overlay)
+    return load_or_build(f"_aoa_{_digest(overlay, defines)}", cdef_text(overlay, defines=defines),
+                         "".join(f'#include "{h}"\n' for h in HEADERS),
+                         [str(p) for p in core_sources(overlay)], [str(d)], CFLAGS,
+                         [(k, str(v)) for k, v in sorted(defines.items())], verbose)
 
 
 if __name__ == "__main__":

@@ -21,15 +21,12 @@ plant is never rebuilt, a changed one never reused.
 """
 from __future__ import annotations
 
-import fcntl
-import hashlib
-import importlib
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
+from sim.cffi_build import digest, load_or_build
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.plant import G, VerticalPlant
 from sim.quadrotor import VerticalDynamics
@@ -41,12 +38,6 @@ SOURCES = ("plant.h", "plant.c")
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-fno-strict-aliasing",
           "-fno-math-errno", "-fvect-cost-model=dynamic"]
 
-_loaded: dict[str, tuple] = {}
-
-
-def _build_dir() -> Path:
-    from harness.build import BUILD_DIR   # the project's host build directory (and its lock)
-    return BUILD_DIR
 
 
 def _cdef() -> str:
@@ -55,46 +46,11 @@ def _cdef() -> str:
     return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
 
 
-def _digest() -> str:
-    h = hashlib.sha256()
-    for name in SOURCES:
-        h.update(name.encode() + b"\0" + (SRC_DIR / name).read_bytes() + b"\0")
-    h.update(repr(CFLAGS).encode())
-    h.update(Path(__file__).read_bytes())
-    return h.hexdigest()[:16]
-
-
 def build(verbose: bool = False):
     """Build the plant extension if needed and import it; returns (ffi, lib)."""
-    modname = f"_cplant_{_digest()}"
-    if modname in _loaded:
-        return _loaded[modname]
-    bdir = _build_dir()
-    bdir.mkdir(parents=True, exist_ok=True)
-    lock = open(bdir / ".lock", "w")
-    fcntl.flock(lock, fcntl.LOCK_EX)  # other processes may build at the same time
-    try:
-        if str(bdir) not in sys.path:
-            sys.path.insert(0, str(bdir))
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:
-            import cffi
-            ffi = cffi.FFI()
-            ffi.cdef(_cdef())
-            ffi.set_source(modname, '#include "plant.h"\n', sources=[str(SRC_DIR / "plant.c")],
-                           include_dirs=[str(SRC_DIR)], extra_compile_args=CFLAGS)
-            tmp = bdir / f"tmp_{modname}"
-            ffi.compile(tmpdir=str(tmp), verbose=verbose)
-            for so in tmp.glob(f"{modname}*.so"):
-                so.replace(bdir / so.name)
-            importlib.invalidate_caches()
-            mod = importlib.import_module(modname)
-        _loaded[modname] = (mod.ffi, mod.lib)
-        return _loaded[modname]
-    finally:
-        fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+    tag = digest([SRC_DIR / n for n in SOURCES] + [Path(__file__)], CFLAGS)
+    return load_or_build(f"_cplant_{tag}", _cdef(), '#include "plant.h"\n', [str(SRC_DIR / "plant.c")],
+                         [str(SRC_DIR)], CFLAGS, verbose=verbose)
 
 
 _LOOP_ARRAYS = ("z_ref", "zd_ref", "zdd_ref", "z_sp", "sum_err", "x", "p", "cmd")
