@@ -59,6 +59,7 @@ def measure(n: int, seconds: float, record: bool) -> dict:
         live.append(np.count_nonzero(env.live) / n)
     dt = time.perf_counter() - t0
     return {"ticks": ticks, "seconds": round(dt, 3), "agent_steps_per_s": n * ticks / dt,
+            "plant": type(env.plant).__name__,
             "us_per_tick": 1e6 * dt / ticks, "plant_us_per_tick": 1e6 * spent[0] / ticks,
             "live_fraction": float(np.mean(live)),   # vehicles in an episode (not waiting for a restart)
             "episodes": env.n_finished - ep0, "record": record}

@@ -46,6 +46,7 @@ import numpy as np
 from codegen.protocol import N_PREV, Outcome
 from sim.actor import INDEX_TO_CODE, ReferenceActor, codes_to_index, state_bin
 from sim.noise import StateNoise
+from sim.cplant import make_plant
 from sim.plant import VerticalPlant
 from sim.rewards import action_reward
 from sim.rng import agent_seed
@@ -177,13 +178,14 @@ class BatchEnv:
                  sigma: float | np.ndarray | None = None, vehicle_ids: np.ndarray | None = None,
                  agent=None, policy_fn: PolicyFn | None = None, record: bool = True,
                  variant: str | None = None, max_episodes: int | np.ndarray | None = None,
-                 reset_batch: int | None = None, reset_wait: int = 16):
+                 reset_batch: int | None = None, reset_wait: int = 16, plant: str = "c"):
         self.n, self.params = n, params
         ep = params.episode
         self.vehicle_ids = np.arange(n) if vehicle_ids is None else np.asarray(vehicle_ids, dtype=np.int64)
         if self.vehicle_ids.shape != (n,):
             raise ValueError(f"vehicle_ids has shape {self.vehicle_ids.shape}; expected ({n},)")
-        self.plant = VerticalPlant(n, params, variant=variant)
+        # the C plant (sim.cplant) is bit-identical to sim.plant and ~4x faster; "numpy" forces the latter
+        self.plant = make_plant(n, params, plant, variant=variant)
         self.noise = StateNoise(n, params, seed if noise_seed is None else noise_seed, sigma,
                                 vehicle_ids=self.vehicle_ids)
         if agent is None:
