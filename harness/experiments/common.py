@@ -44,9 +44,10 @@ def runner_of(args) -> Runner:
 
 
 def tasks_for(study: str, args, agents: Agents, changes: dict, seed: int | None = None, tag: str = "") -> list[Task]:
-    # at least one task per worker, so a small study (100 agents) still uses every core
+    # a multiple of the workers in tasks of at most --block agents: no core idles at the end
     workers = args.workers or os.cpu_count() or 1
-    block = max(1, min(args.block, -(-len(agents) // workers)))
+    n_tasks = -(-max(-(-len(agents) // max(1, args.block)), 1) // workers) * workers
+    block = max(1, -(-len(agents) // n_tasks))
     return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag)
             for a in split_agents(agents, block)]
 
