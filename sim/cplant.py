@@ -28,7 +28,7 @@ import numpy as np
 
 from sim.cffi_build import digest, load_or_build
 from sim.groundeffect import Eq18Batch, GroundEffect
-from sim.plant import G, VerticalPlant
+from sim.plant import G, VerticalPlant, reset_selection
 from sim.quadrotor import VerticalDynamics
 from sim.vertical_loop import (CLIMB, FF_MAX, HOVER, REF_OMEGA, REF_ZETA, THROTTLE, ThrottleMap,
                                VerticalLoop)
@@ -157,18 +157,10 @@ class CVerticalPlant:
     # ------------------------------------------------------------------ API
     def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
         """Selected vehicles (all if mask is None) hover at rest at height z0 (VerticalPlant.reset)."""
-        if mask is not None:
-            mask = np.asarray(mask, dtype=bool)
-            if mask.shape != (self.n,):
-                raise ValueError(f"mask has shape {mask.shape}; expected ({self.n},) booleans")
-            if not mask.any():
-                return
-        sel = slice(None) if mask is None else mask
-        n_sel = self.n if mask is None else int(mask.sum())
-        z0a = np.broadcast_to(np.asarray(z0, dtype=np.float64), (self.n,))[sel] if np.ndim(z0) else \
-            np.full(n_sel, float(z0))
-        if np.any(z0a < 0):
-            raise ValueError("z0 must be >= 0 (height above the ground)")
+        picked = reset_selection(self.n, mask, z0)
+        if picked is None:
+            return
+        mask, z0a = picked
         idx = np.arange(self.n, dtype=np.int64) if mask is None else np.flatnonzero(mask).astype(np.int64)
         z0a = np.ascontiguousarray(z0a, dtype=np.float64)
         self.lib.cplant_reset(self._pl, self.ffi.from_buffer("int64_t[]", idx), idx.size,

@@ -26,6 +26,24 @@ from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
 G = 9.81
 
 
+def reset_selection(n: int, mask: np.ndarray | None, z0: float | np.ndarray):
+    """Check a reset request: (mask as booleans or None for all, z0 of the selected vehicles),
+    or None when the mask selects nobody."""
+    if mask is not None:
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (n,):
+            raise ValueError(f"mask has shape {mask.shape}; expected ({n},) booleans")
+        if not mask.any():
+            return None
+    sel = slice(None) if mask is None else mask
+    n_sel = n if mask is None else int(mask.sum())
+    z0a = np.broadcast_to(np.asarray(z0, dtype=np.float64), (n,))[sel] if np.ndim(z0) else \
+        np.full(n_sel, float(z0))
+    if np.any(z0a < 0):
+        raise ValueError("z0 must be >= 0 (height above the ground)")
+    return mask, z0a
+
+
 class VerticalPlant:
     """N vehicles in closed loop, vertical axis only (level flight).
 
@@ -73,18 +91,11 @@ class VerticalPlant:
     def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
         """Selected vehicles (all if mask is None) hover at rest at height z0, with
         loop, filter and integrator state at the hover steady state."""
-        if mask is not None:
-            mask = np.asarray(mask, dtype=bool)
-            if mask.shape != (self.n,):
-                raise ValueError(f"mask has shape {mask.shape}; expected ({self.n},) booleans")
-            if not mask.any():
-                return
+        picked = reset_selection(self.n, mask, z0)
+        if picked is None:
+            return
+        mask, z0a = picked
         sel = slice(None) if mask is None else mask
-        n_sel = self.n if mask is None else int(mask.sum())
-        z0a = np.broadcast_to(np.asarray(z0, dtype=np.float64), (self.n,))[sel] if np.ndim(z0) else \
-            np.full(n_sel, float(z0))
-        if np.any(z0a < 0):
-            raise ValueError("z0 must be >= 0 (height above the ground)")
         omega, cmd = self.hover_state(z0a)
         self.loop.reset(mask, -z0a if mask is None else self._full(-z0a, mask), cmd if mask is None
                         else self._full(cmd, mask))
