@@ -51,7 +51,7 @@ from codegen.protocol import Action, Outcome, Phase
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.module import Core, policy_payload
 from sim.actor import CODE_TO_INDEX, INDEX_TO_CODE, build_episode_policy
-from sim.cplant import make_plant
+from sim.cplant import CVerticalPlant, make_plant
 from sim.noise import StateNoise
 from sim.plant import VerticalPlant
 from sim.rewards import action_reward
@@ -194,12 +194,20 @@ def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.n
     rows = np.arange(k)
     crash = np.asarray(crashed, dtype=bool) & (last >= 0)
     r[rows[crash], last[crash]] += params.rewards.crash
-    total = r.sum(axis=1)
-    if np.any(crashed & (last < 0)):   # a crash before the first decision: the episode total only
-        total[crashed & (last < 0)] += params.rewards.crash
     s = np.where(valid, s, 0)
     a = np.where(valid, a, 0)
-    return Steps.from_padded(s, a, r, n, compress), total
+    steps = Steps.from_padded(s, a, r, n, compress)
+    return steps, episode_totals(steps, crashed, params)
+
+
+def episode_totals(steps: Steps, crashed: np.ndarray, params) -> np.ndarray:
+    """Total reward of each episode: the sum of its step rewards (compressed steps merge only
+    zero rewards), plus the crash penalty of an episode that crashed before its first decision
+    (it has no step to carry it)."""
+    total = steps.rewards.sum(axis=1)
+    early = np.asarray(crashed, dtype=bool) & (steps.n_steps == 0)
+    total[early] += params.rewards.crash
+    return total
 
 
 # --------------------------------------------------------------------------------------
@@ -248,6 +256,14 @@ def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np
 _BITS = (np.uint64(1) << np.arange(N_STATES, dtype=np.uint64))
 
 
+def _bitgen_address(gen) -> int:
+    """Address of a Generator's bitgen_t (numpy's documented "BitGenerator" capsule)."""
+    import ctypes
+    get = ctypes.pythonapi.PyCapsule_GetPointer
+    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    return get(gen.bit_generator.capsule, b"BitGenerator")
+
+
 # --------------------------------------------------------------------------------------
 # the trainer
 # --------------------------------------------------------------------------------------
@@ -278,9 +294,9 @@ class BatchTrainer:
     """
 
     def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
-                 round_ticks: int = 32, keep_logs: str | Path | None = None,
+                 round_ticks: int | None = None, keep_logs: str | Path | None = None,
                  progress: Callable[[int], None] | None = None, check_summary: bool = False,
-                 plant: str = "c"):
+                 plant: str = "c", loop: str | None = None):
         self.params = params
         self.agents = agents
         self.seed = int(seed)
@@ -290,7 +306,10 @@ class BatchTrainer:
         if n < 1:
             raise ValueError("no agents to run")
         self.n = n
-        self.round_ticks = int(round_ticks)
+        # a round's Python costs about as much as 256 ticks of 1000 slots in C: fewer slots, rarer rounds
+        self.round_ticks = int(round_ticks) if round_ticks else max(256, min(2048, 256000 // n // 32 * 32))
+        if self.round_ticks < 1:
+            raise ValueError(f"round_ticks = {round_ticks}: at least 1")
         self.keep_logs = None if keep_logs is None else Path(keep_logs)
         self.progress = progress
         self.check_summary = check_summary
@@ -298,17 +317,28 @@ class BatchTrainer:
         self.start = float(ep.start_height)
         self.cap = int(round(ep.timeout * ep.freq)) + 2
         self.z_ge32 = np.float32(ep.z_ge)
+        loop = ("c" if plant == "c" else "python") if loop is None else loop
+        if loop not in ("c", "python") or (loop == "c" and plant != "c"):
+            raise ValueError(f"loop {loop!r} with plant {plant!r}: the C loop needs the C plant "
+                             "(loop='python' runs either plant)")
+        self.loop = loop
         # no on-board log in batch mode: a one-record ring keeps each instance small (cache)
-        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False,
-                         defines={"AOA_LOG_RING": 1})
+        defines = {"AOA_LOG_RING": 1}
+        ext = None
+        if loop == "c":
+            from harness import cbatch
+            ext = cbatch.build(params, defines)
+        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False, defines=defines, ext=ext)
         ffi = self.core.ffi
         size = ffi.sizeof("aoa_t")
         off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")
         buf = np.frombuffer(ffi.buffer(self.core._m), np.uint8)
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
-        self.plant = make_plant(n, params, plant)   # "c": sim.cplant (bit-identical), or "numpy"
+        # "c": sim.cplant (bit-identical), or "numpy"
+        self.plant = CVerticalPlant(n, params, ext=ext) if ext is not None else make_plant(n, params, plant)
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
-        self.noise.reset(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
+        if loop == "python":   # every slot has a stream from the start (the C loop: _init_cloop)
+            self.noise.reset(np.arange(n), np.zeros(n, np.int64))
         self.critic = AgentCritic(n, params.learning.trace_min)
         self.stream = XorShift32(np.ones(n, np.uint32))
         # per-slot bookkeeping
@@ -336,6 +366,8 @@ class BatchTrainer:
         self._zbuf = np.zeros(n)
         self.results: dict[int, AgentResult] = {}
         self._cur: dict[int, dict] = {}
+        if loop == "c":
+            self._init_cloop()
         self.ticks = 0
         self.agent_ticks = 0   # ticks of agents inside episodes
         self.wall = 0.0
@@ -412,7 +444,10 @@ class BatchTrainer:
         self.need_policy[slots] = False
         self.live[slots] = True
         self.ndec[slots] = 0
-        self.noise.reset(slots, self.episode[slots])
+        if self.loop == "c":
+            self._noise_start(slots, self.episode[slots])
+        else:
+            self.noise.reset(slots, self.episode[slots])
 
     # --- learning round -------------------------------------------------------------
     def _round(self) -> None:
@@ -434,7 +469,10 @@ class BatchTrainer:
         w = max(int(n.max()), 1)
         codes = self.codes[slots, :w]
         zd = self.zdec[slots, :w]
-        steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
+        if self.loop == "c":
+            steps, total = self._steps_c(slots, w)
+        else:
+            steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
         outcome = self._outcome(slots, codes, zd, n)
         if self.keep_logs is not None:
             self._write_logs(slots, codes, zd, n, outcome)
@@ -535,6 +573,9 @@ class BatchTrainer:
         dec = np.flatnonzero(st >= 0)
         if dec.size:
             a = CODE_TO_INDEX[self._action[dec]]
+            if a.min() < 0:
+                raise RuntimeError(f"decisions with action codes {np.unique(self._action[dec][a < 0])}: "
+                                   "a decision must be no-action, save or hover")
             pos = self._row[dec] + self.ndec[dec]
             self._cflat[pos] = st[dec] * 9 + a * 3 + self._explore[dec]
             self._zflat[pos] = self._sz[dec]
@@ -555,6 +596,81 @@ class BatchTrainer:
         if self.ticks % self.round_ticks == 0:
             self._round()
 
+    # --- the same ticks in C -------------------------------------------------------
+    def _init_cloop(self) -> None:
+        """The aoa_batch_t of harness/cbatch/batch_loop.h over this trainer's arrays."""
+        ffi = self.core.ffi
+        n = self.n
+        b = self._cb = ffi.new("aoa_batch_t *")
+        b.n, b.cap, b.start = n, self.cap, self.start
+        b.phase_end, b.action_aborted = int(Phase.RETURN), int(Action.ABORTED)
+        for k, v in enumerate(CMD_TO_PLANT):
+            b.cmd_to_plant[k] = int(v)
+        for k, v in enumerate(CODE_TO_INDEX):
+            b.code_to_index[k] = int(v)
+        nb, na = self.noise.coeffs[:3], (1.0,) + tuple(self.noise.coeffs[3:])
+        for k in range(3):
+            b.nb[k], b.na[k] = nb[k], na[k]
+        b.noise_mean = self.noise.mean
+        self._gen_ptrs = ffi.new("void *[]", n)
+        self._nz = np.zeros((n, 2))
+        self._active = np.zeros(n, np.uint8)
+
+        def ptr(ctype, a):
+            assert a.flags.c_contiguous
+            return ffi.cast(ctype, a.ctypes.data)
+        b.gen, b.nz, b.sigma = self._gen_ptrs, ptr("double *", self._nz), ptr("double *", self.noise.sigma)
+        b.active = ptr("uint8_t *", self._active)
+        b.live, b.ready, b.crashed = (ptr("uint8_t *", a) for a in (self.live, self.ready, self.crashed))
+        b.ndec, b.ep_ticks = ptr("int64_t *", self.ndec), ptr("int64_t *", self.ep_ticks)
+        b.codes, b.zdec = ptr("int16_t *", self.codes), ptr("float *", self.zdec)
+        b.tdec = ffi.NULL if self.tdec is None else ptr("int32_t *", self.tdec)
+        self._cargs = (self.core._m, self.core._in, self.core._cmd, self.plant._pl, b)
+        rw = self._crw = ffi.new("aoa_rewards_t *")
+        ep = self.params.episode
+        rw.z_ge, rw.inv_span = ep.z_ge, 1.0 / (ep.z_ge - ep.z_term)
+        r = self.params.rewards
+        rw.save_low, rw.save_high, rw.hover_low, rw.hover_high, rw.crash = (
+            r.save_low, r.save_high, r.hover_low, r.hover_high, r.crash)
+        self._noise_start(np.arange(n), np.zeros(n, np.int64))
+
+    def _noise_start(self, slots: np.ndarray, episodes: np.ndarray) -> None:
+        """C loop: the slots' episode generators (sim.noise contract); C draws from them."""
+        gens = self.noise.start(slots, episodes)
+        self._nz[slots] = self.noise.zi[slots]
+        ffi = self.core.ffi
+        for s, g in zip(slots.tolist(), gens):
+            self._gen_ptrs[s] = ffi.cast("void *", _bitgen_address(g))
+
+    def _steps_c(self, slots: np.ndarray, w: int) -> tuple[Steps, np.ndarray]:
+        """episode_steps(...) of the slots' decision logs, computed in C (aoa_batch_steps)."""
+        ffi = self.core.ffi
+        k = len(slots)
+        slots = np.ascontiguousarray(slots, np.int64)
+        S, A, rep = (np.empty((k, w), np.int64) for _ in range(3))
+        R = np.empty((k, w))
+        ng = np.empty(k, np.int64)
+        i64 = lambda a: ffi.cast("int64_t *", a.ctypes.data)   # noqa: E731
+        self.core.lib.aoa_batch_steps(self._cb, self._crw, i64(slots), k, w, i64(S), i64(A),
+                                      ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng))
+        wc = max(int(ng.max()), 1)
+        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc])
+        return steps, episode_totals(steps, self.crashed[slots], self.params)
+
+    def ticks_c(self, ticks: int) -> None:
+        """``ticks`` calls of tick() with no round falling inside them, as one C call."""
+        if ticks < 1:
+            raise ValueError(f"ticks = {ticks}: at least 1")
+        np.greater_equal(self.slot_agent, 0, out=self._active, casting="unsafe")
+        b = self._cb
+        self.core.lib.aoa_batch_run(*self._cargs, ticks)
+        if b.overflow or b.bad_action:
+            raise RuntimeError(f"{b.overflow} decisions did not fit in the {self.cap}-entry episode logs, "
+                               f"{b.bad_action} had an action code other than 1..3")
+        self.agent_ticks += b.agent_ticks
+        b.agent_ticks = 0
+        self.ticks += ticks
+
     def run(self, max_ticks: int | None = None) -> dict[int, AgentResult]:
         """Run every agent of the queue to the end; return {gid: AgentResult}."""
         t0 = time.perf_counter()
@@ -563,7 +679,11 @@ class BatchTrainer:
         while (self.slot_agent >= 0).any():
             if self.ticks >= limit:
                 raise RuntimeError(f"batch did not finish within {limit} ticks")
-            self.tick()
+            if self.loop == "c":   # up to the next round in one call, then the round
+                self.ticks_c(self.round_ticks - self.ticks % self.round_ticks)
+                self._round()
+            else:
+                self.tick()
         self.wall += time.perf_counter() - t0
         return self.results
 

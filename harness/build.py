@@ -73,9 +73,11 @@ def _digest(overlay: Path, defines: dict[str, int]) -> str:
     return digest(files, CFLAGS, sorted(defines.items()))
 
 
-def build(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None,
-          verbose: bool = False):
-    """Render (unless overlay is given), build if needed, import; returns (ffi, lib)."""
+def core_parts(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None) -> dict:
+    """What goes into a core extension: {tag, cdef, headers, sources, include_dirs, macros}.
+
+    Renders the core (unless overlay is given) into build/host/overlay_<vehicle>.
+    """
     from codegen.render import render
     from codegen.schema import load_params
     defines = dict(defines or {})
@@ -85,11 +87,18 @@ def build(params=None, overlay: Path | None = None, defines: dict[str, int] | No
         overlay = BUILD_DIR / f"overlay_{name}"
         render(params, overlay, only="aoa_*")  # the core alone (rendering is deterministic)
     overlay = Path(overlay)
-    d = core_dir(overlay)
-    return load_or_build(f"_aoa_{_digest(overlay, defines)}", cdef_text(overlay, defines=defines),
-                         "".join(f'#include "{h}"\n' for h in HEADERS),
-                         [str(p) for p in core_sources(overlay)], [str(d)], CFLAGS,
-                         [(k, str(v)) for k, v in sorted(defines.items())], verbose)
+    return {"tag": _digest(overlay, defines), "cdef": cdef_text(overlay, defines=defines),
+            "headers": "".join(f'#include "{h}"\n' for h in HEADERS),
+            "sources": [str(p) for p in core_sources(overlay)], "include_dirs": [str(core_dir(overlay))],
+            "macros": [(k, str(v)) for k, v in sorted(defines.items())]}
+
+
+def build(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None,
+          verbose: bool = False):
+    """Render (unless overlay is given), build if needed, import; returns (ffi, lib)."""
+    c = core_parts(params, overlay, defines)
+    return load_or_build(f"_aoa_{c['tag']}", c["cdef"], c["headers"], c["sources"], c["include_dirs"], CFLAGS,
+                         c["macros"], verbose)
 
 
 if __name__ == "__main__":

@@ -67,8 +67,9 @@ class Core:
     """n instances of aoa_t side by side (one C array), one aoa_step_many call per tick."""
 
     def __init__(self, n: int, params=None, seeds=None, ac_id: int = 1, inject: bool = True,
-                 log: bool = True, defines: dict | None = None):
-        self.ffi, self.lib = build(params, defines=defines)
+                 log: bool = True, defines: dict | None = None, ext=None):
+        # ext: an (ffi, lib) pair that contains the core (harness.cbatch); default its own build
+        self.ffi, self.lib = build(params, defines=defines) if ext is None else ext
         ffi, lib = self.ffi, self.lib
         self.n = int(n)
         self.ac_id = ac_id

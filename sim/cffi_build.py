@@ -32,7 +32,7 @@ def digest(files: Iterable[Path], *extra: object) -> str:
 
 def load_or_build(modname: str, cdef: str, source: str, sources: list[str], include_dirs: list[str],
                   cflags: list[str], define_macros: list[tuple[str, str]] | None = None,
-                  verbose: bool = False):
+                  verbose: bool = False, extra_objects: list[str] | None = None):
     """Import build/host/<modname>, compiling it first if it is not there; (ffi, lib)."""
     if modname in _loaded:
         return _loaded[modname]
@@ -49,7 +49,8 @@ def load_or_build(modname: str, cdef: str, source: str, sources: list[str], incl
             ffi = cffi.FFI()
             ffi.cdef(cdef)
             ffi.set_source(modname, source, sources=sources, include_dirs=include_dirs,
-                           define_macros=define_macros or [], extra_compile_args=cflags)
+                           define_macros=define_macros or [], extra_compile_args=cflags,
+                           extra_objects=extra_objects or [])
             tmp = BUILD_DIR / f"tmp_{modname}"
             ffi.compile(tmpdir=str(tmp), verbose=verbose)
             for so in tmp.glob(f"{modname}*.so"):

@@ -71,10 +71,11 @@ class CVerticalPlant:
     _f_ext_at = VerticalPlant._f_ext_at
     set_hover_height = VerticalPlant.set_hover_height
 
-    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True):
+    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True, ext=None):
         if n < 1:
             raise ValueError(f"n = {n}: need at least one vehicle")
-        self.ffi, self.lib = ffi, lib = build()
+        # ext: an (ffi, lib) pair that contains the plant (harness.cbatch); default its own build
+        self.ffi, self.lib = ffi, lib = build() if ext is None else ext
         self.n = n
         self.params = params
         self.airflow = bool(airflow)

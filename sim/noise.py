@@ -175,13 +175,28 @@ class StateNoise:
         self._zi[idx] = zf
         self.pos[idx] = 0
 
-    def reset(self, idx: np.ndarray, episodes: np.ndarray) -> None:
-        """Start the given episodes of the vehicles in idx (a loop over resetting vehicles only)."""
+    def start(self, idx: np.ndarray, episodes: np.ndarray) -> list[Generator]:
+        """The generators and stationary filter states (``zi``) of the given episodes of the
+        vehicles in idx, without drawing further; returns the generators (reset = start + fill;
+        harness/cbatch draws the rest in C from these generators)."""
         idx = np.asarray(idx, dtype=np.int64)
+        out = []
         for i, k in zip(idx.tolist(), np.asarray(episodes).tolist()):
             g = episode_generator(self.noise_seed, self.vehicle_ids[i], k)
             self._zi[i] = _init_state(g, self._chol)
             self._gens[i] = g
+            out.append(g)
+        return out
+
+    @property
+    def zi(self) -> np.ndarray:
+        """(n, 2) filter states (lfilter's zi) after the last fill or start."""
+        return self._zi
+
+    def reset(self, idx: np.ndarray, episodes: np.ndarray) -> None:
+        """Start the given episodes of the vehicles in idx (a loop over resetting vehicles only)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        self.start(idx, episodes)
         if idx.size:
             self._fill(idx)
 
@@ -196,6 +211,20 @@ class StateNoise:
         self.pos += 1
         if self.pos.max() >= self.chunk:
             self._fill(np.flatnonzero(self.pos >= self.chunk))
+
+    def block(self, ticks: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Noise of the next ``ticks`` ticks of every vehicle as (n, ticks), then advanced past
+        them: the numbers of ``ticks`` rounds of current() + advance(), a slice at a time."""
+        out = np.empty((self.n, ticks)) if out is None else out
+        done = 0
+        while done < ticks:
+            m = min(ticks - done, self.chunk - int(self.pos.max()))  # no vehicle runs out inside
+            out[:, done:done + m] = self._flat[(self._row + self.pos)[:, None] + np.arange(m)]
+            self.pos += m
+            done += m
+            if self.pos.max() >= self.chunk:
+                self._fill(np.flatnonzero(self.pos >= self.chunk))
+        return out
 
     def sample(self) -> np.ndarray:
         """Noise of the current tick for all vehicles; then advance."""

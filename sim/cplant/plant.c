@@ -267,6 +267,14 @@ static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cp
   pl->vz[i] = -w;
 }
 
+void cplant_step_one(cplant_t *pl, long i, int64_t mode, double vz_sp, const cplant_in_t *throttle)
+{
+  step_one(pl, i, mode, -vz_sp, *throttle);
+  if (pl->airflow) {
+    pl->f_ext[i] = eq18(pl, pl->z[i]);
+  }
+}
+
 void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, const cplant_in_t *throttle)
 {
   const cplant_in_t vz = *vz_sp, thr = *throttle;

@@ -70,4 +70,7 @@ void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0);
    vz_sp up positive [m/s]; throttle in [0, 1] */
 void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, const cplant_in_t *throttle);
 
+/* the same tick for vehicle i alone (the vehicles never interact: same bits as cplant_step) */
+void cplant_step_one(cplant_t *pl, long i, int64_t mode, double vz_sp, const cplant_in_t *throttle);
+
 #endif /* CPLANT_H */

@@ -1,0 +1,94 @@
+"""The C tick loop of the batch trainer (harness/cbatch) against the Python loop it replaces.
+
+The Python loop (BatchTrainer.tick: sim.noise.StateNoise, the C core and the C plant one tick
+per call, harness.batch.episode_steps in numpy) is the reference; the C loop must give the
+same bits: the same sensor values every tick (noise drawn in C from the same numpy
+generators, filtered as scipy's lfilter does), the same semi-Markov steps and rewards, and
+therefore the same Q tables, rewards, outcomes and logs.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from codegen.logio import read_log
+from codegen.schema import load_params
+from harness.batch import Agents, BatchTrainer, episode_steps
+
+P = load_params("bebop1")
+RESULT_ARRAYS = ("q", "greedy", "train_reward", "train_outcome", "eval_reward", "eval_outcome", "eval_visits",
+                 "eval_save_state", "mean_q", "policy_changes")
+
+
+def _agents(n=8, n_train=6, n_eval=3):
+    rng = np.random.default_rng(4)
+    return Agents.table1(np.arange(n) * 7 + 3, n_train, n_eval, P, sigma=rng.uniform(0, 4, n),
+                         lambda_=rng.uniform(0, 0.9, n), eps_step=np.array([0.0, 0.01, 0.05, 0.0] * (n // 4)),
+                         alpha0=rng.uniform(0.1, 0.6, n))
+
+
+def _same(a, b):
+    assert a.keys() == b.keys()
+    for g in a:
+        for f in RESULT_ARRAYS:
+            np.testing.assert_array_equal(getattr(a[g], f), getattr(b[g], f), err_msg=f"agent {g}: {f}")
+        assert (a[g].last_change, a[g].ticks) == (b[g].last_change, b[g].ticks)
+
+
+def test_c_loop_reproduces_the_python_loop_tick_for_tick():
+    """Same sensor values (z, vz, f_ext_inject = plant + noise) in every tick, same steps at every round."""
+    ag = _agents()
+    py = BatchTrainer(P, ag, seed=9, n_slots=5, round_ticks=40, loop="python")
+    c = BatchTrainer(P, ag, seed=9, n_slots=5, round_ticks=40, loop="c")
+    for tr in (py, c):
+        tr._assign(np.arange(tr.n))
+    rounds = 0
+    for t in range(1, 4001):
+        live = c.live.copy()  # outside an episode the noise is never used (and differs: the Python
+        assert np.array_equal(py.live, live)     # chunk keeps the sigma of its last fill there)
+        py.tick()                       # rounds itself every 40 ticks
+        c.ticks_c(1)
+        for name in ("z", "vz", "f_ext_inject"):
+            np.testing.assert_array_equal(py.core.sensors[name][live], c.core.sensors[name][live],
+                                          err_msg=f"tick {t}: {name}")
+        ready = np.flatnonzero(c.ready)
+        if t % 40 == 0 and ready.size:  # the C steps of the finished episodes = the numpy ones
+            w = max(int(c.ndec[ready].max()), 1)
+            s_c, tot_c = c._steps_c(ready, w)
+            s_py, tot_py = episode_steps(c.codes[ready, :w], c.zdec[ready, :w], c.ndec[ready], c.crashed[ready], P)
+            for f in ("states", "actions", "rewards", "n_steps", "repeat"):
+                np.testing.assert_array_equal(getattr(s_c, f), getattr(s_py, f), err_msg=f)
+            np.testing.assert_array_equal(tot_c, tot_py)
+            rounds += 1
+        if t % 40 == 0:
+            c._round()
+        np.testing.assert_array_equal(py.plant.z, c.plant.z, err_msg=f"tick {t}")
+        np.testing.assert_array_equal(py.critic.q, c.critic.q, err_msg=f"tick {t}")
+    assert rounds >= 10 and c.agent_ticks == py.agent_ticks > 0
+    assert np.array_equal(py.episode, c.episode) and py.episode.sum() >= 10
+
+
+@pytest.mark.parametrize("slots,rounds", [(None, None), (3, 29)])
+def test_c_loop_results_equal_the_python_loop(slots, rounds):
+    ag = _agents()
+    ag.q0 = np.random.default_rng(1).normal(0, 50, (len(ag), 27, 3))     # continued training
+    py = BatchTrainer(P, ag, seed=21, n_slots=slots, round_ticks=rounds, loop="python", check_summary=True).run()
+    c = BatchTrainer(P, ag, seed=21, n_slots=slots, round_ticks=rounds, loop="c", check_summary=True).run()
+    _same(py, c)
+
+
+def test_c_loop_logs_equal_the_python_loop_logs(tmp_path):
+    ag = _agents(n=4, n_train=3, n_eval=1)
+    BatchTrainer(P, ag, seed=2, loop="python", keep_logs=tmp_path / "py").run()
+    BatchTrainer(P, ag, seed=2, loop="c", keep_logs=tmp_path / "c").run()
+    files = sorted(p.relative_to(tmp_path / "py") for p in (tmp_path / "py").rglob("*.csv"))
+    assert len(files) == 4 * 4
+    for f in files:
+        a, b = read_log(tmp_path / "py" / f), read_log(tmp_path / "c" / f)
+        for col in a:
+            np.testing.assert_array_equal(a[col], b[col], err_msg=f"{f}: {col}")
+
+
+def test_c_loop_needs_the_c_plant():
+    with pytest.raises(ValueError, match="C plant"):
+        BatchTrainer(P, _agents(n=4), loop="c", plant="numpy")
