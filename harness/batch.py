@@ -9,7 +9,8 @@ over agents. Nothing of the on-board side is re-implemented here: decisions, exp
 starts, eps-greedy draws, safety controller and episode ends are the C core's; the policy
 reaches it through its real RL_POLICY parser (``aoa_uplink``).
 
-Per tick (``BatchTrainer.tick``)::
+Per tick (``BatchTrainer.tick``, the Python reference; by default the ticks between two rounds
+run in one C call, ``harness/cbatch/batch_loop.c``, with the same bits)::
 
     sensors z, vz, f_ext_inject  <- plant (+ noise)      one aoa_step_many for every slot
     decisions (state, action, explore flag, z) -> in-memory decision log per slot

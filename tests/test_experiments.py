@@ -98,3 +98,18 @@ def test_cli_writes_a_report(tmp_path):
     assert "| share with the optimal policy [%] |" in rep and "22 (range 10..35)" in rep
     for f in ("fig9.png", "fig10.png", "fig11.png", "agents.csv", "summary.json", "top_policy.json"):
         assert (tmp_path / "train" / f).is_file()
+
+
+def test_snr_thresholds_read_the_levels_as_defined():
+    """Synthetic sweep: >= 90% of agents always save up to -8 dB, >= 10% beat always-save from
+    -4 dB on, >= 90% beat it with >= 70% saves from 6 dB on (the noiseless level is left out)."""
+    from harness.experiments.snr import thresholds
+
+    db = np.array([np.inf, -10, -8, -6, -4, -2, 0, 2, 4, 6, 8])
+    beat = np.array([100, 0, 0, 5, 12, 15, 30, 60, 85, 95, 99.0])
+    no_saves = np.array([0, 100, 95, 70, 60, 40, 20, 5, 0, 0, 0.0])
+    correct = np.array([99, 0, 1, 10, 20, 30, 40, 60, 69, 75, 90.0])
+    th = thresholds(db, beat, no_saves, correct)
+    assert th == {"snr_all_save": -8.0, "snr_some_beat": -4.0, "snr_most_beat": 6.0}
+    beat[5] = 8.0                                   # a level below 10% after -4 dB: some_beat moves up
+    assert thresholds(db, beat, no_saves, correct)["snr_some_beat"] == 0.0

@@ -92,7 +92,8 @@ def fig_snr(db: np.ndarray, values: list[np.ndarray], ylabel: str, title: str, p
     x = np.where(finite, db, (db[finite].max() + 4) if finite.any() else 0)
     for xi, v in zip(x, values):
         ax.scatter(np.full(len(v), xi), v, s=6, alpha=0.35, color="C0")
-    ax.plot(x, [np.mean(v) for v in values], "o-", color="C3", label="mean")
+    order = np.argsort(x)
+    ax.plot(x[order], [np.mean(values[i]) for i in order], "o-", color="C3", label="mean")
     if refs:
         _refs(ax)
     ax.set_xlabel("SNR [dB] (rightmost: no noise)")

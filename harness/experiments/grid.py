@@ -25,7 +25,7 @@ from harness.experiments.report import fmt, write_csv, write_json
 from harness.experiments.snr import concat
 from harness.experiments.tasks import merge_agents
 
-LEVELS = {"lambda_": (0.0, 0.1, 0.5, 0.9), "eps_step": (0.0, 0.01, 0.05), "alpha0": (0.1, 0.5, 0.9),
+LEVELS = {"lambda_": (0.0, 0.1, 0.5, 0.9), "eps_step": (0.001, 0.01, 0.05), "alpha0": (0.1, 0.5, 0.9),
           "eps_episode0": (0.0, 0.01, 0.1, 0.25, 0.5, 0.75)}
 CONTINUED_SHIFT = -0.05
 GID_STRIDE = 1000

@@ -46,6 +46,16 @@ def run(args) -> dict:
                 a.alpha_k = ak
             out["variants"][v] = timed(f"variant {v}", lambda: train.run(a, name=f"variants/{v}", extra_changes=ch,
                                                                         title=f"Variant {v}"))
+    if "variants" in only:
+        out["snr_variants"] = {}
+        for v in args.snr_variants:
+            ch, ak, _ = VARIANTS[v]
+            a = copy.copy(args)
+            a.agents = args.snr_variant_agents
+            if ak:
+                a.alpha_k = ak
+            out["snr_variants"][v] = timed(f"snr variant {v}", lambda: snr.run(
+                a, name=f"variants/{v}_snr", extra_changes=ch, title=f"Noise study, variant {v}"))
     d = Path(args.out) / "paper"
     d.mkdir(parents=True, exist_ok=True)
     write_json(d / "summary.json", {k: v for k, v in out.items()}, )
@@ -114,5 +124,19 @@ harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {
                          f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
                          f"{r['key_state']} |")
         parts.append("")
+    sv = out.get("snr_variants")
+    if sv:
+        parts.append(f"## Noise study of the variants ({args.snr_variant_agents} agents per level)\n\n"
+                     "| variant | all always save below [dB] | some beat always-save from [dB] | "
+                     "almost all beat it, >= 70% saves, from [dB] |\n|---|---|---|---|")
+        if sn:
+            th = sn["thresholds"]
+            parts.append(f"| default | {fmt(th['snr_all_save'])} | {fmt(th['snr_some_beat'])} | "
+                         f"{fmt(th['snr_most_beat'])} |")
+        for v, r in sv.items():
+            th = r["thresholds"]
+            parts.append(f"| {v} | {fmt(th['snr_all_save'])} | {fmt(th['snr_some_beat'])} | "
+                         f"{fmt(th['snr_most_beat'])} |")
+        parts.append("| paper | -9 | -1..2 | 6 |\n")
     parts.append("Wall time per part [s]: " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()) + ".\n")
     return "\n".join(parts)
