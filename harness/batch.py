@@ -41,7 +41,7 @@ noise sigma are per agent, so a whole grid runs in one batch.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -56,7 +56,7 @@ from sim.cplant import CVerticalPlant, make_plant
 from sim.noise import StateNoise
 from sim.plant import VerticalPlant
 from sim.rewards import action_reward
-from sim.rng import XorShift32, agent_seed, thr
+from sim.rng import XorShift32, agent_seed
 
 N_STATES, N_ACT = 27, 3
 POLICY_STREAM_BIT = 1 << 31   # policy-building stream of agent gid: agent_seed(seed, gid | 2**31)
@@ -257,14 +257,6 @@ def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np
 _BITS = (np.uint64(1) << np.arange(N_STATES, dtype=np.uint64))
 
 
-def _bitgen_address(gen) -> int:
-    """Address of a Generator's bitgen_t (numpy's documented "BitGenerator" capsule)."""
-    import ctypes
-    get = ctypes.pythonapi.PyCapsule_GetPointer
-    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
-    return get(gen.bit_generator.capsule, b"BitGenerator")
-
-
 # --------------------------------------------------------------------------------------
 # the trainer
 # --------------------------------------------------------------------------------------
@@ -368,7 +360,7 @@ class BatchTrainer:
         self.results: dict[int, AgentResult] = {}
         self._cur: dict[int, dict] = {}
         if loop == "c":
-            self._init_cloop()
+            self.cloop = cbatch.CLoop(self)
         self.ticks = 0
         self.agent_ticks = 0   # ticks of agents inside episodes
         self.wall = 0.0
@@ -446,7 +438,7 @@ class BatchTrainer:
         self.live[slots] = True
         self.ndec[slots] = 0
         if self.loop == "c":
-            self._noise_start(slots, self.episode[slots])
+            self.cloop.start_noise(slots, self.episode[slots])
         else:
             self.noise.reset(slots, self.episode[slots])
 
@@ -471,7 +463,7 @@ class BatchTrainer:
         codes = self.codes[slots, :w]
         zd = self.zdec[slots, :w]
         if self.loop == "c":
-            steps, total = self._steps_c(slots, w)
+            steps, total = self.cloop.steps(slots, w)
         else:
             steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
         outcome = self._outcome(slots, codes, zd, n)
@@ -597,79 +589,10 @@ class BatchTrainer:
         if self.ticks % self.round_ticks == 0:
             self._round()
 
-    # --- the same ticks in C -------------------------------------------------------
-    def _init_cloop(self) -> None:
-        """The aoa_batch_t of harness/cbatch/batch_loop.h over this trainer's arrays."""
-        ffi = self.core.ffi
-        n = self.n
-        b = self._cb = ffi.new("aoa_batch_t *")
-        b.n, b.cap, b.start = n, self.cap, self.start
-        b.phase_end, b.action_aborted = int(Phase.RETURN), int(Action.ABORTED)
-        for k, v in enumerate(CMD_TO_PLANT):
-            b.cmd_to_plant[k] = int(v)
-        for k, v in enumerate(CODE_TO_INDEX):
-            b.code_to_index[k] = int(v)
-        nb, na = self.noise.coeffs[:3], (1.0,) + tuple(self.noise.coeffs[3:])
-        for k in range(3):
-            b.nb[k], b.na[k] = nb[k], na[k]
-        b.noise_mean = self.noise.mean
-        self._gen_ptrs = ffi.new("void *[]", n)
-        self._nz = np.zeros((n, 2))
-        self._active = np.zeros(n, np.uint8)
-
-        def ptr(ctype, a):
-            assert a.flags.c_contiguous
-            return ffi.cast(ctype, a.ctypes.data)
-        b.gen, b.nz, b.sigma = self._gen_ptrs, ptr("double *", self._nz), ptr("double *", self.noise.sigma)
-        b.active = ptr("uint8_t *", self._active)
-        b.live, b.ready, b.crashed = (ptr("uint8_t *", a) for a in (self.live, self.ready, self.crashed))
-        b.ndec, b.ep_ticks = ptr("int64_t *", self.ndec), ptr("int64_t *", self.ep_ticks)
-        b.codes, b.zdec = ptr("int16_t *", self.codes), ptr("float *", self.zdec)
-        b.tdec = ffi.NULL if self.tdec is None else ptr("int32_t *", self.tdec)
-        self._cargs = (self.core._m, self.core._in, self.core._cmd, self.plant._pl, b)
-        rw = self._crw = ffi.new("aoa_rewards_t *")
-        ep = self.params.episode
-        rw.z_ge, rw.inv_span = ep.z_ge, 1.0 / (ep.z_ge - ep.z_term)
-        r = self.params.rewards
-        rw.save_low, rw.save_high, rw.hover_low, rw.hover_high, rw.crash = (
-            r.save_low, r.save_high, r.hover_low, r.hover_high, r.crash)
-        self._noise_start(np.arange(n), np.zeros(n, np.int64))
-
-    def _noise_start(self, slots: np.ndarray, episodes: np.ndarray) -> None:
-        """C loop: the slots' episode generators (sim.noise contract); C draws from them."""
-        gens = self.noise.start(slots, episodes)
-        self._nz[slots] = self.noise.zi[slots]
-        ffi = self.core.ffi
-        for s, g in zip(slots.tolist(), gens):
-            self._gen_ptrs[s] = ffi.cast("void *", _bitgen_address(g))
-
-    def _steps_c(self, slots: np.ndarray, w: int) -> tuple[Steps, np.ndarray]:
-        """episode_steps(...) of the slots' decision logs, computed in C (aoa_batch_steps)."""
-        ffi = self.core.ffi
-        k = len(slots)
-        slots = np.ascontiguousarray(slots, np.int64)
-        S, A, rep = (np.empty((k, w), np.int64) for _ in range(3))
-        R = np.empty((k, w))
-        ng = np.empty(k, np.int64)
-        i64 = lambda a: ffi.cast("int64_t *", a.ctypes.data)   # noqa: E731
-        self.core.lib.aoa_batch_steps(self._cb, self._crw, i64(slots), k, w, i64(S), i64(A),
-                                      ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng))
-        wc = max(int(ng.max()), 1)
-        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc])
-        return steps, episode_totals(steps, self.crashed[slots], self.params)
-
+    # --- the same ticks in C (harness.cbatch.CLoop) --------------------------------
     def ticks_c(self, ticks: int) -> None:
         """``ticks`` calls of tick() with no round falling inside them, as one C call."""
-        if ticks < 1:
-            raise ValueError(f"ticks = {ticks}: at least 1")
-        np.greater_equal(self.slot_agent, 0, out=self._active, casting="unsafe")
-        b = self._cb
-        self.core.lib.aoa_batch_run(*self._cargs, ticks)
-        if b.overflow or b.bad_action:
-            raise RuntimeError(f"{b.overflow} decisions did not fit in the {self.cap}-entry episode logs, "
-                               f"{b.bad_action} had an action code other than 1..3")
-        self.agent_ticks += b.agent_ticks
-        b.agent_ticks = 0
+        self.agent_ticks += self.cloop.run(ticks)
         self.ticks += ticks
 
     def run(self, max_ticks: int | None = None) -> dict[int, AgentResult]:

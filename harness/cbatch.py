@@ -1,10 +1,11 @@
 """The batch trainer's tick loop in C (harness/cbatch/batch_loop.c): core + plant + loop, one extension.
 
 ``build(params, defines)`` compiles the generated core (harness.build.core_parts), the C plant
-(sim/cplant) and the loop into one cffi extension, cached in build/host/ by content like the
-other two, so the loop calls ``aoa_step`` and ``cplant_step`` directly. ``harness.module.Core``
-and ``sim.cplant.CVerticalPlant`` take the pair with ``ext=``, so their arrays and structs are
-the ones the loop works on.
+(sim/cplant), numpy's random distributions (libnpyrandom) and the loop into one cffi extension,
+cached in build/host/ by content like the other two, so the loop calls ``aoa_step``,
+``cplant_step_one`` and ``random_standard_normal`` directly. ``harness.module.Core`` and
+``sim.cplant.CVerticalPlant`` take the pair with ``ext=``, so their arrays and structs are the
+ones the loop works on. ``CLoop`` is a BatchTrainer's handle on it.
 """
 from __future__ import annotations
 
@@ -48,3 +49,103 @@ def build(params=None, defines: dict[str, int] | None = None, verbose: bool = Fa
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
                          c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), np_inc], CFLAGS, c["macros"],
                          verbose, extra_objects=[np_lib])
+
+
+def bitgen_address(gen) -> int:
+    """Address of a numpy Generator's bitgen_t (numpy's documented "BitGenerator" capsule)."""
+    import ctypes
+    get = ctypes.pythonapi.PyCapsule_GetPointer
+    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    return get(gen.bit_generator.capsule, b"BitGenerator")
+
+
+class CLoop:
+    """The C loop of a harness.batch.BatchTrainer: an aoa_batch_t over the trainer's own
+    arrays (live, ready, crashed, decision logs, noise sigma: shared, never copied), its core
+    instances and its C plant, all from the one extension of ``build``."""
+
+    def __init__(self, tr):
+        import numpy as np
+        from codegen.protocol import Action, Phase
+        from harness.batch import CMD_TO_PLANT
+        from sim.actor import CODE_TO_INDEX
+
+        self.tr = tr
+        self.ffi, self.lib = tr.core.ffi, tr.core.lib
+        ffi = self.ffi
+        n = tr.n
+        b = self.b = ffi.new("aoa_batch_t *")
+        b.n, b.cap, b.start = n, tr.cap, tr.start
+        b.phase_end, b.action_aborted = int(Phase.RETURN), int(Action.ABORTED)
+        for k, v in enumerate(CMD_TO_PLANT):
+            b.cmd_to_plant[k] = int(v)
+        for k, v in enumerate(CODE_TO_INDEX):
+            b.code_to_index[k] = int(v)
+        c = tr.noise.coeffs                          # (b0, b1, b2, a1, a2) of the noise filter
+        for k, (bk, ak) in enumerate(zip(c[:3], (1.0,) + tuple(c[3:]))):
+            b.nb[k], b.na[k] = bk, ak
+        b.noise_mean = tr.noise.mean
+        self.gen = ffi.new("void *[]", n)
+        self.nz = np.zeros((n, 2))
+        self.active = np.zeros(n, np.uint8)
+
+        def ptr(ctype, a):
+            if not a.flags.c_contiguous:
+                raise ValueError("the C loop needs contiguous arrays")
+            return ffi.cast(ctype, a.ctypes.data)
+        b.gen, b.nz, b.sigma = self.gen, ptr("double *", self.nz), ptr("double *", tr.noise.sigma)
+        b.active = ptr("uint8_t *", self.active)
+        b.live, b.ready, b.crashed = (ptr("uint8_t *", a) for a in (tr.live, tr.ready, tr.crashed))
+        b.ndec, b.ep_ticks = ptr("int64_t *", tr.ndec), ptr("int64_t *", tr.ep_ticks)
+        b.codes, b.zdec = ptr("int16_t *", tr.codes), ptr("float *", tr.zdec)
+        b.tdec = ffi.NULL if tr.tdec is None else ptr("int32_t *", tr.tdec)
+        self.args = (tr.core._m, tr.core._in, tr.core._cmd, tr.plant._pl, b)
+        rw = self.rewards = ffi.new("aoa_rewards_t *")
+        ep, r = tr.params.episode, tr.params.rewards
+        rw.z_ge, rw.inv_span = ep.z_ge, 1.0 / (ep.z_ge - ep.z_term)
+        rw.save_low, rw.save_high, rw.hover_low, rw.hover_high, rw.crash = (
+            r.save_low, r.save_high, r.hover_low, r.hover_high, r.crash)
+        self.start_noise(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
+
+    def start_noise(self, slots, episodes) -> None:
+        """The slots' episode generators and filter states (sim.noise contract); C draws the rest."""
+        gens = self.tr.noise.start(slots, episodes)
+        self.nz[slots] = self.tr.noise.zi[slots]
+        for s, g in zip(slots.tolist(), gens):
+            self.gen[s] = self.ffi.cast("void *", bitgen_address(g))
+
+    def run(self, ticks: int) -> int:
+        """``ticks`` ticks of every slot with an agent, one C call; returns the agent-steps of
+        the episodes that ended."""
+        import numpy as np
+        if ticks < 1:
+            raise ValueError(f"ticks = {ticks}: at least 1")
+        np.greater_equal(self.tr.slot_agent, 0, out=self.active, casting="unsafe")
+        b = self.b
+        self.lib.aoa_batch_run(*self.args, ticks)
+        if b.overflow or b.bad_action:
+            raise RuntimeError(f"{b.overflow} decisions did not fit in the {self.tr.cap}-entry episode logs, "
+                               f"{b.bad_action} had an action code other than 1..3")
+        done, b.agent_ticks = int(b.agent_ticks), 0
+        return done
+
+    def steps(self, slots, w: int):
+        """harness.batch.episode_steps of the slots' decision logs, computed in C: (Steps, totals)."""
+        import numpy as np
+        from harness.batch import episode_totals
+        from harness.critic import Steps
+
+        ffi = self.ffi
+        k = len(slots)
+        slots = np.ascontiguousarray(slots, np.int64)
+        S, A, rep = (np.empty((k, w), np.int64) for _ in range(3))
+        R = np.empty((k, w))
+        ng = np.empty(k, np.int64)
+
+        def i64(a):
+            return ffi.cast("int64_t *", a.ctypes.data)
+        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, w, i64(S), i64(A),
+                                 ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng))
+        wc = max(int(ng.max()), 1)
+        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc])
+        return steps, episode_totals(steps, self.tr.crashed[slots], self.tr.params)

@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 from ivy.ivy import IvyServer
 
-from harness.codec import CodecError, decode_ivy, encode_ivy, ivy_regex
+from harness.codec import CodecError, decode_ivy, encode_ivy
 
 DEFAULT_BUS = "127.255.255.255:2010"
 log = logging.getLogger("airflow_oa.ivylink")

@@ -54,7 +54,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
         ready = np.flatnonzero(c.ready)
         if t % 40 == 0 and ready.size:  # the C steps of the finished episodes = the numpy ones
             w = max(int(c.ndec[ready].max()), 1)
-            s_c, tot_c = c._steps_c(ready, w)
+            s_c, tot_c = c.cloop.steps(ready, w)
             s_py, tot_py = episode_steps(c.codes[ready, :w], c.zdec[ready, :w], c.ndec[ready], c.crashed[ready], P)
             for f in ("states", "actions", "rewards", "n_steps", "repeat"):
                 np.testing.assert_array_equal(getattr(s_c, f), getattr(s_py, f), err_msg=f)

@@ -2,9 +2,6 @@
 invariance of results to workers, scheduler, task split and interruption."""
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 import numpy as np
 import pytest
 

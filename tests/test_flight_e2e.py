@@ -1,6 +1,5 @@
 """Flight-like training end to end over a real Ivy bus: drone and ground as processes,
 logs over FTP, the ground killed and restarted, malformed uplinks from a test agent."""
-import json
 import signal
 import subprocess
 import sys

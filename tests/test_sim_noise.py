@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.signal
 
 from codegen.schema import load_params
 from sim import noise

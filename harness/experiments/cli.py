@@ -23,8 +23,6 @@ VARIANTS = {
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
-    from harness.experiments.common import parse_changes  # noqa: F401  (documented in --set)
-
     g = p.add_argument_group("scale")
     g.add_argument("--agents", type=int, default=agents, help=f"agents (per level / set / N) (default {agents})")
     g.add_argument("--episodes", type=int, default=episodes, help=f"training episodes per agent (default {episodes})")

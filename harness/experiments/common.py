@@ -2,11 +2,8 @@
 from __future__ import annotations
 
 import os
-
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from codegen.schema import load_params
 from harness.batch import Agents

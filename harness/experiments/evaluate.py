@@ -11,7 +11,7 @@ from codegen.protocol import Outcome
 from harness.batch import Agents
 from harness.experiments import metrics
 from harness.experiments.common import out_dir, params_of, runner_of, tasks_for
-from harness.experiments.report import comparison_table, fmt, write_json
+from harness.experiments.report import comparison_table, write_json
 from harness.experiments.tasks import merge_agents
 from sim.actor import CODE_TO_INDEX
 

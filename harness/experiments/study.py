@@ -14,10 +14,8 @@ def run(args) -> dict:
     only = set(args.only) if args.only else {"train", "evaluate", "snr", "episodes", "grid", "variants"}
     out: dict = {}
     times: dict = {}
-    ticks = 0
 
     def timed(name, fn):
-        nonlocal ticks
         t = time.perf_counter()
         r = fn()
         times[name] = time.perf_counter() - t
