@@ -299,8 +299,9 @@ class BatchTrainer:
         if n < 1:
             raise ValueError("no agents to run")
         self.n = n
-        # a round's Python costs about as much as 256 ticks of 1000 slots in C: fewer slots, rarer rounds
-        self.round_ticks = int(round_ticks) if round_ticks else max(256, min(2048, 256000 // n // 32 * 32))
+        # a round's Python costs about as much as a few hundred ticks of 1000 slots in C, and a slot
+        # that waits for its policy costs nothing in the C loop: rare rounds, rarer with fewer slots
+        self.round_ticks = int(round_ticks) if round_ticks else max(1024, min(4096, 1024000 // n // 32 * 32))
         if self.round_ticks < 1:
             raise ValueError(f"round_ticks = {round_ticks}: at least 1")
         self.keep_logs = None if keep_logs is None else Path(keep_logs)

@@ -76,7 +76,7 @@ class CLoop:
         n = tr.n
         b = self.b = ffi.new("aoa_batch_t *")
         b.n, b.cap, b.start = n, tr.cap, tr.start
-        b.phase_end, b.action_aborted = int(Phase.RETURN), int(Action.ABORTED)
+        b.phase_end, b.phase_wait, b.action_aborted = int(Phase.RETURN), int(Phase.WAIT_POLICY), int(Action.ABORTED)
         for k, v in enumerate(CMD_TO_PLANT):
             b.cmd_to_plant[k] = int(v)
         for k, v in enumerate(CODE_TO_INDEX):

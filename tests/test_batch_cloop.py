@@ -2,7 +2,7 @@
 
 The Python loop (BatchTrainer.tick: sim.noise.StateNoise, the C core and the C plant one tick
 per call, harness.batch.episode_steps in numpy) is the reference; the C loop must give the
-same bits: the same sensor values every tick (noise drawn in C from the same numpy
+same bits: the same sensor values every tick of every episode (noise drawn in C from the same numpy
 generators, filtered as scipy's lfilter does), the same semi-Markov steps and rewards, and
 therefore the same Q tables, rewards, outcomes and logs.
 """
@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.logio import read_log
+from codegen.protocol import Phase
 from codegen.schema import load_params
 from harness.batch import Agents, BatchTrainer, episode_steps
 
@@ -42,7 +43,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
     c = BatchTrainer(P, ag, seed=9, n_slots=5, round_ticks=40, loop="c")
     for tr in (py, c):
         tr._assign(np.arange(tr.n))
-    rounds = 0
+    rounds, waited = 0, False
     for t in range(1, 4001):
         live = c.live.copy()  # outside an episode the noise is never used (and differs: the Python
         assert np.array_equal(py.live, live)     # chunk keeps the sigma of its last fill there)
@@ -62,9 +63,12 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
             rounds += 1
         if t % 40 == 0:
             c._round()
-        np.testing.assert_array_equal(py.plant.z, c.plant.z, err_msg=f"tick {t}")
+        # a slot waiting for its policy is frozen in C (batch_loop.h); its plant is reset at the start
+        waiting = ~c.live & (c.core.out["phase"] == int(Phase.WAIT_POLICY)) & (c.core.out["has_pending"] == 0)
+        np.testing.assert_array_equal(py.plant.z[~waiting], c.plant.z[~waiting], err_msg=f"tick {t}")
+        waited |= waiting.any()
         np.testing.assert_array_equal(py.critic.q, c.critic.q, err_msg=f"tick {t}")
-    assert rounds >= 10 and c.agent_ticks == py.agent_ticks > 0
+    assert rounds >= 10 and c.agent_ticks == py.agent_ticks > 0 and waited
     assert np.array_equal(py.episode, c.episode) and py.episode.sum() >= 10
 
 

@@ -33,6 +33,9 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
       continue;
     }
     for (t = 0; t < ticks; t++) {
+      if (!b->live[i] && mi->phase == b->phase_wait && !mi->has_pending) {
+        break;                  /* waits for the next round (see batch_loop.h) */
+      }
       const double noise = noise_step(b, g, nz, sigma);
       si->z = (aoa_real)(b->live[i] ? pl->z[i] : b->start);
       si->vz = (aoa_real)pl->vz[i];

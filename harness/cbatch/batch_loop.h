@@ -13,8 +13,11 @@
  *   a live slot whose core entered RETURN: episode over (ready, crashed, ep_ticks)
  *   core command -> plant mode; cplant_step_one
  *
- * Slots without an agent (active = 0) are skipped. The Python loop (BatchTrainer.tick with
- * sim.noise.StateNoise) is the reference; this one gives the same bits (tested).
+ * Slots without an agent (active = 0) are skipped, and so is a slot waiting for its next policy
+ * (outside an episode, WAIT_POLICY, none pending): until the next round sends one nothing can
+ * change there but the core's tick counter and the plant and noise of the slot, which the next
+ * episode's start resets. The Python loop (BatchTrainer.tick with sim.noise.StateNoise) is the
+ * reference; this one gives the same bits in everything an episode sees (tested).
  */
 #ifndef AOA_BATCH_LOOP_H
 #define AOA_BATCH_LOOP_H
@@ -26,6 +29,7 @@ typedef struct {
   long cap;                /* decisions a slot's log holds */
   double start;            /* height a slot outside its episode sees (teleported back) */
   int32_t phase_end;       /* core phase that ends an episode (Phase.RETURN) */
+  int32_t phase_wait;      /* core phase waiting for a policy (Phase.WAIT_POLICY) */
   int32_t action_aborted;  /* action code of a crash (Action.ABORTED) */
   int64_t cmd_to_plant[4]; /* AOA_CMD_* -> plant mode (CLIMB/HOVER/THROTTLE) */
   int8_t code_to_index[5]; /* action code -> Q column */

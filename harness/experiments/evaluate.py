@@ -26,8 +26,9 @@ def q_for_policy(policy) -> np.ndarray:
     return q
 
 
-def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate") -> dict:
-    params, changes = params_of(args)
+def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate",
+                    extra_changes: dict | None = None) -> dict:
+    params, changes = params_of(args, extra_changes)
     n = blocks
     ag = Agents.table1(np.arange(n), 0, per_block, params, q0=np.broadcast_to(q_for_policy(policy), (n, 27, 3)))
     seed = (args.seed + EVAL_SEED_OFFSET) % (1 << 32)

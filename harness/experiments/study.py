@@ -7,6 +7,7 @@ from pathlib import Path
 
 from harness.experiments import episodes, evaluate, grid, snr, train
 from harness.experiments.cli import VARIANTS
+from harness.experiments.common import runner_of
 from harness.experiments.report import comparison_table, fmt, write_json
 
 
@@ -42,8 +43,12 @@ def run(args) -> dict:
             a = copy.copy(args)
             if ak:
                 a.alpha_k = ak
-            out["variants"][v] = timed(f"variant {v}", lambda: train.run(a, name=f"variants/{v}", extra_changes=ch,
-                                                                        title=f"Variant {v}"))
+            r = out["variants"][v] = timed(f"variant {v}", lambda: train.run(
+                a, name=f"variants/{v}", extra_changes=ch, title=f"Variant {v}"))
+            # its top policy over blocks x per_block greedy episodes in the variant's own simulator
+            r["evaluate"] = timed(f"evaluate {v}", lambda: evaluate.evaluate_policy(
+                a, runner_of(a), r["top_policy"], args.blocks, args.per_block, study=f"variants/{v}_evaluate",
+                extra_changes=ch))
     if "variants" in only:
         out["snr_variants"] = {}
         for v in args.snr_variants:
@@ -111,16 +116,21 @@ harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {
         parts.append("")
     va = out.get("variants")
     if va:
+        n_ev = args.blocks * args.per_block
         parts.append("## Modelling variants (same scale as train)\n\n| variant | what | % optimal | % >= 80% saves | "
-                     "mean reward | top agent reward / % correct | key state |\n|---|---|---|---|---|---|---|")
+                     f"mean reward | top agent reward / % correct | key state | top policy over {n_ev:,} episodes: "
+                     "reward / % correct (paper -86.5 / 96.4) |\n|---|---|---|---|---|---|---|---|")
+
+        def ev_cell(e):
+            return f"{fmt(e['reward'])} / {fmt(e['correct'])}" if e else "n/a"
         if tr:
             parts.append(f"| default | paper's text | {fmt(tr['share_optimal'])} | {fmt(tr['share_80pct_saves'])} | "
                          f"{fmt(tr['mean_reward'])} | {fmt(tr['top_reward'])} / {fmt(tr['top_correct'])} | "
-                         f"{tr['key_state']} |")
+                         f"{tr['key_state']} | {ev_cell(ev)} |")
         for v, r in va.items():
             parts.append(f"| {v} | {VARIANTS[v][2]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
                          f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
-                         f"{r['key_state']} |")
+                         f"{r['key_state']} | {ev_cell(r.get('evaluate'))} |")
         parts.append("")
     sv = out.get("snr_variants")
     if sv:
