@@ -83,6 +83,7 @@ def derived(params) -> dict[str, Any]:
         "rpm_to_rad": 2.0 * math.pi / 60.0,
         "signal_max": 1.0e6,
         "save_mode": save_form,
+        "eps_on_change": int(params.learning.eps_draw == "state_change"),
         "save_throttle": save_throttle,
         "save_climb_speed": ep.save_climb_speed if ep.save_form == "climb" else 0.0,
         "log_ring": 1024,

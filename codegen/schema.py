@@ -119,6 +119,9 @@ FIELDS: tuple[Field, ...] = (
     _f("learning", "lambda_", "", 0.0, 1.0, "trace decay lambda (Eq 3)"),
     _f("learning", "gamma", "", 0.0, 1.0, "discount (Eq 4)"),
     _f("learning", "eps_step", "", 0.0, 1.0, "per-tick eps-greedy probability"),
+    _s("learning", "eps_draw", ("tick", "state_change"),
+       "when eps-greedy draws: at every decision tick (paper) or only when the state differs from the "
+       "previous decision's"),
     _f("learning", "alpha0", "", 0.0, 1.0, "initial learning rate (Eq 21)"),
     _f("learning", "eps_episode0", "", 0.0, 1.0, "initial episode-long exploration probability"),
     _s("learning", "alpha_k", ("n_episodes", "half"), "K of Eq 21: N_episodes (paper) or N/2 (authors)"),

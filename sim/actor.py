@@ -112,6 +112,8 @@ class ReferenceActor:
         self._row = np.arange(self.n, dtype=np.int64) * self.n_states
         self.eps_thr = np.zeros(self.n, dtype=np.uint32)
         self.prev = np.zeros(self.n, dtype=np.int64)
+        self.on_change = params.learning.eps_draw == "state_change"
+        self.last = np.full(self.n, -1, dtype=np.int64)   # state of the previous decision
         ep = params.episode
         self.z_lo, self.z_hi, self.z_start = ep.z_expl_min, ep.z_expl_max, np.float32(ep.start_height)
 
@@ -129,6 +131,7 @@ class ReferenceActor:
         eps = np.broadcast_to(np.asarray(eps_step, dtype=np.float64), (k,))
         self.eps_thr[idx] = np.where(ev, 0, [thr(float(e)) for e in eps]) if k else 0
         self.prev[idx] = 0
+        self.last[idx] = -1
         z = uniform_real(self.rng.next(idx), self.z_lo, self.z_hi)
         return np.where(ev, self.z_start, z).astype(np.float32)
 
@@ -145,16 +148,20 @@ class ReferenceActor:
         return b
 
     def decide_index(self, idx: np.ndarray, f_ext: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One decision for agents idx: (state s, action index, flag); updates prev. Two draws each."""
+        """One decision for agents idx: (state s, action index, flag); updates prev. Two draws
+        each (eps_draw "state_change": only for the agents whose state is not the previous one)."""
+        idx = np.asarray(idx, dtype=np.int64)
         s = self.state_index(idx, f_ext)
-        ua, ub = self.rng.next_pair(idx)
         flat = self._row[idx] + s
         a = self._pflat[flat]
         flag = self._eflat[flat]
-        rnd = np.flatnonzero((ua >> np.uint32(8)) < self.eps_thr[idx])
-        if rnd.size:
-            a[rnd] = uniform_action(ub[rnd])
-            flag[rnd] = FLAG_EPS
+        pos = np.flatnonzero(s != self.last[idx]) if self.on_change else np.arange(idx.size)
+        ua, ub = self.rng.next_pair(idx[pos])
+        hit = (ua >> np.uint32(8)) < self.eps_thr[idx[pos]]
+        if hit.any():
+            a[pos[hit]] = uniform_action(ub[hit])
+            flag[pos[hit]] = FLAG_EPS
+        self.last[idx] = s
         self.prev[idx] = a
         return s, a, flag
 

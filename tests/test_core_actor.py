@@ -11,6 +11,7 @@ the reference's, and every episode's z_expl and outcome too. >= 100 episodes.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from codegen.protocol import Action, Outcome, Phase
 from codegen.schema import load_params
@@ -26,11 +27,13 @@ TIMEOUT = int(round(EP.timeout * EP.freq))
 CLIMB, THROTTLE = 1, 3
 
 
-def test_actor_tick_for_tick_over_120_episodes():
+@pytest.mark.parametrize("eps_draw", ["tick", "state_change"])
+def test_actor_tick_for_tick_over_120_episodes(eps_draw):
     n, episodes_each = 8, 15
     seeds = agent_seeds(2024, n)
-    core = Core(n, P, seeds=seeds, inject=True, log=False)
-    ref = ReferenceActor(P, seeds)
+    params = P.replace(learning__eps_draw=eps_draw)
+    core = Core(n, params, seeds=seeds, inject=True, log=False)
+    ref = ReferenceActor(params, seeds)
     critic = XorShift32(agent_seeds(77, n))
     rng = np.random.default_rng(1)
     z = np.full(n, EP.start_height) + 1e-5 * rng.standard_normal(n)

@@ -19,6 +19,8 @@ VARIANTS = {
     "save_climb": ({"episode__save_form": "climb"}, None, "save = climb at +1 m/s (authors' simulator)"),
     "eps_tick": ({"learning__eps_step": 0.001}, None,
                  "eps_step 0.001 per tick: Table 1's 0.01 per decision at ~51 decisions/s instead of 512"),
+    "eps_state": ({"learning__eps_draw": "state_change"}, None,
+                  "eps-greedy (0.01) drawn only when the state changes, not at every tick"),
 }
 
 
@@ -74,10 +76,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"])
     p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS),
                    help="modelling variants to train as well (default all)")
-    p.add_argument("--snr-variants", nargs="*", default=["eps_tick"], choices=list(VARIANTS),
-                   help="modelling variants whose noise study runs too (default eps_tick)")
-    p.add_argument("--snr-variant-agents", type=int, default=50,
-                   help="agents per noise level in a variant's noise study (default 50)")
+    p.add_argument("--snr-variants", nargs="*", default=["eps_tick", "eps_state"], choices=list(VARIANTS),
+                   help="modelling variants whose noise study runs too (default eps_tick eps_state)")
+    p.add_argument("--snr-variant-agents", type=int, default=25,
+                   help="agents per noise level in a variant's noise study (default 25)")
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
     return ap

@@ -34,20 +34,22 @@ aoa_real aoa_actor_z_expl(aoa_t *m)
 }
 
 /* one decision: s = bin * 3 + prev_index; eps-greedy on (u_a, u_b), else the
-   episode policy (whose explore bit marks an episode-long exploratory action) */
+   episode policy (whose explore bit marks an episode-long exploratory action).
+   AOA_EPS_ON_CHANGE: the two draws only when s differs from the previous decision's state */
 int32_t aoa_actor_decide(aoa_t *m)
 {
   int32_t s = aoa_bin(m->f_ext_z) * 3 + m->prev_index;
-  uint32_t ua = aoa_rng_next(&m->rng);
-  uint32_t ub = aoa_rng_next(&m->rng);
-  int32_t a;
-  if ((ua >> 8) < m->policy.eps_thr) {
-    a = aoa_index_action[aoa_rng_action(ub)];
-    m->explore = AOA_EXPLORE_EPS;
-  } else {
-    a = m->policy.action[s];
-    m->explore = ((m->policy.explore >> s) & 1u) ? AOA_EXPLORE_EPISODE : AOA_EXPLORE_GREEDY;
+  int32_t a = m->policy.action[s];
+  m->explore = ((m->policy.explore >> s) & 1u) ? AOA_EXPLORE_EPISODE : AOA_EXPLORE_GREEDY;
+  if (!AOA_EPS_ON_CHANGE || s != m->last_state) {
+    uint32_t ua = aoa_rng_next(&m->rng);
+    uint32_t ub = aoa_rng_next(&m->rng);
+    if ((ua >> 8) < m->policy.eps_thr) {
+      a = aoa_index_action[aoa_rng_action(ub)];
+      m->explore = AOA_EXPLORE_EPS;
+    }
   }
+  m->last_state = s;
   m->state = s;
   m->action = a;
   m->prev_index = aoa_action_index(a);

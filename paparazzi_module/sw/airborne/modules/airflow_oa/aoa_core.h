@@ -67,6 +67,7 @@
 #define AOA_RPM_TO_RAD (0.104719758f)
 #define AOA_SIGNAL_MAX (1000000.0f)  /* inputs beyond +-this are held like NaN */
 #define AOA_SAVE_MODE AOA_CMD_THROTTLE     /* save_form = full_thrust */
+#define AOA_EPS_ON_CHANGE 0  /* eps_draw = tick: 1 draws only on a new state */
 #define AOA_SAVE_THROTTLE (1.0f)
 #define AOA_SAVE_CLIMB_SPEED (0.0f)
 #ifndef AOA_LOG_RING
@@ -263,6 +264,7 @@ typedef struct aoa_s {
   aoa_policy_t pending;       /* accepted, waiting for the next episode */
   uint8_t has_pending;
   int32_t prev_index;         /* index of the previous action */
+  int32_t last_state;         /* state of the previous decision (-1 at the episode start) */
   int32_t state;              /* RL state of this tick, -1 inactive */
   int32_t action;             /* action code of this tick (0 none) */
   int32_t explore;            /* explore flag of this tick */

@@ -152,6 +152,7 @@ static void aoa_episode_start(aoa_t *m)
   m->ep_tick = 0;
   m->frozen_until = 0;
   m->prev_index = 0;
+  m->last_state = -1;
   m->z_save = 0.0f;
   m->z_expl = aoa_actor_z_expl(m);  /* drawn in evaluation episodes too */
   m->phase = AOA_PHASE_DESCEND;
