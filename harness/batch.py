@@ -282,8 +282,9 @@ class BatchTrainer:
     """n_slots agents at a time; slots are refilled from the queue of ``agents``.
 
     ``run()`` returns {gid: AgentResult}. ``keep_logs`` (a folder) writes each episode's
-    decision log as CSV (codegen.logio.write_log, codegen.columns names: tick, episode, z,
-    state, action, explore, one row per decision) to ``<keep_logs>/agent<gid>/ep<k>.csv``.
+    log as CSV (codegen.logio.write_log, codegen.columns names: tick, episode, z, state, action,
+    explore; one row per episode tick, as the core logs on board, so harness.episode_log reads
+    it) to ``<keep_logs>/agent<gid>/ep<k>.csv``.
     """
 
     def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
@@ -345,10 +346,13 @@ class BatchTrainer:
         self.ndec = np.zeros(n, np.int64)
         self.codes = np.zeros((n, self.cap), np.int16)
         self.zdec = np.zeros((n, self.cap), np.float32)
+        # with keep_logs: the episode tick of each decision and the height of every episode tick
         self.tdec = np.zeros((n, self.cap), np.int32) if keep_logs is not None else None
+        self.ztick = np.zeros((n, self.cap), np.float32) if keep_logs is not None else None
         self._cflat, self._zflat = self.codes.reshape(-1), self.zdec.reshape(-1)
         self._row = np.arange(n, dtype=np.int64) * self.cap
         self.ep_ticks = np.zeros(n, np.int64)
+        self.z_end = np.zeros(n, np.float32)             # sensor height at the episode's last tick
         self._f = np.zeros(n)
         self._mode = np.zeros(n, np.int64)
         self._queue = 0
@@ -539,17 +543,20 @@ class BatchTrainer:
 
         for idx, s in enumerate(slots.tolist()):
             gid = self._cur[s]["gid"]
-            m = int(n[idx])
+            m, t_end = int(n[idx]), int(self.ep_ticks[s])
             c = codes[idx, :m].astype(np.int64)
-            end_code = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
+            # one row per tick as on board: frozen / not-yet-active ticks have state -1, action 0;
+            # the last row is the tick that ended the episode (action 4 after a crash)
+            state, action, explore = np.full(t_end + 1, -1), np.zeros(t_end + 1, np.int64), np.zeros(t_end + 1, np.int64)
+            at = self.tdec[s, :m]
+            state[at], action[at], explore[at] = c // 9, INDEX_TO_CODE[(c // 3) % 3], c % 3
+            action[t_end] = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
             d = self.keep_logs / f"agent{gid}"
             d.mkdir(parents=True, exist_ok=True)
             write_log(d / f"ep{int(self.episode[s])}.csv", {
-                "tick": np.append(self.tdec[s, :m], self.ep_ticks[s]).astype(np.int64),
-                "episode": np.full(m + 1, int(self.episode[s]), np.int64),
-                "z": np.append(zd[idx, :m], np.nan).astype(np.float64),
-                "state": np.append(c // 9, -1), "action": np.append(INDEX_TO_CODE[(c // 3) % 3], end_code),
-                "explore": np.append(c % 3, 0)})
+                "tick": np.arange(t_end + 1), "episode": np.full(t_end + 1, int(self.episode[s]), np.int64),
+                "z": np.append(self.ztick[s, :t_end], self.z_end[s]).astype(np.float64),
+                "state": state, "action": action, "explore": explore})
 
     # --- the tick -------------------------------------------------------------------
     def tick(self) -> None:
@@ -577,6 +584,9 @@ class BatchTrainer:
                 self.tdec.reshape(-1)[pos] = self._ep_tick[dec] - 1
             self.ndec[dec] += 1
         ended = np.flatnonzero(self.live & (self._phase == Phase.RETURN))
+        if self.ztick is not None:
+            inep = np.flatnonzero(self.live & (self._phase != Phase.RETURN))
+            self.ztick[inep, self._ep_tick[inep] - 1] = self._sz[inep]
         np.take(CMD_TO_PLANT, self._cmode, out=self._mode)
         plant.step(self._mode, self._cvz, self._cthr)
         self.noise.advance()
@@ -585,6 +595,7 @@ class BatchTrainer:
             self.ready[ended] = True
             self.crashed[ended] = self._action[ended] == int(Action.ABORTED)
             self.ep_ticks[ended] = self._ep_tick[ended]
+            self.z_end[ended] = self._sz[ended]
             self.agent_ticks += int(self.ep_ticks[ended].sum())
         self.ticks += 1
         if self.ticks % self.round_ticks == 0:

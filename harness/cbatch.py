@@ -97,8 +97,10 @@ class CLoop:
         b.active = ptr("uint8_t *", self.active)
         b.live, b.ready, b.crashed = (ptr("uint8_t *", a) for a in (tr.live, tr.ready, tr.crashed))
         b.ndec, b.ep_ticks = ptr("int64_t *", tr.ndec), ptr("int64_t *", tr.ep_ticks)
+        b.z_end = ptr("float *", tr.z_end)
         b.codes, b.zdec = ptr("int16_t *", tr.codes), ptr("float *", tr.zdec)
         b.tdec = ffi.NULL if tr.tdec is None else ptr("int32_t *", tr.tdec)
+        b.ztick = ffi.NULL if tr.ztick is None else ptr("float *", tr.ztick)
         self.args = (tr.core._m, tr.core._in, tr.core._cmd, tr.plant._pl, b)
         rw = self.rewards = ffi.new("aoa_rewards_t *")
         ep, r = tr.params.episode, tr.params.rewards

@@ -212,20 +212,6 @@ class StateNoise:
         if self.pos.max() >= self.chunk:
             self._fill(np.flatnonzero(self.pos >= self.chunk))
 
-    def block(self, ticks: int, out: np.ndarray | None = None) -> np.ndarray:
-        """Noise of the next ``ticks`` ticks of every vehicle as (n, ticks), then advanced past
-        them: the numbers of ``ticks`` rounds of current() + advance(), a slice at a time."""
-        out = np.empty((self.n, ticks)) if out is None else out
-        done = 0
-        while done < ticks:
-            m = min(ticks - done, self.chunk - int(self.pos.max()))  # no vehicle runs out inside
-            out[:, done:done + m] = self._flat[(self._row + self.pos)[:, None] + np.arange(m)]
-            self.pos += m
-            done += m
-            if self.pos.max() >= self.chunk:
-                self._fill(np.flatnonzero(self.pos >= self.chunk))
-        return out
-
     def sample(self) -> np.ndarray:
         """Noise of the current tick for all vehicles; then advance."""
         out = self.current()

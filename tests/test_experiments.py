@@ -110,3 +110,27 @@ def test_snr_thresholds_read_the_levels_as_defined():
     assert th == {"snr_all_save": -8.0, "snr_some_beat": -4.0, "snr_most_beat": 6.0}
     beat[5] = 8.0                                   # a level below 10% after -4 dB: some_beat moves up
     assert thresholds(db, beat, no_saves, correct)["snr_some_beat"] == 0.0
+
+
+def test_keep_logs_writes_every_episode_as_csv(tmp_path):
+    """--keep-logs: the in-memory decision logs on disk, readable by the critic's own loader,
+    with the totals the report uses."""
+    from harness.episode_log import load_episode
+    from harness.experiments.cli import main
+
+    assert main(["train", "--agents", "2", "--episodes", "3", "--eval-episodes", "2", "--out", str(tmp_path / "r"),
+                 "--workers", "1", "--no-progress", "--keep-logs", str(tmp_path / "logs")]) == 0
+    files = sorted((tmp_path / "logs" / "train").rglob("ep*.csv"))
+    assert len(files) == 2 * (3 + 2)
+    import json
+    res = merge_agents([json.loads(p.read_text()) for p in (tmp_path / "r" / "train" / "tasks").glob("*.json")])
+    from harness.replay import replay
+    for gid, a in res.items():
+        totals = a["train_reward"] + a["eval_reward"]
+        logs = [tmp_path / "logs" / "train" / f"agent{gid}" / f"ep{k}.csv" for k in range(len(totals))]
+        for path, want in zip(logs, totals):
+            assert load_episode(path, P).total_reward == pytest.approx(want, abs=1e-9)
+        # the offline critic replaying the training logs learns the batch's Q (uncompressed steps)
+        critic, problems = replay(logs[:3], P, n_episodes=3)
+        assert not problems
+        np.testing.assert_allclose(critic.q[0], np.array(a["q"]), rtol=0, atol=1e-12)

@@ -57,11 +57,15 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
           b->overflow++;
         }
       }
+      if (b->ztick && b->live[i] && mi->phase != b->phase_end) {
+        b->ztick[i * b->cap + (long)mi->ep_tick - 1] = si->z;
+      }
       if (b->live[i] && mi->phase == b->phase_end) {
         b->live[i] = 0;
         b->ready[i] = 1;
         b->crashed[i] = mi->action == b->action_aborted;
         b->ep_ticks[i] = mi->ep_tick;
+        b->z_end[i] = si->z;
         b->agent_ticks += mi->ep_tick;
       }
       cplant_step_one(pl, i, b->cmd_to_plant[ci->mode], ci->vz_sp, &thr);

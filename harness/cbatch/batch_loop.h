@@ -47,7 +47,9 @@ typedef struct {
   int16_t *codes;          /* n x cap */
   float *zdec;             /* n x cap: sensor height at each decision */
   int32_t *tdec;           /* n x cap: episode tick of each decision, or NULL */
+  float *ztick;            /* n x cap: sensor height of each episode tick, or NULL */
   int64_t *ep_ticks;       /* ticks of the episode that ended */
+  float *z_end;            /* n: sensor height at its last tick */
   int64_t agent_ticks;     /* += ticks of every episode that ends */
   int64_t overflow;        /* decisions that did not fit in cap (must stay 0) */
   int64_t bad_action;      /* decisions with an action other than 1..3 (must stay 0) */

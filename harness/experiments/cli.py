@@ -44,6 +44,9 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     x.add_argument("--slots", type=int, default=1000, help="agents stepped at once per task (default 1000)")
     x.add_argument("--out", default="results", help="results folder (default results/)")
     x.add_argument("--no-progress", action="store_true", help="no progress bar")
+    x.add_argument("--keep-logs", metavar="DIR", default=None,
+                   help="also write every episode's decision log as CSV to DIR/<study>/agent<gid>/ep<k>.csv "
+                        "(tasks run from now on; cached tasks are not re-run)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -93,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     for k in ("agents", "eval_episodes", "block", "slots"):
         if getattr(args, k) < (0 if k == "eval_episodes" else 1):
             raise SystemExit(f"--{k.replace('_', '-')} must be positive")
+    if args.cmd != "evaluate" and args.eval_episodes < 1:
+        raise SystemExit("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
     if args.workers is None:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()

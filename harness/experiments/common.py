@@ -45,8 +45,8 @@ def tasks_for(study: str, args, agents: Agents, changes: dict, seed: int | None 
     workers = args.workers or os.cpu_count() or 1
     n_tasks = -(-max(-(-len(agents) // max(1, args.block)), 1) // workers) * workers
     block = max(1, -(-len(agents) // n_tasks))
-    return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag)
-            for a in split_agents(agents, block)]
+    return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag,
+                 keep_logs=getattr(args, "keep_logs", None)) for a in split_agents(agents, block)]
 
 
 def out_dir(args, name: str) -> Path:

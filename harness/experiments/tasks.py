@@ -35,6 +35,7 @@ class Task:
     agents: dict                      # AGENT_KEYS -> lists; optional "q0" (n, 27, 3) lists
     slots: int = 1000
     tag: str = ""
+    keep_logs: str | None = None      # folder for the decision logs as CSV (not part of the key)
 
     def key(self) -> str:
         blob = json.dumps({"v": TASK_VERSION, "profile": self.profile, "changes": self.changes, "seed": self.seed,
@@ -72,7 +73,8 @@ def run_task(task: Task) -> dict:
         params = params.replace(**task.changes)
     a = task.agents
     agents = Agents(**{k: np.asarray(a[k]) for k in AGENT_KEYS}, q0=None if "q0" not in a else np.asarray(a["q0"]))
-    tr = BatchTrainer(params, agents, seed=task.seed, n_slots=task.slots)
+    logs = None if task.keep_logs is None else Path(task.keep_logs) / task.study
+    tr = BatchTrainer(params, agents, seed=task.seed, n_slots=task.slots, keep_logs=logs)
     res = tr.run()
     out = {}
     for gid, r in res.items():
