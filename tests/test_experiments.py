@@ -134,3 +134,23 @@ def test_keep_logs_writes_every_episode_as_csv(tmp_path):
         critic, problems = replay(logs[:3], P, n_episodes=3)
         assert not problems
         np.testing.assert_allclose(critic.q[0], np.array(a["q"]), rtol=0, atol=1e-12)
+
+
+def test_paper_runs_every_part_into_one_report(tmp_path):
+    import json
+
+    from harness.experiments.cli import main
+
+    assert main(["paper", "--agents", "2", "--episodes", "3", "--eval-episodes", "2", "--levels", "2", "--sets", "2",
+                 "--grid-agents", "1", "--blocks", "2", "--per-block", "2", "--ns", "3", "--variants", "save_climb",
+                 "--snr-variants", "eps_tick", "--snr-variant-agents", "1", "--out", str(tmp_path), "--workers", "2",
+                 "--no-progress"]) == 0
+    rep = (tmp_path / "paper" / "REPORT.md").read_text()
+    for part in ("| top policy: average reward (4 episodes) |", "## Table 1 from the grid",
+                 "| save_climb |", "## Noise study of the variants (1 agents per level)", "| eps_tick |"):
+        assert part in rep, part
+    summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
+    assert summary["variants"]["save_climb"]["evaluate"]["blocks"] == 2
+    assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
+    for d in ("train", "evaluate", "snr", "episodes", "grid", "variants/save_climb", "variants/eps_tick_snr"):
+        assert (tmp_path / d / "REPORT.md").is_file(), d

@@ -121,8 +121,9 @@ def report(per_level: list[dict], th: dict, args, title: str = "Noise study (Fig
 episodes each; {len(per_level)} of the 26 levels (sigma 0, then 2 dB steps from 10x the Bebop noise).
 Thresholds: all_save = highest SNR up to which >= 90% of the agents save in < 5% of their evaluation
 episodes; some_beat = lowest SNR from which >= 10% of the agents beat always-save at every higher
-level, beating meaning an average reward above -450 (-500 plus the 50 of a save at the last moment: a
-margin visible on Fig 12; the column "> -500" counts every agent above -500); most_beat = lowest SNR from which >= 90% beat it and the mean correct-save rate is >= 70%.
+level, beating meaning an average reward above -450 (-500 plus the 50 of a save at the last moment:
+a margin visible on Fig 12; the column "> -500" counts every agent above -500); most_beat = lowest
+SNR from which >= 90% beat it and the mean correct-save rate is >= 70%.
 
 {comparison_table(rows)}
 

@@ -37,26 +37,17 @@ def run(args) -> dict:
         a.agents = args.grid_agents
         out["grid"] = timed("grid", lambda: grid.run(a))
     if "variants" in only:
-        out["variants"] = {}
+        out["variants"], out["snr_variants"] = {}, {}
         for v in args.variants:
-            ch, ak, _ = VARIANTS[v]
-            a = copy.copy(args)
-            if ak:
-                a.alpha_k = ak
+            a, ch = _variant_args(args, v)
             r = out["variants"][v] = timed(f"variant {v}", lambda: train.run(
                 a, name=f"variants/{v}", extra_changes=ch, title=f"Variant {v}"))
             # its top policy over blocks x per_block greedy episodes in the variant's own simulator
             r["evaluate"] = timed(f"evaluate {v}", lambda: evaluate.evaluate_policy(
                 a, runner_of(a), r["top_policy"], args.blocks, args.per_block, study=f"variants/{v}_evaluate",
                 extra_changes=ch))
-    if "variants" in only:
-        out["snr_variants"] = {}
         for v in args.snr_variants:
-            ch, ak, _ = VARIANTS[v]
-            a = copy.copy(args)
-            a.agents = args.snr_variant_agents
-            if ak:
-                a.alpha_k = ak
+            a, ch = _variant_args(args, v, agents=args.snr_variant_agents)
             out["snr_variants"][v] = timed(f"snr variant {v}", lambda: snr.run(
                 a, name=f"variants/{v}_snr", extra_changes=ch, title=f"Noise study, variant {v}"))
     d = Path(args.out) / "paper"
@@ -64,6 +55,17 @@ def run(args) -> dict:
     write_json(d / "summary.json", {k: v for k, v in out.items()}, )
     (d / "REPORT.md").write_text(report(out, args, times))
     return out
+
+
+def _variant_args(args, v: str, agents: int | None = None):
+    """The arguments and profile changes of modelling variant v (cli.VARIANTS)."""
+    ch, ak, _ = VARIANTS[v]
+    a = copy.copy(args)
+    if ak:
+        a.alpha_k = ak
+    if agents is not None:
+        a.agents = agents
+    return a, ch
 
 
 def report(out: dict, args, times: dict) -> str:
@@ -74,7 +76,7 @@ def report(out: dict, args, times: dict) -> str:
                  ("share with >= 80% correct saves [%]", "share_80pct_saves", tr["share_80pct_saves"])]
     ev = out.get("evaluate")
     if ev:
-        rows += [("top policy: average reward (10,000 episodes)", "optimal_reward", ev["reward"]),
+        rows += [(f"top policy: average reward ({args.blocks * args.per_block:,} episodes)", "optimal_reward", ev["reward"]),
                  ("top policy: sigma across blocks", "optimal_reward_sigma", ev["reward_sigma"]),
                  ("top policy: correct saves [%]", "optimal_correct", ev["correct"]),
                  ("top policy: sigma of correct saves [%]", "optimal_correct_sigma", ev["correct_sigma"])]
