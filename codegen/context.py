@@ -74,10 +74,10 @@ def derived(params) -> dict[str, Any]:
         "timeout_ticks": int(round(ep.timeout * freq)),
         "init_ticks": int(round(ep.init_hover_time * freq)),
         # no fresh height for this many ticks (0.25 s) aborts an episode
-        # RETURN: within this height band for settle_ticks -> WAIT_POLICY
-        "return_tol": 0.05,
-        "settle_ticks": freq // 4,
-        "return_speed": max(ep.save_climb_speed, gd.descent_speed),
+        # RETURN: within return_tol of the start height for settle_ticks -> WAIT_POLICY
+        "return_tol": ep.return_tol,
+        "settle_ticks": int(round(ep.settle_time * freq)),
+        "return_speed": ep.return_speed,
         "e0": e0, "inv_w": inv_w,
         "lp4": lp4, "lp2": lp2,
         "rpm_to_rad": 2.0 * math.pi / 60.0,

@@ -118,7 +118,7 @@ class Drone:
             seq = int(parts[3]) if len(parts) > 3 and parts[3].isdigit() and int(parts[3]) < 65536 else 0
             log.warning("malformed RL_POLICY refused: %s", reason)
             with self._lock:
-                self.core.out["uplink_rejected"][0] += 1
+                self.core.lib.aoa_uplink_count_reject(self.core.instance(0))
             code = ACK_REASONS.index("BAD_FLOAT" if "finite" in reason else "MALFORMED")
             self.link.send("RL_POLICY_ACK", {"seq": seq, "reason": code}, ac_id=self.ac_id)
 

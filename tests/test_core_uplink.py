@@ -130,3 +130,13 @@ def test_retransmission_is_acknowledged_again_and_changes_nothing():
     assert core.status(0)["uplink_rejected"] == 0
     changed = policy_payload(AC, 10, 3, GOOD, explore=0b100, eps_step=0.25)
     assert ACK_REASONS[core.uplink(0, changed)] == "STALE_SEQUENCE"
+
+
+def test_rejection_counter_saturates():
+    """Refusals counted outside the parser (a line that never decodes) share its saturating counter."""
+    core = fresh()
+    core._m[0].uplink_rejected = 0xFFFD
+    core.lib.aoa_uplink_count_reject(core.instance(0))
+    assert core.uplink(0, policy_payload(AC + 1, 12, 5, GOOD)) != 0      # wrong aircraft: refused
+    core.lib.aoa_uplink_count_reject(core.instance(0))
+    assert core.status(0)["uplink_rejected"] == 0xFFFF

@@ -76,7 +76,8 @@ def report(out: dict, args, times: dict) -> str:
                  ("share with >= 80% correct saves [%]", "share_80pct_saves", tr["share_80pct_saves"])]
     ev = out.get("evaluate")
     if ev:
-        rows += [(f"top policy: average reward ({args.blocks * args.per_block:,} episodes)", "optimal_reward", ev["reward"]),
+        n_ev = f"{args.blocks * args.per_block:,}"
+        rows += [(f"top policy: average reward ({n_ev} episodes)", "optimal_reward", ev["reward"]),
                  ("top policy: sigma across blocks", "optimal_reward_sigma", ev["reward_sigma"]),
                  ("top policy: correct saves [%]", "optimal_correct", ev["correct"]),
                  ("top policy: sigma of correct saves [%]", "optimal_correct_sigma", ev["correct_sigma"])]

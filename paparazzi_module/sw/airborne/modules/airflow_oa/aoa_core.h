@@ -299,6 +299,7 @@ void aoa_init(aoa_t *m, uint8_t ac_id, uint32_t seed, uint8_t inject);
 void aoa_step(aoa_t *m, const aoa_sensors_t *in, aoa_command_t *out);
 void aoa_step_many(aoa_t *m, uint32_t n, const aoa_sensors_t *in, aoa_command_t *out);
 uint8_t aoa_uplink(aoa_t *m, const uint8_t *buf, uint32_t len);
+void aoa_uplink_count_reject(aoa_t *m);  /* a refused uplink that never reached aoa_uplink */
 
 uint32_t aoa_log_header(char *out, uint32_t cap);
 uint32_t aoa_log_format(aoa_t *m, char *out, uint32_t cap);

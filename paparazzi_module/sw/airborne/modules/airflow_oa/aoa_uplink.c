@@ -89,6 +89,14 @@ static uint8_t aoa_uplink_check(aoa_t *m, const uint8_t *buf, uint32_t len, uint
   return AOA_ACK_OK;
 }
 
+/* one more refused uplink (saturating); also for lines that never decode into a payload */
+void aoa_uplink_count_reject(aoa_t *m)
+{
+  if (m->uplink_rejected < 0xFFFFu) {
+    m->uplink_rejected++;
+  }
+}
+
 uint8_t aoa_uplink(aoa_t *m, const uint8_t *buf, uint32_t len)
 {
   uint16_t seq;
@@ -103,9 +111,7 @@ uint8_t aoa_uplink(aoa_t *m, const uint8_t *buf, uint32_t len)
   m->ack.reason = reason;
   m->ack_pending = 1;
   if (reason != AOA_ACK_OK) {
-    if (m->uplink_rejected < 0xFFFFu) {
-      m->uplink_rejected++;
-    }
+    aoa_uplink_count_reject(m);
     return reason;
   }
   {
