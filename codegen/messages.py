@@ -54,8 +54,17 @@ ACK_REASONS: tuple[str, ...] = (
     "BAD_FLOAT", "BAD_MSG_ID", "BUSY", "MALFORMED",
 )
 
+#: ids that stock pprzlink leaves free in each class (message_definitions/v1.0/messages.xml of
+#: paparazzi/pprzlink, commit 01ef108; commit 968fe0c agrees from 172 on): the module's messages
+#: take free ones, so messages_airflow_oa.xml merges into a stock conf/messages.xml
+PPRZLINK_FREE_IDS: dict[str, frozenset[int]] = {
+    "telemetry": frozenset([95, 135, 139, 158, 172, *range(181, 193), 194, 195, 196, 199, 212]),
+    "datalink": frozenset(range(1, 256)) - frozenset([*range(1, 18), *range(20, 36), 40, *range(50, 58), 60,
+                                                       96, 97, 100, 101, *range(149, 160)]),
+}
+
 MESSAGES: tuple[Message, ...] = (
-    Message("RL_EPISODE", 240, "telemetry", "one finished episode (sent once at its end)", (
+    Message("RL_EPISODE", 181, "telemetry", "one finished episode (sent once at its end)", (
         MsgField("episode", "uint16", "", "episode number"),
         MsgField("outcome", "uint8", "", "how it ended", "RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT|ABORTED"),
         MsgField("ticks", "uint16", "1/512 s", "episode length"),
@@ -63,7 +72,7 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("policy_seq", "uint16", "", "sequence number of the policy flown"),
         MsgField("log_index", "uint16", "", "log file number: episode log is ep<log_index>.csv"),
     )),
-    Message("RL_STATUS", 241, "telemetry", "module status, periodic", (
+    Message("RL_STATUS", 182, "telemetry", "module status, periodic", (
         MsgField("phase", "uint8", "", "episode state machine phase",
                  "IDLE|INIT|WAIT_POLICY|DESCEND|ACTIVE|HOVERING|SAVING|RETURN"),
         MsgField("episode", "uint16"),
@@ -74,7 +83,7 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("log_dropped", "uint32", "", "log rows lost to a full ring buffer"),
         MsgField("uplink_rejected", "uint16", "", "rejected RL_POLICY messages"),
     )),
-    Message("RL_POLICY_ACK", 242, "telemetry", "answer to an RL_POLICY", (
+    Message("RL_POLICY_ACK", 183, "telemetry", "answer to an RL_POLICY", (
         MsgField("seq", "uint16", "", "sequence number of the RL_POLICY answered"),
         MsgField("reason", "uint8", "", "0 accepted, else why it was rejected", "|".join(ACK_REASONS)),
     )),

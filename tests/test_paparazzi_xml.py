@@ -147,6 +147,18 @@ def test_messages_fragment_matches_codegen_messages(out):
     assert classes["datalink"].find("message[@name='RL_POLICY']").get("link") == "forwarded"
 
 
+def test_message_ids_are_free_in_stock_pprzlink():
+    """Merging messages_airflow_oa.xml into a stock conf/messages.xml must not reuse an id."""
+    from codegen.messages import PPRZLINK_FREE_IDS
+
+    for m in MESSAGES:
+        assert m.id in PPRZLINK_FREE_IDS[m.msg_class], f"{m.name}: id {m.id} is taken in pprzlink's {m.msg_class}"
+    ids = [(m.msg_class, m.id) for m in MESSAGES]
+    assert len(ids) == len(set(ids))
+    # the stock ids the first version collided with (NPS_SPEED_POS, NPS_RATE_ATTITUDE, NPS_GYRO_BIAS)
+    assert not {240, 241, 242} & PPRZLINK_FREE_IDS["telemetry"]
+
+
 def test_flight_plan_blocks(out, glue_h, params):
     root = ET.parse(out / "conf/flight_plans/airflow_oa_training.xml").getroot()
     assert root.tag == "flight_plan"
