@@ -473,7 +473,7 @@ class BatchTrainer:
             steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
         outcome = self._outcome(slots, codes, zd, n)
         if self.keep_logs is not None:
-            self._write_logs(slots, codes, zd, n, outcome)
+            self._write_logs(slots, codes, n, outcome)
         ntr = ag.n_train[j]
         train = k < ntr
         if train.any():
@@ -538,7 +538,7 @@ class BatchTrainer:
         if self.progress is not None:
             self.progress(1)
 
-    def _write_logs(self, slots, codes, zd, n, outcome) -> None:
+    def _write_logs(self, slots, codes, n, outcome) -> None:
         from codegen.logio import write_log
 
         for idx, s in enumerate(slots.tolist()):
@@ -547,7 +547,8 @@ class BatchTrainer:
             c = codes[idx, :m].astype(np.int64)
             # one row per tick as on board: frozen / not-yet-active ticks have state -1, action 0;
             # the last row is the tick that ended the episode (action 4 after a crash)
-            state, action, explore = np.full(t_end + 1, -1), np.zeros(t_end + 1, np.int64), np.zeros(t_end + 1, np.int64)
+            state = np.full(t_end + 1, -1)
+            action, explore = np.zeros(t_end + 1, np.int64), np.zeros(t_end + 1, np.int64)
             at = self.tdec[s, :m]
             state[at], action[at], explore[at] = c // 9, INDEX_TO_CODE[(c // 3) % 3], c % 3
             action[t_end] = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
