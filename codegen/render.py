@@ -58,7 +58,7 @@ def render(params, out_dir: str | Path, numeric: str = "float32", only: str | No
 
 
 def main(argv: list[str] | None = None) -> int:
-    from codegen.schema import ParamError, load_params
+    from codegen.schema import load_params_or_exit
     ap = argparse.ArgumentParser(prog="python -m codegen generate",
                                  description="Render the Paparazzi module (portable C core, glue, "
                                              "airframe/messages fragments) from a vehicle profile.")
@@ -67,11 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--numeric", default="float32", choices=["float32"],
                     help="numeric type of the core (fixed point reserved for later)")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        params = load_params(args.params)
-    except ParamError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    params = load_params_or_exit(args.params)
     paths = render(params, args.out, args.numeric)
     for p in paths:
         print(p)

@@ -253,3 +253,13 @@ def load_params(path_or_name: str | Path = "bebop1") -> Params:
     except tomllib.TOMLDecodeError as exc:
         raise ParamError(f"{p}: not valid TOML: {exc}") from None
     return Params(data, str(p))
+
+
+def load_params_or_exit(path_or_name: str | Path) -> Params:
+    """load_params for a command line: a bad profile prints the reason and exits with 2."""
+    try:
+        return load_params(path_or_name)
+    except ParamError as exc:
+        import sys
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -227,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import ParamError, load_params
+    from codegen.schema import load_params_or_exit
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
@@ -247,11 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
-    try:
-        params = load_params(args.params)
-    except ParamError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    params = load_params_or_exit(args.params)
     from urllib.parse import urlparse
     flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)

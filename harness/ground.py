@@ -217,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import sys
 
-    from codegen.schema import ParamError, load_params
+    from codegen.schema import load_params_or_exit
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
@@ -235,11 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
-    try:
-        params = load_params(args.params)
-    except ParamError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    params = load_params_or_exit(args.params)
     critic = {"alpha_k": args.alpha_k} if args.alpha_k else {}
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
                        episode_timeout=args.episode_timeout, critic=critic)

@@ -38,7 +38,7 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import load_params
+from codegen.schema import load_params_or_exit
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
     a = ap.parse_args(argv)
-    params = load_params(a.vehicle)
+    params = load_params_or_exit(a.vehicle)
     names = [f.strip() for f in a.flights.split(",") if f.strip()]
     bad = [f for f in names if f not in FLIGHTS]
     if bad:

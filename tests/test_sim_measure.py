@@ -89,3 +89,13 @@ def test_help(capsys):
         main(["--help"])
     assert exc.value.code == 0
     assert "--vehicle" in capsys.readouterr().out
+
+
+def test_unknown_profile_is_refused_with_the_reason(tmp_path, capsys):
+    from sim.measure import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--vehicle", "no_such_vehicle", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    assert "no profile 'no_such_vehicle'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

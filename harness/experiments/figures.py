@@ -12,6 +12,13 @@ import numpy as np  # noqa: E402
 from harness.experiments.paper import ALWAYS_CRASH, ALWAYS_SAVE_LAST, ALWAYS_SAVE_START  # noqa: E402
 
 
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
 def _refs(ax, horizontal: bool = True) -> None:
     for v, name in ((ALWAYS_CRASH, "always crash"), (ALWAYS_SAVE_START, "always save (start)"),
                     (ALWAYS_SAVE_LAST, "save at last moment")):
@@ -34,10 +41,7 @@ def fig9(s: dict, path: Path) -> Path:
     for a, t in zip(ax, "abc"):
         a.set_ylabel("agents")
         a.set_title(f"Fig 9{t}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig10(greedy: np.ndarray, key_state: int, params, path: Path) -> Path:
@@ -60,10 +64,7 @@ def fig10(greedy: np.ndarray, key_state: int, params, path: Path) -> Path:
     ax.set_yticks(range(3), ["prev no-action", "prev save", "prev hover"])
     ax.set_xlabel("F_ext,z/m bin centre [N/kg]")
     ax.set_title("Fig 10: top agent's greedy policy (box: key intervention state)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig11(mean_q: np.ndarray, changes: np.ndarray, path: Path) -> Path:
@@ -78,10 +79,7 @@ def fig11(mean_q: np.ndarray, changes: np.ndarray, path: Path) -> Path:
     ax[1].set_ylabel("states changed per episode")
     ax[0].set_title("Fig 11a")
     ax[1].set_title("Fig 11b")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig_snr(db: np.ndarray, values: list[np.ndarray], ylabel: str, title: str, path: Path,
@@ -100,10 +98,7 @@ def fig_snr(db: np.ndarray, values: list[np.ndarray], ylabel: str, title: str, p
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def fig14(ns: list[int], rewards: list[np.ndarray], path: Path) -> Path:
@@ -114,7 +109,4 @@ def fig14(ns: list[int], rewards: list[np.ndarray], path: Path) -> Path:
     ax.set_xlabel("training episodes")
     ax.set_ylabel("average evaluation reward")
     ax.set_title("Fig 14")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
