@@ -49,7 +49,7 @@ def main(argv=None) -> int:
         out = {"name": "paper", "value": wall, "unit": "s", "command": "make paper", "machine": machine, "wall_s": wall}
     else:
         from harness.experiments.tasks import Runner, Task, split_agents
-        from harness.batch import Agents
+        from harness.batch.agents import Agents
         from codegen.schema import load_params
 
         P = load_params("bebop1")

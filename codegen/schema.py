@@ -263,3 +263,22 @@ def load_params_or_exit(path_or_name: str | Path) -> Params:
         import sys
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def parse_changes(items: list[str] | None) -> dict:
+    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers parsed)."""
+    out = {}
+    for it in items or []:
+        if "=" not in it or "__" not in it.split("=", 1)[0]:
+            raise SystemExit(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
+        k, v = it.split("=", 1)
+        for conv in (int, float):
+            try:
+                v = conv(v)
+                break
+            except ValueError:
+                pass
+        if v in ("true", "false"):
+            v = v == "true"
+        out[k] = v
+    return out

@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     if cmd == "ground":
         from harness.ground import main as ground_main
         return ground_main(rest)
-    from harness.episodes import main as episodes_main
+    from harness.bus_session import main as episodes_main
     return episodes_main(rest)
 
 

@@ -68,34 +68,34 @@ class Core:
 
     def __init__(self, n: int, params=None, seeds=None, ac_id: int = 1, inject: bool = True,
                  log: bool = True, defines: dict | None = None, ext=None):
-        # ext: an (ffi, lib) pair that contains the core (harness.cbatch); default its own build
+        # ext: an (ffi, lib) pair that contains the core (harness.batch.cloop); default its own build
         self.ffi, self.lib = build(params, defines=defines) if ext is None else ext
         ffi, lib = self.ffi, self.lib
         self.n = int(n)
         self.ac_id = ac_id
-        self._m = ffi.new("aoa_t[]", self.n)
-        self._in = ffi.new("aoa_sensors_t[]", self.n)
-        self._cmd = ffi.new("aoa_command_t[]", self.n)
+        self.c_cores = ffi.new("aoa_t[]", self.n)
+        self.c_sensors = ffi.new("aoa_sensors_t[]", self.n)
+        self.c_commands = ffi.new("aoa_command_t[]", self.n)
         seeds = np.arange(1, self.n + 1, dtype=np.uint32) if seeds is None else np.asarray(seeds, np.uint32)
         for i in range(self.n):
-            lib.aoa_init(self._m + i, ac_id, int(seeds[i]), 1 if inject else 0)
-            self._m[i].log_on = 1 if log else 0
-        self.sensors = np.frombuffer(ffi.buffer(self._in), _dtype(ffi, "aoa_sensors_t"))
+            lib.aoa_init(self.c_cores + i, ac_id, int(seeds[i]), 1 if inject else 0)
+            self.c_cores[i].log_on = 1 if log else 0
+        self.sensors = np.frombuffer(ffi.buffer(self.c_sensors), _dtype(ffi, "aoa_sensors_t"))
         self.sensors["z_valid"] = 1
-        self.cmd = np.frombuffer(ffi.buffer(self._cmd), _dtype(ffi, "aoa_command_t"))
-        self.out = np.frombuffer(ffi.buffer(self._m), _dtype(ffi, "aoa_t", OUT_FIELDS))
+        self.cmd = np.frombuffer(ffi.buffer(self.c_commands), _dtype(ffi, "aoa_command_t"))
+        self.out = np.frombuffer(ffi.buffer(self.c_cores), _dtype(ffi, "aoa_t", OUT_FIELDS))
         self._buf = ffi.new("char[]", 1 << 16)
 
     def step(self) -> np.ndarray:
-        self.lib.aoa_step_many(self._m, self.n, self._in, self._cmd)
+        self.lib.aoa_step_many(self.c_cores, self.n, self.c_sensors, self.c_commands)
         return self.cmd
 
     def instance(self, i: int):
         """cdata pointer to instance i (for direct lib calls)."""
-        return self._m + i
+        return self.c_cores + i
 
     def uplink(self, i: int, payload: bytes) -> int:
-        return int(self.lib.aoa_uplink(self._m + i, payload, len(payload)))
+        return int(self.lib.aoa_uplink(self.c_cores + i, payload, len(payload)))
 
     def header(self) -> str:
         n = self.lib.aoa_log_header(self._buf, len(self._buf))
@@ -105,7 +105,7 @@ class Core:
         """Every buffered log row of instance i as CSV text (no header)."""
         parts = []
         while True:
-            n = self.lib.aoa_log_format(self._m + i, self._buf, len(self._buf))
+            n = self.lib.aoa_log_format(self.c_cores + i, self._buf, len(self._buf))
             if not n:
                 break
             parts.append(self.ffi.unpack(self._buf, n))
@@ -113,10 +113,10 @@ class Core:
 
     def _get(self, fn, ctype: str, i: int, consume=None):
         o = self.ffi.new(ctype + " *")
-        if not fn(self._m + i, o):
+        if not fn(self.c_cores + i, o):
             return None
         if consume is not None:
-            consume(self._m + i)
+            consume(self.c_cores + i)
         return {k: getattr(o, k) for k, _ in self.ffi.typeof(ctype).fields}
 
     def episode(self, i: int, consume: bool = True):
@@ -129,10 +129,10 @@ class Core:
 
     def status(self, i: int) -> dict:
         o = self.ffi.new("aoa_status_t *")
-        self.lib.aoa_status(self._m + i, o)
+        self.lib.aoa_status(self.c_cores + i, o)
         return {k: getattr(o, k) for k, _ in self.ffi.typeof("aoa_status_t").fields}
 
     def policy(self, i: int, pending: bool = False) -> dict:
-        p = self._m[i].pending if pending else self._m[i].policy
+        p = self.c_cores[i].pending if pending else self.c_cores[i].policy
         return {"seq": p.seq, "episode": p.episode, "flags": p.flags, "explore": p.explore,
                 "eps_step": p.eps_step, "eps_thr": p.eps_thr, "action": list(p.action)}

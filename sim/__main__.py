@@ -16,7 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] == "measure":
         from sim.measure import main as measure_main
         return measure_main(argv[1:])
-    from sim.episodes import main as episodes_main
+    from sim.reference_policies import main as episodes_main
     return episodes_main(argv[1:])
 
 

@@ -40,7 +40,7 @@ CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off",
 
 
 
-def _cdef() -> str:
+def cdef() -> str:
     """cffi declarations: plant.h without its preprocessor lines (nothing is retyped)."""
     text = (SRC_DIR / "plant.h").read_text()
     return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
@@ -49,7 +49,7 @@ def _cdef() -> str:
 def build(verbose: bool = False):
     """Build the plant extension if needed and import it; returns (ffi, lib)."""
     tag = digest([SRC_DIR / n for n in SOURCES] + [Path(__file__)], CFLAGS)
-    return load_or_build(f"_cplant_{tag}", _cdef(), '#include "plant.h"\n', [str(SRC_DIR / "plant.c")],
+    return load_or_build(f"_cplant_{tag}", cdef(), '#include "plant.h"\n', [str(SRC_DIR / "plant.c")],
                          [str(SRC_DIR)], CFLAGS, verbose=verbose)
 
 
@@ -68,13 +68,13 @@ class CVerticalPlant:
     CLIMB, HOVER, THROTTLE = CLIMB, HOVER, THROTTLE
 
     hover_state = VerticalPlant.hover_state
-    _f_ext_at = VerticalPlant._f_ext_at
+    f_ext_at = VerticalPlant.f_ext_at
     set_hover_height = VerticalPlant.set_hover_height
 
     def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True, ext=None):
         if n < 1:
             raise ValueError(f"n = {n}: need at least one vehicle")
-        # ext: an (ffi, lib) pair that contains the plant (harness.cbatch); default its own build
+        # ext: an (ffi, lib) pair that contains the plant (harness.batch.cloop); default its own build
         self.ffi, self.lib = ffi, lib = build() if ext is None else ext
         self.n = n
         self.params = params
@@ -91,7 +91,7 @@ class CVerticalPlant:
         self._buf = np.zeros((len(_STATE_ARRAYS), n))
         st = {name: self._buf[k] for k, name in enumerate(_STATE_ARRAYS)}
         self._mode_state = np.full(n, CLIMB, dtype=np.int64)
-        pl = self._pl = ffi.new("cplant_t *")
+        pl = self.c_plant = ffi.new("cplant_t *")
         for name, arr in st.items():
             setattr(pl, name, ffi.cast("double *", arr.ctypes.data))
         pl.mode = ffi.cast("int64_t *", self._mode_state.ctypes.data)
@@ -107,11 +107,11 @@ class CVerticalPlant:
         pl.map_scale, pl.omega_cap = m.scale, m.omega_cap
         pl.hover_den = m.n_rotors * m.k_over_m * m.omega_max ** 2
         pl.k4, pl.neg_k4, pl.kd_z = dy.k4, -dy.k4, dy.kd_z
-        pl.act.b0, pl.act.b1, pl.act.a0, pl.act.a1 = dy.actuator._c[0]
+        pl.act.b0, pl.act.b1, pl.act.a0, pl.act.a1 = dy.actuator.sections[0]
         if lp.speed_filter is not None:
-            pl.spd.b0, pl.spd.b1, pl.spd.a0, pl.spd.a1 = lp.speed_filter._c[0]
-        pl.ge_zmin, pl.ge_c1, pl.ge_g_e = self.ge.z_min, eq._c1, G + self.ge.e
-        for k, (c2, coef) in enumerate(eq._terms):
+            pl.spd.b0, pl.spd.b1, pl.spd.a0, pl.spd.a1 = lp.speed_filter.sections[0]
+        pl.ge_zmin, pl.ge_c1, pl.ge_g_e = self.ge.z_min, eq.c1, G + self.ge.e
+        for k, (c2, coef) in enumerate(eq.terms):
             pl.ge_c2[k], pl.ge_coef[k] = c2, coef
 
         self.z, self.vz, self.acc_z, self.omega, self.f_ext = (st[k] for k in ("z", "vz", "acc_z", "omega", "f_ext"))
@@ -164,12 +164,12 @@ class CVerticalPlant:
         mask, z0a = picked
         idx = np.arange(self.n, dtype=np.int64) if mask is None else np.flatnonzero(mask).astype(np.int64)
         z0a = np.ascontiguousarray(z0a, dtype=np.float64)
-        self.lib.cplant_reset(self._pl, self.ffi.from_buffer("int64_t[]", idx), idx.size,
+        self.lib.cplant_reset(self.c_plant, self.ffi.from_buffer("int64_t[]", idx), idx.size,
                               self.ffi.from_buffer("double[]", z0a))
 
     def step(self, mode: np.ndarray, vz_sp: np.ndarray, throttle: np.ndarray) -> None:
         """One 1/512 s tick for all vehicles (VerticalPlant.step), one C call."""
-        self.lib.cplant_step(self._pl, self._mode(mode), self._input(0, vz_sp), self._input(1, throttle))
+        self.lib.cplant_step(self.c_plant, self._mode(mode), self._input(0, vz_sp), self._input(1, throttle))
 
 
 def make_plant(n: int, params, kind: str = "c", **kw):

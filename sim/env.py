@@ -401,6 +401,11 @@ class BatchEnv:
         for _ in range(int(ticks)):
             self.step()
 
+    @property
+    def busy(self) -> bool:
+        """Some vehicle still has an episode to fly (or the first episodes have not started)."""
+        return self._pending_start or not self.parked.all()
+
     def run_episodes(self, episodes: int, max_ticks: int | None = None) -> dict[str, np.ndarray]:
         """Run until every vehicle finished ``episodes`` more episodes; return ``results()``.
 
@@ -411,7 +416,7 @@ class BatchEnv:
             self._start(np.flatnonzero(self.parked))
         limit = BIG if max_ticks is None else int(max_ticks)
         k = 0
-        while k < limit and (self._pending_start or not self.parked.all()):
+        while k < limit and self.busy:
             self.step()
             k += 1
         return self.results()

@@ -112,7 +112,7 @@ class SosFilter:
         self.sos = butter_sos(order, fc, fs)
         self.shape = (shape,) if isinstance(shape, int) else tuple(shape)
         ns = self.sos.shape[0]
-        self._c = [(float(r[0]), float(r[1]), float(r[4]), float(r[5])) for r in self.sos]
+        self.sections = [(float(r[0]), float(r[1]), float(r[4]), float(r[5])) for r in self.sos]
         self._x1 = [np.full(self.shape, value) for _ in range(ns)]
         self._x2 = [np.full(self.shape, value) for _ in range(ns)]
         self._y1 = [np.full(self.shape, value) for _ in range(ns)]
@@ -137,7 +137,7 @@ class SosFilter:
         """Filter one sample per row; returns the output array (shared, in place)."""
         t = self._t
         inp = x
-        for i, (b0, b1, a0, a1) in enumerate(self._c):
+        for i, (b0, b1, a0, a1) in enumerate(self.sections):
             y = self._out[i]
             x1, x2, y1, y2 = self._x1[i], self._x2[i], self._y1[i], self._y2[i]
             np.multiply(inp, b0, out=y)

@@ -87,17 +87,17 @@ class Eq18Batch:
         self._t = np.empty(n)
         self._u = np.empty(n)
         R2 = ge.R * ge.R
-        self._c1 = (ge.R / 4.0) ** 2
-        self._terms = ((ge.d ** 2, R2), (2.0 * ge.d ** 2, 0.5 * R2), (ge.b ** 2, 2.0 * R2 * ge.Kb))
+        self.c1 = (ge.R / 4.0) ** 2
+        self.terms = ((ge.d ** 2, R2), (2.0 * ge.d ** 2, 0.5 * R2), (ge.b ** 2, 2.0 * R2 * ge.Kb))
 
     def evaluate(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         zc, z4, t, u = self._zc, self._z4, self._t, self._u
         np.maximum(z, self.ge.z_min, out=zc)
         np.multiply(zc, zc, out=z4)
-        np.divide(self._c1, z4, out=out)        # (R/4z)^2
+        np.divide(self.c1, z4, out=out)        # (R/4z)^2
         np.subtract(1.0, out, out=out)
         z4 *= 4.0
-        for c2, coef in self._terms:            # coef * z / (c2 + 4 z^2)^1.5
+        for c2, coef in self.terms:            # coef * z / (c2 + 4 z^2)^1.5
             np.add(z4, c2, out=t)
             np.sqrt(t, out=u)
             t *= u

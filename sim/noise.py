@@ -178,7 +178,7 @@ class StateNoise:
     def start(self, idx: np.ndarray, episodes: np.ndarray) -> list[Generator]:
         """The generators and stationary filter states (``zi``) of the given episodes of the
         vehicles in idx, without drawing further; returns the generators (reset = start + fill;
-        harness/cbatch draws the rest in C from these generators)."""
+        harness/batch/cloop.py draws the rest in C from these generators)."""
         idx = np.asarray(idx, dtype=np.int64)
         out = []
         for i, k in zip(idx.tolist(), np.asarray(episodes).tolist()):

@@ -19,11 +19,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from codegen.protocol import CommandMode
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.quadrotor import VerticalDynamics
 from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
 
 G = 9.81
+
+#: plant mode of each core command mode (codegen.protocol.CommandMode); a passive module
+#: (NONE) leaves the vehicle in the flight plan's hover
+MODE_OF_COMMAND = np.zeros(len(CommandMode), dtype=np.int64)
+MODE_OF_COMMAND[[CommandMode.NONE, CommandMode.CLIMB, CommandMode.HOVER, CommandMode.THROTTLE]] = (
+    HOVER, CLIMB, HOVER, THROTTLE)
 
 
 def reset_selection(n: int, mask: np.ndarray | None, z0: float | np.ndarray):
@@ -78,12 +85,12 @@ class VerticalPlant:
 
     def hover_state(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rotor speed [rad/s], throttle command [1/9600]) of steady hover at heights z0."""
-        f = self._f_ext_at(z0) if self.airflow else np.zeros_like(z0)
+        f = self.f_ext_at(z0) if self.airflow else np.zeros_like(z0)
         thrust = G + f                                   # wd = g - thrust + F_ext = 0
         omega = np.sqrt(thrust / self.dyn.k4)
         return omega, self.map.cmd_for_accel(thrust)
 
-    def _f_ext_at(self, z: np.ndarray) -> np.ndarray:
+    def f_ext_at(self, z: np.ndarray) -> np.ndarray:
         out = np.empty(z.shape)
         Eq18Batch(z.size, self.ge).evaluate(z.ravel(), out.ravel())
         return out
@@ -103,7 +110,7 @@ class VerticalPlant:
                        omega if mask is None else self._full(omega, mask))
         self.z[sel] = z0a
         self.vz[sel] = 0.0
-        self.f_ext[sel] = self._f_ext_at(z0a) if self.airflow else 0.0
+        self.f_ext[sel] = self.f_ext_at(z0a) if self.airflow else 0.0
 
     def _full(self, vals: np.ndarray, mask: np.ndarray) -> np.ndarray:
         out = np.zeros(self.n)

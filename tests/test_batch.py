@@ -14,7 +14,11 @@ import pytest
 
 from codegen.protocol import Action
 from codegen.schema import load_params
-from harness.batch import AgentCritic, Agents, BatchTrainer, episode_steps, policy_payloads
+from harness.batch.agent_critic import AgentCritic
+from harness.batch.agents import Agents
+from harness.batch.episode_steps import episode_steps
+from harness.batch.payloads import policy_payloads
+from harness.batch.trainer import BatchTrainer
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import load_episode
 from harness.module import policy_payload

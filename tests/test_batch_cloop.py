@@ -1,4 +1,4 @@
-"""The C tick loop of the batch trainer (harness/cbatch) against the Python loop it replaces.
+"""The C tick loop of the batch trainer (harness/batch/cloop.py) against the Python loop it replaces.
 
 The Python loop (BatchTrainer.tick: sim.noise.StateNoise, the C core and the C plant one tick
 per call, harness.batch.episode_steps in numpy) is the reference; the C loop must give the
@@ -14,7 +14,9 @@ import pytest
 from codegen.logio import read_log
 from codegen.protocol import Phase
 from codegen.schema import load_params
-from harness.batch import Agents, BatchTrainer, episode_steps
+from harness.batch.agents import Agents
+from harness.batch.episode_steps import episode_steps
+from harness.batch.trainer import BatchTrainer
 
 P = load_params("bebop1")
 RESULT_ARRAYS = ("q", "greedy", "train_reward", "train_outcome", "eval_reward", "eval_outcome", "eval_visits",

@@ -135,7 +135,7 @@ def test_retransmission_is_acknowledged_again_and_changes_nothing():
 def test_rejection_counter_saturates():
     """Refusals counted outside the parser (a line that never decodes) share its saturating counter."""
     core = fresh()
-    core._m[0].uplink_rejected = 0xFFFD
+    core.c_cores[0].uplink_rejected = 0xFFFD
     core.lib.aoa_uplink_count_reject(core.instance(0))
     assert core.uplink(0, policy_payload(AC + 1, 12, 5, GOOD)) != 0      # wrong aircraft: refused
     core.lib.aoa_uplink_count_reject(core.instance(0))

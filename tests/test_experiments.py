@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from codegen.schema import load_params
-from harness.batch import Agents
+from harness.batch.agents import Agents
 from harness.experiments import metrics
-from harness.experiments.paper import ALWAYS_CRASH, ALWAYS_SAVE_START
+from harness.experiments.published import ALWAYS_CRASH, ALWAYS_SAVE_START
 from harness.experiments.snr import levels
 from harness.experiments.tasks import Runner, Task, merge_agents, split_agents
 

@@ -14,7 +14,7 @@ from codegen.messages import ACK_REASONS
 from codegen.schema import load_params
 from harness.checkpoint import read_json
 from harness.drone import Drone
-from harness.episodes import run
+from harness.bus_session import run
 from harness.ivylink import IvyLink, bus_address, free_port
 from harness.replay import replay
 

@@ -175,7 +175,8 @@ def test_c_plant_is_faster_than_numpy():
 
 
 def test_batch_trainer_same_results_with_either_plant():
-    from harness.batch import Agents, BatchTrainer
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
     ag = Agents.table1(np.arange(3), 3, 2, P)
     a = BatchTrainer(P, ag, seed=7, plant="c")
     b = BatchTrainer(P, ag, seed=7, plant="numpy")

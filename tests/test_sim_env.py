@@ -167,7 +167,7 @@ def test_bad_vehicle_ids():
 def test_episodes_command_writes_summary(tmp_path, capsys):
     import json
 
-    from sim.episodes import main, reference_policies
+    from sim.reference_policies import main, reference_policies
     assert main(["--episodes", "6", "--vehicles", "3", "--out", str(tmp_path), "--seed", "1"]) == 0
     (run,) = list(tmp_path.iterdir())
     s = json.loads((run / "summary.json").read_text())

@@ -7,21 +7,16 @@ data, PNG figures, tasks/<hash>.json cache) and resumes from the cache when re-r
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
 
-VARIANTS = {
-    "authors_guidance": ({"guidance__variant": "authors"}, None, "the authors' Python replica of the vertical loop"),
-    "authors_z_expl": ({"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45}, None,
-                       "exploring start z_expl ~ U(0.1, 0.45) as in the authors' module"),
-    "k_half": ({}, "half", "Eq 21 with K = N/2 (the authors' critic)"),
-    "save_climb": ({"episode__save_form": "climb"}, None, "save = climb at +1 m/s (authors' simulator)"),
-    "eps_tick": ({"learning__eps_step": 0.001}, None,
-                 "eps_step 0.001 per tick: Table 1's 0.01 per decision at ~51 decisions/s instead of 512"),
-    "eps_state": ({"learning__eps_draw": "state_change"}, None,
-                  "eps-greedy (0.01) drawn only when the state changes, not at every tick"),
-}
+from harness.experiments.variants import VARIANTS
+
+#: command -> module of harness.experiments that runs it (``run(args)``)
+MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
+           "paper": "paper"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
@@ -89,7 +84,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from harness.experiments.common import parse_changes
+    from codegen.schema import parse_changes
 
     args = parser().parse_args(sys.argv[1:] if argv is None else argv)
     args.changes = parse_changes(args.set_)
@@ -101,12 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers is None:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
-    if args.cmd == "paper":
-        from harness.experiments.study import run as run_paper
-        run_paper(args)
-    else:
-        mod = __import__(f"harness.experiments.{args.cmd}", fromlist=["run"])
-        mod.run(args)
+    importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}").run(args)
     print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {args.out}/"
           f"{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md")
     return 0

@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import Outcome
-from harness.batch import Agents
+from harness.batch.agents import Agents
 from harness.experiments import metrics
-from harness.experiments.common import out_dir, params_of, runner_of, tasks_for
+from harness.experiments.report import out_dir
+from harness.experiments.tasks import params_of, runner_of, tasks_for
 from harness.experiments.report import comparison_table, write_json
 from harness.experiments.tasks import merge_agents
 from sim.actor import CODE_TO_INDEX

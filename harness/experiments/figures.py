@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from harness.experiments.paper import ALWAYS_CRASH, ALWAYS_SAVE_LAST, ALWAYS_SAVE_START  # noqa: E402
+from harness.experiments.published import ALWAYS_CRASH, ALWAYS_SAVE_LAST, ALWAYS_SAVE_START  # noqa: E402
 
 
 

@@ -17,10 +17,11 @@ import itertools
 
 import numpy as np
 
-from harness.batch import Agents
+from harness.batch.agents import Agents
 from harness.experiments import metrics
-from harness.experiments.common import out_dir, params_of, runner_of, tasks_for
-from harness.experiments.paper import TABLE1
+from harness.experiments.report import out_dir
+from harness.experiments.tasks import params_of, runner_of, tasks_for
+from harness.experiments.published import TABLE1
 from harness.experiments.report import fmt, write_csv, write_json
 from harness.experiments.snr import concat
 from harness.experiments.tasks import merge_agents

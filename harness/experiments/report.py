@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.experiments.paper import PAPER, judge
+from harness.experiments.published import PAPER, judge
 
 
 def fmt(v, nd: int = 1) -> str:
@@ -53,3 +53,9 @@ def scale_note(args) -> str:
     return (f"Scale: {args.agents} agents, {args.episodes} training episodes, {args.eval_episodes} greedy "
             f"evaluation episodes per agent, seed {args.seed}, profile {args.profile}"
             + (f", changes {args.changes}" if getattr(args, "changes", None) else "") + ".")
+
+
+def out_dir(args, name: str) -> Path:
+    d = Path(args.out) / name
+    d.mkdir(parents=True, exist_ok=True)
+    return d

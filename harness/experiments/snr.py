@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.batch import Agents
+from harness.batch.agents import Agents
 from harness.experiments import figures, metrics
-from harness.experiments.common import out_dir, params_of, runner_of, tasks_for
-from harness.experiments.paper import ALWAYS_SAVE_START
+from harness.experiments.report import out_dir
+from harness.experiments.tasks import params_of, runner_of, tasks_for
+from harness.experiments.published import ALWAYS_SAVE_START
 from harness.experiments.report import comparison_table, fmt, write_csv, write_json
 from harness.experiments.tasks import merge_agents
 from sim.noise import sigma_for_snr, snr_db

@@ -1,8 +1,8 @@
 """Work split into tasks (blocks of agents), run on a local process pool or a Dask cluster.
 
 A task is a plain, JSON-able description: profile, parameter changes (section__key), seed
-and an agent table (harness.batch.Agents as lists). ``run_task`` runs it in one
-``harness.batch.BatchTrainer``; its result is JSON. A task's hash names its cache file
+and an agent table (harness.batch.agents.Agents as lists). ``run_task`` runs it in one
+``harness.batch.trainer.BatchTrainer``; its result is JSON. A task's hash names its cache file
 ``results/<name>/tasks/<hash>.json``, so an interrupted study resumes where it stopped and
 a finished task is never run twice. Since an agent's run depends only on its own seeds
 (harness.batch), splitting a study into tasks, the number of workers and the scheduler never
@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
+
+from codegen.schema import load_params
 
 TASK_VERSION = 1          # bump when the meaning of a task's result changes
 AGENT_KEYS = ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step", "alpha0", "eps_episode0",
@@ -65,8 +67,8 @@ def split_agents(agents, block: int) -> list[dict]:
 
 def run_task(task: Task) -> dict:
     """Run one task (in whatever process); JSON-able result {gid: per-agent summary}."""
-    from codegen.schema import load_params
-    from harness.batch import Agents, BatchTrainer
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
 
     params = load_params(task.profile)
     if task.changes:
@@ -179,3 +181,26 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
         for g, a in r["agents"].items():
             out[int(g)] = a
     return out
+
+
+def params_of(args, extra: dict | None = None):
+    """The profile of a study with its --set changes (and ``extra``): (Params, changes)."""
+    ch = dict(getattr(args, "changes", {}) or {})
+    ch.update(extra or {})
+    p = load_params(args.profile)
+    return p.replace(**ch) if ch else p, ch
+
+
+def runner_of(args) -> Runner:
+    """The task runner of a study's command line (workers, scheduler, progress bar)."""
+    return Runner(Path(args.out), workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+
+
+def tasks_for(study: str, args, agents, changes: dict, seed: int | None = None, tag: str = "") -> list[Task]:
+    """The agents of a study as tasks for ``Runner.run``."""
+    # a multiple of the workers in tasks of at most --block agents: no core idles at the end
+    workers = args.workers or os.cpu_count() or 1
+    n_tasks = -(-max(-(-len(agents) // max(1, args.block)), 1) // workers) * workers
+    block = max(1, -(-len(agents) // n_tasks))
+    return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag,
+                 keep_logs=getattr(args, "keep_logs", None)) for a in split_agents(agents, block)]

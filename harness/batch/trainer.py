@@ -10,7 +10,7 @@ starts, eps-greedy draws, safety controller and episode ends are the C core's; t
 reaches it through its real RL_POLICY parser (``aoa_uplink``).
 
 Per tick (``BatchTrainer.tick``, the Python reference; by default the ticks between two rounds
-run in one C call, ``harness/cbatch/batch_loop.c``, with the same bits)::
+run in one C call, ``harness/batch/batch_loop.c``, with the same bits)::
 
     sensors z, vz, f_ext_inject  <- plant (+ noise)      one aoa_step_many for every slot
     decisions (state, action, explore flag, z) -> in-memory decision log per slot
@@ -47,219 +47,21 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.messages import HEADER_BYTES, PPRZ_TYPES, message
 from codegen.protocol import Action, Outcome, Phase
-from harness.critic import CriticConfig, QLambdaCritic, Steps
-from harness.module import Core, policy_payload
+from harness.batch import cloop
+from harness.batch.agent_critic import AgentCritic
+from harness.batch.agents import N_STATES, POLICY_STREAM_BIT, Agents
+from harness.batch.episode_steps import episode_steps
+from harness.batch.payloads import POLICY_BITS, policy_payloads
+from harness.critic import Steps
+from harness.module import Core
 from sim.actor import CODE_TO_INDEX, INDEX_TO_CODE, build_episode_policy
 from sim.cplant import CVerticalPlant, make_plant
 from sim.noise import StateNoise
-from sim.plant import VerticalPlant
-from sim.rewards import action_reward
+from sim.plant import MODE_OF_COMMAND
 from sim.rng import XorShift32, agent_seed
 
-N_STATES, N_ACT = 27, 3
-POLICY_STREAM_BIT = 1 << 31   # policy-building stream of agent gid: agent_seed(seed, gid | 2**31)
-MAX_GID = POLICY_STREAM_BIT - 1
 
-#: C core command mode (AOA_CMD_NONE/CLIMB/HOVER/THROTTLE) -> plant mode
-CMD_TO_PLANT = np.array([VerticalPlant.HOVER, VerticalPlant.CLIMB, VerticalPlant.HOVER,
-                         VerticalPlant.THROTTLE], dtype=np.int64)
-
-#: per-episode result columns (one row per finished episode)
-RESULT_FIELDS = ("gid", "episode", "evaluation", "reward", "outcome", "ticks", "z_save", "n_decisions")
-
-
-# --------------------------------------------------------------------------------------
-# agents
-# --------------------------------------------------------------------------------------
-@dataclass
-class Agents:
-    """The agents of one batch run, one entry per agent (arrays of equal length).
-
-    gid: global agent id (seeds); n_train, n_eval: training and greedy evaluation
-    episodes; sigma: unfiltered noise std (sim.noise); lambda_, eps_step, alpha0,
-    eps_episode0: Table 1 hyper-parameters; alpha_k: K of Eq 21 (episodes, e.g. n_train or
-    n_train / 2); schedule_n: episodes over which eps_episode decays (over its first half);
-    q0: initial Q tables (n, 27, 3) (continued training; default 0).
-    """
-    gid: np.ndarray
-    n_train: np.ndarray
-    n_eval: np.ndarray
-    sigma: np.ndarray
-    lambda_: np.ndarray
-    eps_step: np.ndarray
-    alpha0: np.ndarray
-    eps_episode0: np.ndarray
-    alpha_k: np.ndarray
-    schedule_n: np.ndarray
-    q0: np.ndarray | None = None
-
-    def __post_init__(self):
-        n = len(np.asarray(self.gid))
-        for name in ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step", "alpha0", "eps_episode0",
-                     "alpha_k", "schedule_n"):
-            v = np.broadcast_to(np.asarray(getattr(self, name)), (n,)).copy()
-            setattr(self, name, v)
-        self.gid = self.gid.astype(np.int64)
-        self.n_train = self.n_train.astype(np.int64)
-        self.n_eval = self.n_eval.astype(np.int64)
-        for name in ("sigma", "lambda_", "eps_step", "alpha0", "eps_episode0", "alpha_k", "schedule_n"):
-            setattr(self, name, getattr(self, name).astype(np.float64))
-        if np.any((self.gid < 0) | (self.gid > MAX_GID)):
-            raise ValueError(f"agent ids must be in 0 .. {MAX_GID}")
-        if len(np.unique(self.gid)) != n:
-            raise ValueError("agent ids (gid) must be unique within a batch")
-        if np.any(self.n_train + self.n_eval > 65000):
-            raise ValueError("at most 65000 episodes per agent (RL_POLICY.episode is a uint16)")
-        if np.any(self.sigma < 0):
-            raise ValueError("noise sigma must be >= 0")
-        if self.q0 is not None:
-            self.q0 = np.asarray(self.q0, dtype=np.float64).reshape(n, N_STATES, N_ACT)
-
-    def __len__(self) -> int:
-        return len(self.gid)
-
-    @classmethod
-    def table1(cls, gids, n_train: int, n_eval: int, params, sigma: float | np.ndarray | None = None,
-               alpha_k: str | None = None, q0=None, **hyper) -> "Agents":
-        """Agents with the profile's [learning] values (Table 1), overridable per keyword (arrays ok).
-
-        alpha_k: "n_episodes" (Eq 21 as in the paper, K = N) or "half" (the authors' critic, K = N/2).
-        """
-        lp = params.learning
-        gids = np.asarray(gids, dtype=np.int64)
-        ak = lp.alpha_k if alpha_k is None else alpha_k
-        if ak not in ("n_episodes", "half"):
-            raise ValueError(f"alpha_k = {ak!r}: use 'n_episodes' (paper) or 'half' (authors' critic)")
-        n_tr = np.broadcast_to(np.asarray(n_train), gids.shape).astype(np.float64)
-        k = np.maximum(n_tr if ak == "n_episodes" else n_tr / 2.0, 1.0)
-        vals = dict(lambda_=lp.lambda_, eps_step=lp.eps_step, alpha0=lp.alpha0, eps_episode0=lp.eps_episode0)
-        vals.update(hyper)
-        return cls(gid=gids, n_train=n_train, n_eval=n_eval,
-                   sigma=params.filters.noise_sigma if sigma is None else sigma,
-                   alpha_k=k, schedule_n=n_tr, q0=q0, **vals)
-
-    def take(self, idx: np.ndarray) -> "Agents":
-        idx = np.asarray(idx, dtype=np.int64)
-        kw = {k: getattr(self, k)[idx] for k in ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step",
-                                                 "alpha0", "eps_episode0", "alpha_k", "schedule_n")}
-        return Agents(q0=None if self.q0 is None else self.q0[idx], **kw)
-
-
-# --------------------------------------------------------------------------------------
-# critic with per-agent hyper-parameters
-# --------------------------------------------------------------------------------------
-class AgentCritic(QLambdaCritic):
-    """QLambdaCritic with lambda, alpha0 and K of Eq 21 per agent (row), gamma = 1.
-
-    Each update runs the stock Eq 3/4 code with the selected agents' values as (k,) arrays;
-    element for element this is the arithmetic of a scalar configuration (tested).
-    """
-
-    def __init__(self, n_agents: int, trace_min: float = 1e-4):
-        super().__init__(n_agents, CriticConfig(), N_STATES)
-        self.lambda_ = np.zeros(n_agents)
-        self.alpha0 = np.zeros(n_agents)
-        self.k = np.ones(n_agents)
-        self.trace_min = trace_min
-
-    def update(self, agents: np.ndarray, steps: Steps) -> np.ndarray:
-        agents = np.asarray(agents, dtype=np.int64)
-        self.config = CriticConfig(n_episodes=self.k[agents], lambda_=self.lambda_[agents], gamma=1.0,
-                                   alpha0=self.alpha0[agents], alpha_k="n_episodes", trace_min=self.trace_min)
-        return super().update(agents, steps)
-
-
-# --------------------------------------------------------------------------------------
-# episode steps from decision arrays (the rules of harness/episode_log.py, vectorised)
-# --------------------------------------------------------------------------------------
-def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.ndarray, params,
-                  compress: bool = True) -> tuple[Steps, np.ndarray]:
-    """Semi-Markov steps of k episodes from their decision logs.
-
-    codes: int (k, W) ``state * 9 + action_index * 3 + explore_flag`` per decision; z: float32
-    (k, W) logged height at each decision; n: decisions per episode; crashed: bool (k,).
-    Rewards as harness/episode_log.py: Eq 20 from the height at the decision; Eq 19's crash
-    penalty on the step during whose action the crash happened (the last one). With
-    ``compress`` the runs of identical self-transitions are merged exactly as
-    ``Steps.from_lists(..., compress=True)`` does. Returns (Steps, total reward per episode).
-    """
-    codes = np.asarray(codes, dtype=np.int64)
-    k, w = codes.shape
-    valid = np.arange(w)[None, :] < np.asarray(n)[:, None]
-    s = codes // 9
-    a = (codes // 3) % 3
-    r = np.where(valid, action_reward(np.asarray(z, dtype=np.float64), np.where(valid, a, 0), params), 0.0)
-    last = np.asarray(n) - 1
-    rows = np.arange(k)
-    crash = np.asarray(crashed, dtype=bool) & (last >= 0)
-    r[rows[crash], last[crash]] += params.rewards.crash
-    s = np.where(valid, s, 0)
-    a = np.where(valid, a, 0)
-    steps = Steps.from_padded(s, a, r, n, compress)
-    return steps, episode_totals(steps, crashed, params)
-
-
-def episode_totals(steps: Steps, crashed: np.ndarray, params) -> np.ndarray:
-    """Total reward of each episode: the sum of its step rewards (compressed steps merge only
-    zero rewards), plus the crash penalty of an episode that crashed before its first decision
-    (it has no step to carry it)."""
-    total = steps.rewards.sum(axis=1)
-    early = np.asarray(crashed, dtype=bool) & (steps.n_steps == 0)
-    total[early] += params.rewards.crash
-    return total
-
-
-# --------------------------------------------------------------------------------------
-# RL_POLICY payloads, many at once
-# --------------------------------------------------------------------------------------
-def _payload_dtype() -> tuple[np.dtype, int]:
-    msg = message("RL_POLICY")
-    names, formats = ["hdr"], [("u1", (HEADER_BYTES,))]
-    np_of = {"B": "u1", "H": "<u2", "I": "<u4", "f": "<f4", "b": "i1", "h": "<i2", "i": "<i4"}
-    for f in msg.fields:
-        code = np_of[PPRZ_TYPES[f.base][0]]
-        if f.is_array:
-            names += [f.name + "_count", f.name]
-            formats += ["u1", (code, (N_STATES,))]
-        else:
-            names.append(f.name)
-            formats.append(code)
-    dt = np.dtype({"names": names, "formats": formats})  # packed (no alignment), as on the wire
-    return dt, msg.id
-
-
-_PAYLOAD_DT, _POLICY_ID = _payload_dtype()
-#: the 4 header bytes exactly as harness.module.policy_payload writes them
-_HEADER = policy_payload(1, 1, 0, [1] * N_STATES)[:HEADER_BYTES]
-
-
-def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np.ndarray,
-                    explore_mask: np.ndarray, eps_step: np.ndarray, flags: np.ndarray) -> list[bytes]:
-    """RL_POLICY payloads for k agents (same bytes as harness.module.policy_payload; tested)."""
-    k = len(seq)
-    p = np.zeros(k, _PAYLOAD_DT)
-    p["hdr"][:] = np.frombuffer(_HEADER, np.uint8)
-    p["ac_id"] = ac_id
-    p["seq"] = seq
-    p["episode"] = episode
-    p["flags"] = flags
-    p["eps_step"] = eps_step
-    p["explore"] = explore_mask
-    p["policy_count"] = N_STATES
-    p["policy"] = policy
-    raw = p.tobytes()
-    sz = _PAYLOAD_DT.itemsize
-    return [raw[i * sz:(i + 1) * sz] for i in range(k)]
-
-
-_BITS = (np.uint64(1) << np.arange(N_STATES, dtype=np.uint64))
-
-
-# --------------------------------------------------------------------------------------
-# the trainer
-# --------------------------------------------------------------------------------------
 @dataclass
 class AgentResult:
     """Everything kept of one agent (arrays; see BatchTrainer.results)."""
@@ -321,18 +123,17 @@ class BatchTrainer:
         defines = {"AOA_LOG_RING": 1}
         ext = None
         if loop == "c":
-            from harness import cbatch
-            ext = cbatch.build(params, defines)
+            ext = cloop.build(params, defines)
         self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False, defines=defines, ext=ext)
         ffi = self.core.ffi
         size = ffi.sizeof("aoa_t")
         off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")
-        buf = np.frombuffer(ffi.buffer(self.core._m), np.uint8)
+        buf = np.frombuffer(ffi.buffer(self.core.c_cores), np.uint8)
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
         # "c": sim.cplant (bit-identical), or "numpy"
         self.plant = CVerticalPlant(n, params, ext=ext) if ext is not None else make_plant(n, params, plant)
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
-        if loop == "python":   # every slot has a stream from the start (the C loop: _init_cloop)
+        if loop == "python":   # every slot has a stream from the start (the C loop: CLoop.__init__)
             self.noise.reset(np.arange(n), np.zeros(n, np.int64))
         self.critic = AgentCritic(n, params.learning.trace_min)
         self.stream = XorShift32(np.ones(n, np.uint32))
@@ -365,7 +166,7 @@ class BatchTrainer:
         self.results: dict[int, AgentResult] = {}
         self._cur: dict[int, dict] = {}
         if loop == "c":
-            self.cloop = cbatch.CLoop(self)
+            self.cloop = cloop.CLoop(self)
         self.ticks = 0
         self.agent_ticks = 0   # ticks of agents inside episodes
         self.wall = 0.0
@@ -385,7 +186,7 @@ class BatchTrainer:
             gid = int(ag.gid[j])
             self.slot_agent[s] = j
             lib.aoa_init(self.core.instance(s), self.core.ac_id, agent_seed(self.seed, gid), 1)
-            self.core._m[s].log_on = 0
+            self.core.c_cores[s].log_on = 0
             self.stream.state[s] = agent_seed(self.seed, gid | POLICY_STREAM_BIT)
             self.noise.vehicle_ids[s] = gid
             self.noise.sigma[s] = ag.sigma[j]
@@ -422,7 +223,7 @@ class BatchTrainer:
             eps_ep = ag.eps_episode0[jt] * np.clip(1.0 - k[train] / half, 0.0, 1.0)
             pol, exp = build_episode_policy(greedy[train], eps_ep, self.stream, ts)
             policy[train] = pol
-            mask[train] = (exp.astype(np.uint64) * _BITS).sum(axis=1)
+            mask[train] = (exp.astype(np.uint64) * POLICY_BITS).sum(axis=1)
         eps = np.where(train, ag.eps_step[j], 0.0).astype(np.float32)
         flags = np.where(train, 0, 1).astype(np.uint8)
         pays = policy_payloads(self.core.ac_id, k + 1, k, policy, mask.astype(np.uint32), eps, flags)
@@ -588,7 +389,7 @@ class BatchTrainer:
         if self.ztick is not None:
             inep = np.flatnonzero(self.live & (self._phase != Phase.RETURN))
             self.ztick[inep, self._ep_tick[inep] - 1] = self._sz[inep]
-        np.take(CMD_TO_PLANT, self._cmode, out=self._mode)
+        np.take(MODE_OF_COMMAND, self._cmode, out=self._mode)
         plant.step(self._mode, self._cvz, self._cthr)
         self.noise.advance()
         if ended.size:
@@ -602,7 +403,7 @@ class BatchTrainer:
         if self.ticks % self.round_ticks == 0:
             self._round()
 
-    # --- the same ticks in C (harness.cbatch.CLoop) --------------------------------
+    # --- the same ticks in C (harness.batch.cloop.CLoop) --------------------------------
     def ticks_c(self, ticks: int) -> None:
         """``ticks`` calls of tick() with no round falling inside them, as one C call."""
         self.agent_ticks += self.cloop.run(ticks)
@@ -623,14 +424,3 @@ class BatchTrainer:
                 self.tick()
         self.wall += time.perf_counter() - t0
         return self.results
-
-
-def run_agents(params, agents: Agents, seed: int = 0, n_slots: int | None = None, **kw) -> dict[int, AgentResult]:
-    """Train and evaluate ``agents`` in one batch (see BatchTrainer); {gid: AgentResult}."""
-    return BatchTrainer(params, agents, seed=seed, n_slots=n_slots, **kw).run()
-
-
-def reference_payload(ac_id: int, seq: int, episode: int, policy, explore: int, eps_step: float,
-                      flags: int) -> bytes:
-    """harness.module.policy_payload, for checking ``policy_payloads``."""
-    return policy_payload(ac_id, seq, episode, policy, explore, eps_step, flags)

@@ -77,7 +77,7 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
                "critic": ck["critic"]["config"], **read_json(out / "ground" / "ground_summary.json"),
                "results": ck["results"]}
     write_json(out / "summary.json", summary)
-    from harness.figures import plot_run
+    from harness.session_figures import plot_run
     plot_run(ck, out)
     return summary
 

@@ -66,7 +66,7 @@ def run_policy(params, policy: np.ndarray, episodes: int, vehicles: int, seed: i
     env.agent.set_policy(np.broadcast_to(policy, (n, policy.size)), None, 0.0, True)
     env.max_episodes[:] = per
     done = 0
-    while env._pending_start or not env.parked.all():
+    while env.busy:
         for _ in range(128):
             env.step()
         if progress is not None:

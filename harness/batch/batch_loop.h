@@ -1,5 +1,5 @@
 /*
- * batch_loop.h -- many ticks of the batch trainer in one C call (harness/batch.py).
+ * batch_loop.h -- many ticks of the batch trainer in one C call (harness/batch/trainer.py).
  *
  * BatchTrainer.tick's work for `ticks` ticks, slot after slot (the slots never interact,
  * so one slot's ticks can run back to back while its state stays in cache):

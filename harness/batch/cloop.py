@@ -1,4 +1,4 @@
-"""The batch trainer's tick loop in C (harness/cbatch/batch_loop.c): core + plant + loop, one extension.
+"""The batch trainer's tick loop in C (harness/batch/batch_loop.c): core + plant + loop, one extension.
 
 ``build(params, defines)`` compiles the generated core (harness.build.core_parts), the C plant
 (sim/cplant), numpy's random distributions (libnpyrandom) and the loop into one cffi extension,
@@ -11,11 +11,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.build import core_parts
-from sim import cplant
-from sim.cffi_build import digest, load_or_build
+import numpy as np
 
-SRC_DIR = Path(__file__).resolve().parent / "cbatch"
+from codegen.protocol import Action, Phase
+from harness.batch.episode_steps import episode_totals
+from harness.build import core_parts
+from harness.critic import Steps
+from sim import cplant
+from sim.actor import CODE_TO_INDEX
+from sim.cffi_build import digest, load_or_build
+from sim.plant import MODE_OF_COMMAND
+
+SRC_DIR = Path(__file__).resolve().parent
 CFLAGS = cplant.CFLAGS   # the plant's flags (a superset of the core's; results unchanged, tested)
 
 
@@ -27,7 +34,6 @@ def _cdef() -> str:
 def numpy_random() -> tuple[str, str]:
     """numpy's include folder and its static random library (numpy/random/lib/libnpyrandom.a:
     the distributions Generator uses, random_standard_normal among them)."""
-    import numpy as np
     lib = Path(np.__file__).parent / "random" / "lib" / "libnpyrandom.a"
     if not lib.is_file():
         raise RuntimeError(f"numpy {np.__version__} has no {lib}: the C batch loop needs it "
@@ -37,13 +43,12 @@ def numpy_random() -> tuple[str, str]:
 
 def build(params=None, defines: dict[str, int] | None = None, verbose: bool = False):
     """Build (if needed) and import the core + plant + loop extension; returns (ffi, lib)."""
-    import numpy as np
     c = core_parts(params, None, defines)
     np_inc, np_lib = numpy_random()
     plant_src = [cplant.SRC_DIR / n for n in cplant.SOURCES]
     tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", Path(__file__)],
                  c["tag"], CFLAGS, np.__version__)
-    cdef = "\n".join([c["cdef"], cplant._cdef(), _cdef()])
+    cdef = "\n".join([c["cdef"], cplant.cdef(), _cdef()])
     source = c["headers"] + '#include "plant.h"\n#include "batch_loop.h"\n'
     sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(SRC_DIR / "batch_loop.c")]
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
@@ -60,16 +65,11 @@ def bitgen_address(gen) -> int:
 
 
 class CLoop:
-    """The C loop of a harness.batch.BatchTrainer: an aoa_batch_t over the trainer's own
+    """The C loop of a harness.batch.trainer.BatchTrainer: an aoa_batch_t over the trainer's own
     arrays (live, ready, crashed, decision logs, noise sigma: shared, never copied), its core
     instances and its C plant, all from the one extension of ``build``."""
 
     def __init__(self, tr):
-        import numpy as np
-        from codegen.protocol import Action, Phase
-        from harness.batch import CMD_TO_PLANT
-        from sim.actor import CODE_TO_INDEX
-
         self.tr = tr
         self.ffi, self.lib = tr.core.ffi, tr.core.lib
         ffi = self.ffi
@@ -77,7 +77,7 @@ class CLoop:
         b = self.b = ffi.new("aoa_batch_t *")
         b.n, b.cap, b.start = n, tr.cap, tr.start
         b.phase_end, b.phase_wait, b.action_aborted = int(Phase.RETURN), int(Phase.WAIT_POLICY), int(Action.ABORTED)
-        for k, v in enumerate(CMD_TO_PLANT):
+        for k, v in enumerate(MODE_OF_COMMAND):
             b.cmd_to_plant[k] = int(v)
         for k, v in enumerate(CODE_TO_INDEX):
             b.code_to_index[k] = int(v)
@@ -101,7 +101,7 @@ class CLoop:
         b.codes, b.zdec = ptr("int16_t *", tr.codes), ptr("float *", tr.zdec)
         b.tdec = ffi.NULL if tr.tdec is None else ptr("int32_t *", tr.tdec)
         b.ztick = ffi.NULL if tr.ztick is None else ptr("float *", tr.ztick)
-        self.args = (tr.core._m, tr.core._in, tr.core._cmd, tr.plant._pl, b)
+        self.args = (tr.core.c_cores, tr.core.c_sensors, tr.core.c_commands, tr.plant.c_plant, b)
         rw = self.rewards = ffi.new("aoa_rewards_t *")
         ep, r = tr.params.episode, tr.params.rewards
         rw.z_ge, rw.inv_span = ep.z_ge, 1.0 / (ep.z_ge - ep.z_term)
@@ -119,7 +119,6 @@ class CLoop:
     def run(self, ticks: int) -> int:
         """``ticks`` ticks of every slot with an agent, one C call; returns the agent-steps of
         the episodes that ended."""
-        import numpy as np
         if ticks < 1:
             raise ValueError(f"ticks = {ticks}: at least 1")
         np.greater_equal(self.tr.slot_agent, 0, out=self.active, casting="unsafe")
@@ -132,11 +131,7 @@ class CLoop:
         return done
 
     def steps(self, slots, w: int):
-        """harness.batch.episode_steps of the slots' decision logs, computed in C: (Steps, totals)."""
-        import numpy as np
-        from harness.batch import episode_totals
-        from harness.critic import Steps
-
+        """harness.batch.episode_steps.episode_steps of the slots' decision logs, computed in C: (Steps, totals)."""
         ffi = self.ffi
         k = len(slots)
         slots = np.ascontiguousarray(slots, np.int64)
