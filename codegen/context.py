@@ -17,7 +17,7 @@ import numpy as np
 
 from codegen.columns import COLUMNS
 from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
-from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, Outcome, Phase
+from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase
 
 #: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
 Q_BUTTER2 = 0.7071
@@ -61,8 +61,7 @@ def derived(params) -> dict[str, Any]:
     inv_w = 1.0 / st.bin_width
     lp4 = [butter_section(fl.imu_cutoff, freq, q) for q in Q_BUTTER4]
     lp2 = butter_section(fl.noise_cutoff, freq, Q_BUTTER2)
-    save_form = {"full_thrust": "AOA_CMD_THROTTLE", "throttle": "AOA_CMD_THROTTLE",
-                 "climb": "AOA_CMD_CLIMB"}[ep.save_form]
+    save_form = "AOA_CMD_" + (CommandMode.CLIMB if ep.save_form == "climb" else CommandMode.THROTTLE).name
     save_throttle = 1.0 if ep.save_form == "full_thrust" else ep.save_throttle
     d = {
         "freq": freq,
@@ -168,12 +167,15 @@ def build_context(params) -> dict[str, Any]:
         "index_action": [int(a) for a in INDEX_ACTION],
         "phases": list(Phase),
         "outcomes": list(Outcome),
+        "command_modes": list(CommandMode),
         "d": d,
         "lit": d["lit"],
         "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},
         "record_expr": RECORD_EXPR,
         "pow10": pow10_table(), "pow10_min": POW10_MIN,
     }
+    from codegen.module_config import core_defines, glue_defines  # (it imports this module)
+    ctx["config"] = {"core": core_defines(params), "glue": glue_defines()}
     missing = [c.name for c in COLUMNS if c.name not in RECORD_EXPR]
     if missing:
         raise ValueError(f"log column(s) {missing} have no C expression; add them to "

@@ -3,8 +3,8 @@
 `extra_context(params)` returns one name, ``pprz``, merged into the context of
 every template under codegen/templates/overlay/ (see codegen/context.py). It
 holds what the Paparazzi templates (module XML, messages fragment, flight
-plan, glue C) need beyond the core's context: the module's airframe defines
-with their defaults, its GCS settings, the messages grouped by pprzlink class
+plan, glue C) need beyond the core's context: the module's tunables
+(codegen.module_config, for the XML doc), its GCS settings, the messages grouped by pprzlink class
 with their C types, the list of generated C sources for the module's makefile
 section, and the flight-plan numbers. Everything is derived from codegen's
 declarations (codegen.messages, the profile), so nothing is written twice.
@@ -18,7 +18,6 @@ can be compiled outside a Paparazzi tree against paparazzi_api/:
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 
 from codegen.columns import NAMES as COLUMN_NAMES
 from codegen.messages import HEADER_BYTES, MESSAGES, PPRZ_TYPES, Message
+from codegen.module_config import defines
 
 MODULE = "airflow_oa"
 #: module directory under sw/airborne/modules/
@@ -45,25 +45,6 @@ C_TYPES = {"uint8": "uint8_t", "int8": "int8_t", "uint16": "uint16_t", "int16": 
 
 
 @dataclass(frozen=True)
-class Define:
-    """An airframe define of the module (<define> in the module doc, #ifndef default in the glue)."""
-    name: str
-    value: str        # C expression of the default
-    description: str
-    unit: str = ""
-
-    @property
-    def xml_value(self) -> str:
-        """The default as written in an airframe file (no C quotes or float/unsigned suffix)."""
-        v = self.value
-        if v.startswith('"') and v.endswith('"'):
-            return v[1:-1]
-        if re.fullmatch(r"-?[0-9.]+(e-?[0-9]+)?[fu]", v):
-            return v[:-1]
-        return v
-
-
-@dataclass(frozen=True)
 class Setting:
     """A GCS setting (<dl_setting>) on a global variable of the glue."""
     var: str
@@ -76,24 +57,6 @@ class Setting:
     unit: str = ""
     values: str = ""  # e.g. "OFF|ON"
     doc: str = ""
-
-
-def _defines(params) -> tuple[Define, ...]:
-    ep = params.episode
-    return (
-        Define("AIRFLOW_OA_LOG_PATH", '"/data/ftp/internal_000/airflow_oa"',
-               "directory on the Bebop's flash for the episode logs ep<N>.csv (FTP-visible)"),
-        Define("AIRFLOW_OA_SEED", "1u", "seed of the on-board random stream (exploring starts, eps-greedy), non-zero"),
-        Define("AIRFLOW_OA_INJECT", "0", "1: use the injected state signal instead of the onboard estimate (simulation)"),
-        Define("AIRFLOW_OA_ENABLED", "1", "module commands vertical guidance at start-up (GCS setting)"),
-        Define("AIRFLOW_OA_LOG_ENABLED", "1", "write the episode logs (GCS setting)"),
-        Define("AIRFLOW_OA_OBSTACLE_HEIGHT", "0.0f",
-               "ENU height of the obstacle surface above the local origin; z = ENU z - this", "m"),
-        Define("AIRFLOW_OA_IMU_ID", "ABI_BROADCAST", "ABI sender id of the IMU_ACCEL messages to use"),
-        Define("AIRFLOW_OA_LOG_CHUNK", "65536", "bytes per log write (two buffers of this size)", "B"),
-        Define("AIRFLOW_OA_START_HEIGHT", f"{float(ep.start_height)!r}f",
-               "episode start height above the obstacle (flight plan START waypoint)", "m"),
-    )
 
 
 def _settings() -> tuple[Setting, ...]:
@@ -120,15 +83,21 @@ def _msg(msg: Message) -> dict[str, Any]:
             "link": msg.link, "fields": _fields(msg)}
 
 
-def generated_sources() -> list[str]:
-    """File names of every generated .c of the module (the makefile section lists them all)."""
+def _module_files(ext: str) -> list[str]:
+    """Names of the module's .c or .h files, rendered (*.j2) or copied."""
     d = TEMPLATE_ROOT / SOURCE_DIR
-    return sorted(p.name[:-3] for p in d.glob("*.c.j2")) if d.is_dir() else []
+    if not d.is_dir():
+        return []
+    return sorted({p.name.removesuffix(".j2") for p in [*d.glob(f"*{ext}.j2"), *d.glob(f"*{ext}")]})
+
+
+def generated_sources() -> list[str]:
+    """File names of every .c of the module (the makefile section lists them all)."""
+    return _module_files(".c")
 
 
 def generated_headers() -> list[str]:
-    d = TEMPLATE_ROOT / SOURCE_DIR
-    return sorted(p.name[:-3] for p in d.glob("*.h.j2")) if d.is_dir() else []
+    return _module_files(".h")
 
 
 def extra_context(params) -> dict[str, Any]:
@@ -145,7 +114,7 @@ def extra_context(params) -> dict[str, Any]:
         "freq": ep.freq,
         "log_freq": LOG_FREQ,
         "episode_column": COLUMN_NAMES.index("episode"),
-        "defines": _defines(params),
+        "defines": defines(params),
         "settings": _settings(),
         "msg_classes": classes,
         "telemetry": [_msg(m) for m in MESSAGES if m.msg_class == "telemetry"],

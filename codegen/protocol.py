@@ -19,6 +19,14 @@ class Action(enum.IntEnum):
     ABORTED = 4    # the safety controller ended the episode
 
 
+class CommandMode(enum.IntEnum):
+    """Vertical command the core hands to the glue (aoa_command_t.mode)."""
+    NONE = 0      # module passive: flight plan / guidance default
+    CLIMB = 1     # climb mode at vz_sp (up positive)
+    HOVER = 2     # hold height z_sp
+    THROTTLE = 3  # direct throttle in [0, 1]
+
+
 #: column index of each action in Q tables and policies
 ACTION_INDEX = {Action.NO_ACTION: 0, Action.SAVE: 1, Action.HOVER: 2}
 INDEX_ACTION = (Action.NO_ACTION, Action.SAVE, Action.HOVER)

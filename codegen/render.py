@@ -2,7 +2,8 @@
 
 `python -m codegen generate --params params/bebop1.toml --out DIR` writes each
 `*.j2` (recursively, sorted) to DIR/<relative path without .j2>, all with one
-context (codegen.context.build_context). The output is deterministic: same
+context (codegen.context.build_context), and copies every other file (C files
+in which nothing is substituted) as it is. The output is deterministic: same
 profile -> same bytes (no timestamps, sorted traversal, one trailing newline).
 """
 from __future__ import annotations
@@ -28,6 +29,20 @@ def templates() -> list[Path]:
     return sorted(p.relative_to(TEMPLATE_ROOT) for p in TEMPLATE_ROOT.rglob("*.j2") if p.is_file())
 
 
+def static_files() -> list[Path]:
+    """Relative paths of the files copied unchanged (everything under the overlay that is not a template)."""
+    return sorted(p.relative_to(TEMPLATE_ROOT) for p in TEMPLATE_ROOT.rglob("*")
+                  if p.is_file() and p.suffix != ".j2" and not p.name.startswith("."))
+
+
+def _write(dest: Path, data: bytes) -> None:
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    if not dest.is_file() or dest.read_bytes() != data:  # keep mtimes for make
+        tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+        tmp.write_bytes(data)
+        os.replace(tmp, dest)  # atomic: a parallel build never reads half a file
+
+
 def render(params, out_dir: str | Path, numeric: str = "float32", only: str | None = None) -> list[Path]:
     """Render every template into out_dir; return the written paths (sorted).
 
@@ -45,16 +60,16 @@ def render(params, out_dir: str | Path, numeric: str = "float32", only: str | No
         if only is not None and not rel.with_suffix("").match(only):
             continue
         text = env.get_template(rel.as_posix()).render(**ctx)
-        text = text.rstrip("\n") + "\n"
         dest = out_dir / rel.with_suffix("")
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        data = text.encode("utf-8")
-        if not dest.is_file() or dest.read_bytes() != data:  # keep mtimes for make
-            tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-            tmp.write_bytes(data)
-            os.replace(tmp, dest)  # atomic: a parallel build never reads half a file
+        _write(dest, (text.rstrip("\n") + "\n").encode("utf-8"))
         written.append(dest)
-    return written
+    for rel in static_files():
+        if only is not None and not rel.match(only):
+            continue
+        dest = out_dir / rel
+        _write(dest, (TEMPLATE_ROOT / rel).read_bytes())
+        written.append(dest)
+    return sorted(written)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen.render import render, templates
+from codegen.render import render, static_files, templates
 from codegen.schema import load_params
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,7 +35,7 @@ def test_render_twice_identical_bytes(tmp_path):
     a = render(p, tmp_path / "a")
     b = render(p, tmp_path / "b")
     assert [x.relative_to(tmp_path / "a") for x in a] == [x.relative_to(tmp_path / "b") for x in b]
-    assert len(a) == len(templates())
+    assert len(a) == len(templates()) + len(static_files())
     for x, y in zip(a, b):
         assert x.read_bytes() == y.read_bytes(), x
         assert x.read_bytes().endswith(b"\n") and not x.read_bytes().endswith(b"\n\n")

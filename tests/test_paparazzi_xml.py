@@ -75,12 +75,15 @@ def test_module_xml_structure(out, glue_c, glue_h, params):
     assert all(t in MODULE_ORDER for t in tags), tags
     assert [MODULE_ORDER.index(t) for t in tags] == sorted(MODULE_ORDER.index(t) for t in tags), tags
     assert tags[0] == "doc" and root.find("doc/description").text.strip()
-    # defines documented in the doc, each with a default in the glue
+    # defines documented in the doc, each with an overridable default in the one config header
+    config_h = (out / MODDIR / "aoa_config.h").read_text()
     defines = root.findall("doc/define")
-    assert {"AIRFLOW_OA_LOG_PATH", "AIRFLOW_OA_SEED"} <= {d.get("name") for d in defines}
+    assert {"AIRFLOW_OA_LOG_PATH", "AIRFLOW_OA_SEED", "AIRFLOW_OA_Z_TERM", "AIRFLOW_OA_LP4_1_A0"} <= \
+        {d.get("name") for d in defines}
     for d in defines:
         assert d.get("value") is not None and d.get("description")
-        assert re.search(rf"#ifndef {d.get('name')}\n#define {d.get('name')} ", glue_c), d.get("name")
+        assert re.search(rf"#ifndef {d.get('name')}\n#define {d.get('name')} ", config_h), d.get("name")
+    assert len(re.findall(r"^#ifndef AIRFLOW_OA_", config_h, re.M)) == len(defines)
     # header, init, periodic at the control frequency with start/stop, datalink RL_POLICY
     assert [f.get("name") for f in root.findall("header/file")] == ["airflow_oa.h"]
     periodic = root.findall("periodic")

@@ -15,6 +15,36 @@
       sent at the end of each episode and RL_STATUS periodically (add it to the telemetry file).
       Needs a local position (optitrack/ins_ext_pose or GPS) and, on a Bebop, the rotor RPM feedback.
     </description>
+    <define name="AIRFLOW_OA_HOVER_TICKS" value="256" unit="ticks" description="hover action length"/>
+    <define name="AIRFLOW_OA_SAVE_TICKS" value="512" unit="ticks" description="save action length"/>
+    <define name="AIRFLOW_OA_TIMEOUT_TICKS" value="5120" unit="ticks" description="episode time limit"/>
+    <define name="AIRFLOW_OA_INIT_TICKS" value="1024" unit="ticks" description="rotor-gain initialisation hover (Eq 10)"/>
+    <define name="AIRFLOW_OA_SETTLE_TICKS" value="128" unit="ticks" description="time back at the start point before the next episode"/>
+    <define name="AIRFLOW_OA_BIN_E0" value="-0.95" unit="N/kg" description="first state-bin edge, bin_first_centre + bin_width/2"/>
+    <define name="AIRFLOW_OA_BIN_INV_W" value="10.0" unit="kg/N" description="1 / state-bin width"/>
+    <define name="AIRFLOW_OA_Z_TERM" value="0.05" unit="m" description="crash height: the safety controller ends the episode (Eq 19)"/>
+    <define name="AIRFLOW_OA_Z_GE" value="0.25" unit="m" description="edge of the ground-effect region (Eq 20)"/>
+    <define name="AIRFLOW_OA_START_HEIGHT" value="1.0" unit="m" description="episode start height above the obstacle"/>
+    <define name="AIRFLOW_OA_Z_EXPL_MIN" value="0.45" unit="m" description="exploring-start height, lower bound"/>
+    <define name="AIRFLOW_OA_Z_EXPL_MAX" value="1.0" unit="m" description="exploring-start height, upper bound"/>
+    <define name="AIRFLOW_OA_DESCENT_SPEED" value="0.3" unit="m/s" description="episode descent speed"/>
+    <define name="AIRFLOW_OA_RETURN_SPEED" value="1.0" unit="m/s" description="speed back to the start point after an episode"/>
+    <define name="AIRFLOW_OA_RETURN_TOL" value="0.05" unit="m" description="back at the start point: within this of the start height"/>
+    <define name="AIRFLOW_OA_K_OVER_M" value="3.7352e-06" unit="(m/s^2)/(rad/s)^2" description="rotor gain k/m until the Eq 10 initialisation"/>
+    <define name="AIRFLOW_OA_KD_Z" value="0.27106223" unit="N s^2/m/kg" description="vertical drag per unit mass (Eq 12)"/>
+    <define name="AIRFLOW_OA_SIGNAL_MAX" value="1e+06" description="sensor inputs beyond +-this are held like NaN"/>
+    <define name="AIRFLOW_OA_SAVE_MODE" value="AOA_CMD_THROTTLE" description="what a save commands: AOA_CMD_THROTTLE or AOA_CMD_CLIMB"/>
+    <define name="AIRFLOW_OA_SAVE_THROTTLE" value="1.0" description="throttle of a save (AOA_CMD_THROTTLE)"/>
+    <define name="AIRFLOW_OA_SAVE_CLIMB_SPEED" value="0.0" unit="m/s" description="climb speed of a save (AOA_CMD_CLIMB)"/>
+    <define name="AIRFLOW_OA_EPS_ON_CHANGE" value="0" description="1: eps-greedy draws only when the state differs from the one of the previous decision"/>
+    <define name="AIRFLOW_OA_LP4_1_A0" value="-1.9708828" description="Butterworth4 section 1 (Q 1.30651) a0 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_1_A1" value="0.97221917" description="Butterworth4 section 1 (Q 1.30651) a1 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_1_B0" value="0.00033410153" description="Butterworth4 section 1 (Q 1.30651) b0 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_1_B1" value="0.00066820305" description="Butterworth4 section 1 (Q 1.30651) b1 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_2_A0" value="-1.9292761" description="Butterworth4 section 2 (Q 0.51184) a0 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_2_A1" value="0.9305843" description="Butterworth4 section 2 (Q 0.51184) a1 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_2_B0" value="0.00032704842" description="Butterworth4 section 2 (Q 0.51184) b0 at 3 Hz, 512 Hz"/>
+    <define name="AIRFLOW_OA_LP4_2_B1" value="0.00065409683" description="Butterworth4 section 2 (Q 0.51184) b1 at 3 Hz, 512 Hz"/>
     <define name="AIRFLOW_OA_LOG_PATH" value="/data/ftp/internal_000/airflow_oa" description="directory on the Bebop&#39;s flash for the episode logs ep&lt;N&gt;.csv (FTP-visible)"/>
     <define name="AIRFLOW_OA_SEED" value="1" description="seed of the on-board random stream (exploring starts, eps-greedy), non-zero"/>
     <define name="AIRFLOW_OA_INJECT" value="0" description="1: use the injected state signal instead of the onboard estimate (simulation)"/>
@@ -23,7 +53,6 @@
     <define name="AIRFLOW_OA_OBSTACLE_HEIGHT" value="0.0" unit="m" description="ENU height of the obstacle surface above the local origin; z = ENU z - this"/>
     <define name="AIRFLOW_OA_IMU_ID" value="ABI_BROADCAST" description="ABI sender id of the IMU_ACCEL messages to use"/>
     <define name="AIRFLOW_OA_LOG_CHUNK" value="65536" unit="B" description="bytes per log write (two buffers of this size)"/>
-    <define name="AIRFLOW_OA_START_HEIGHT" value="1.0" unit="m" description="episode start height above the obstacle (flight plan START waypoint)"/>
   </doc>
   <settings>
     <dl_settings>

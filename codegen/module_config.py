@@ -1,0 +1,136 @@
+"""The module's configuration: every tunable, the one owner of aoa_config.h and the module XML's <doc>.
+
+Paparazzi's convention: a module's tunables are `#ifndef NAME / #define NAME
+default` in its sources, and an airframe file overrides them, e.g.
+
+    <module name="airflow_oa">
+      <define name="AIRFLOW_OA_Z_TERM" value="0.06"/>
+    </module>
+
+(the airframe's module defines reach every source of the module as -D flags).
+codegen writes the profile's values as the defaults into one header,
+sw/airborne/modules/airflow_oa/aoa_config.h, and lists them with units in
+conf/modules/airflow_oa.xml, so another vehicle is an airframe file, not
+another source tree. The core uses each core tunable through a typed alias
+(AOA_Z_TERM = (aoa_real)(AIRFLOW_OA_Z_TERM)), so an override written as a
+double (0.06) still gives float32 arithmetic.
+
+The ground side (critic, simulator) reads the profile, not the airframe: an
+override of an episode constant is for flying, not for comparing with a
+simulation of the profile.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from codegen.context import Q_BUTTER4, derived, flit
+
+PREFIX = "AIRFLOW_OA_"
+
+
+@dataclass(frozen=True)
+class Define:
+    """One tunable: `#ifndef AIRFLOW_OA_<name> / #define AIRFLOW_OA_<name> <value>` in aoa_config.h."""
+    name: str          # full macro name (AIRFLOW_OA_...)
+    value: str         # C expression of the default
+    description: str
+    unit: str = ""
+    key: str = ""      # profile key(s) it comes from; "" for a module constant
+    alias: str = ""    # the core's typed name (AOA_...), "" for the glue's defines
+    ctype: str = ""    # cast of the alias: aoa_real, uint32_t; "" for none
+    doc_value: str = ""  # the default as shown in the XML doc, when not the C value without suffix
+
+    @property
+    def xml_value(self) -> str:
+        """The default as written in an airframe file (no C quotes or float/unsigned suffix)."""
+        v = self.doc_value or self.value
+        if v.startswith('"') and v.endswith('"'):
+            return v[1:-1]
+        if re.fullmatch(r"-?[0-9.]+(e[-+]?[0-9]+)?[fu]", v):
+            return v[:-1]
+        return v
+
+    @property
+    def alias_expr(self) -> str:
+        return f"(({self.ctype})({self.name}))" if self.ctype else f"({self.name})"
+
+
+def _real(name, value, unit, description, key="", alias=True) -> Define:
+    return Define(PREFIX + name, flit(value), description, unit, key, "AOA_" + name if alias else "",
+                  "aoa_real" if alias else "", str(np.float32(value)))  # shortest float32 repr
+
+
+def _ticks(name, value, description, key) -> Define:
+    return Define(PREFIX + name, f"{int(value)}u", description, "ticks", key, "AOA_" + name, "uint32_t")
+
+
+def core_defines(params) -> tuple[Define, ...]:
+    """Tunables of the portable core (episode, state bins, vehicle, filters); values from context.derived."""
+    d, ep, st, fl = derived(params), params.episode, params.state, params.filters
+    out = [
+        _ticks("HOVER_TICKS", d["hover_ticks"], "hover action length", "episode.hover_ticks"),
+        _ticks("SAVE_TICKS", d["save_ticks"], "save action length", "episode.save_ticks"),
+        _ticks("TIMEOUT_TICKS", d["timeout_ticks"], "episode time limit", "episode.timeout"),
+        _ticks("INIT_TICKS", d["init_ticks"], "rotor-gain initialisation hover (Eq 10)", "episode.init_hover_time"),
+        _ticks("SETTLE_TICKS", d["settle_ticks"], "time back at the start point before the next episode",
+               "episode.settle_time"),
+        _real("BIN_E0", d["e0"], "N/kg", "first state-bin edge, bin_first_centre + bin_width/2",
+              "state.bin_first_centre, state.bin_width"),
+        _real("BIN_INV_W", d["inv_w"], "kg/N", "1 / state-bin width", "state.bin_width"),
+        _real("Z_TERM", ep.z_term, "m", "crash height: the safety controller ends the episode (Eq 19)",
+              "episode.z_term"),
+        _real("Z_GE", ep.z_ge, "m", "edge of the ground-effect region (Eq 20)", "episode.z_ge"),
+        _real("START_HEIGHT", ep.start_height, "m", "episode start height above the obstacle",
+              "episode.start_height"),
+        _real("Z_EXPL_MIN", ep.z_expl_min, "m", "exploring-start height, lower bound", "episode.z_expl_min"),
+        _real("Z_EXPL_MAX", ep.z_expl_max, "m", "exploring-start height, upper bound", "episode.z_expl_max"),
+        _real("DESCENT_SPEED", params.guidance.descent_speed, "m/s", "episode descent speed",
+              "guidance.descent_speed"),
+        _real("RETURN_SPEED", d["return_speed"], "m/s", "speed back to the start point after an episode",
+              "episode.return_speed"),
+        _real("RETURN_TOL", d["return_tol"], "m", "back at the start point: within this of the start height",
+              "episode.return_tol"),
+        _real("K_OVER_M", params.vehicle.k_over_m, "(m/s^2)/(rad/s)^2",
+              "rotor gain k/m until the Eq 10 initialisation", "vehicle.k_over_m"),
+        _real("KD_Z", params.vehicle.kd_z, "N s^2/m/kg", "vertical drag per unit mass (Eq 12)", "vehicle.kd_z"),
+        _real("SIGNAL_MAX", d["signal_max"], "", "sensor inputs beyond +-this are held like NaN"),
+        Define(PREFIX + "SAVE_MODE", d["save_mode"], "what a save commands: AOA_CMD_THROTTLE or AOA_CMD_CLIMB",
+               "", "episode.save_form", "AOA_SAVE_MODE"),
+        _real("SAVE_THROTTLE", d["save_throttle"], "", "throttle of a save (AOA_CMD_THROTTLE)",
+              "episode.save_form, episode.save_throttle"),
+        _real("SAVE_CLIMB_SPEED", d["save_climb_speed"], "m/s", "climb speed of a save (AOA_CMD_CLIMB)",
+              "episode.save_form, episode.save_climb_speed"),
+        Define(PREFIX + "EPS_ON_CHANGE", str(d["eps_on_change"]),
+               "1: eps-greedy draws only when the state differs from the one of the previous decision", "",
+               "learning.eps_draw", "AOA_EPS_ON_CHANGE"),
+    ]
+    for i, (sec, q) in enumerate(zip(d["lp4"], Q_BUTTER4), 1):
+        for c in ("a0", "a1", "b0", "b1"):
+            out.append(_real(f"LP4_{i}_{c.upper()}", sec[c], "",
+                             f"Butterworth4 section {i} (Q {q}) {c} at {fl.imu_cutoff:g} Hz, {ep.freq} Hz",
+                             "filters.imu_cutoff"))
+    return tuple(out)
+
+
+def glue_defines() -> tuple[Define, ...]:
+    """Tunables of the Paparazzi glue (airflow_oa.c)."""
+    return (
+        Define(PREFIX + "LOG_PATH", '"/data/ftp/internal_000/airflow_oa"',
+               "directory on the Bebop's flash for the episode logs ep<N>.csv (FTP-visible)"),
+        Define(PREFIX + "SEED", "1u", "seed of the on-board random stream (exploring starts, eps-greedy), non-zero"),
+        Define(PREFIX + "INJECT", "0", "1: use the injected state signal instead of the onboard estimate (simulation)"),
+        Define(PREFIX + "ENABLED", "1", "module commands vertical guidance at start-up (GCS setting)"),
+        Define(PREFIX + "LOG_ENABLED", "1", "write the episode logs (GCS setting)"),
+        Define(PREFIX + "OBSTACLE_HEIGHT", "0.0f",
+               "ENU height of the obstacle surface above the local origin; z = ENU z - this", "m"),
+        Define(PREFIX + "IMU_ID", "ABI_BROADCAST", "ABI sender id of the IMU_ACCEL messages to use"),
+        Define(PREFIX + "LOG_CHUNK", "65536", "bytes per log write (two buffers of this size)", "B"),
+    )
+
+
+def defines(params) -> tuple[Define, ...]:
+    """Every tunable of the module, core first."""
+    return core_defines(params) + glue_defines()
