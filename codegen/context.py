@@ -174,8 +174,6 @@ def build_context(params) -> dict[str, Any]:
         "record_expr": RECORD_EXPR,
         "pow10": pow10_table(), "pow10_min": POW10_MIN,
     }
-    from codegen.module_config import core_defines, glue_defines  # (it imports this module)
-    ctx["config"] = {"core": core_defines(params), "glue": glue_defines()}
     missing = [c.name for c in COLUMNS if c.name not in RECORD_EXPR]
     if missing:
         raise ValueError(f"log column(s) {missing} have no C expression; add them to "

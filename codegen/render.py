@@ -52,7 +52,9 @@ def render(params, out_dir: str | Path, numeric: str = "float32", only: str | No
     if numeric != "float32":
         raise ValueError(f"numeric={numeric!r}: only float32 is implemented (fixed point is reserved)")
     out_dir = Path(out_dir)
+    from codegen.module_config import core_defines, glue_defines
     ctx = build_context(params)
+    ctx["config"] = {"core": core_defines(params), "glue": glue_defines()}
     ctx["numeric"] = numeric
     env = _env()
     written = []
