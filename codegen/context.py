@@ -151,15 +151,17 @@ RECORD_EXPR: dict[str, str] = {
 }
 
 
-def build_context(params) -> dict[str, Any]:
+def build_context(params, messages=MESSAGES, paparazzi: str = "master") -> dict[str, Any]:
+    """messages: codegen.messages.MESSAGES, or with_ids(...) of it; paparazzi: the target tree
+    (codegen.paparazzi_context.TARGETS)."""
     d = derived(params)
-    policy = _message_layout(next(m for m in MESSAGES if m.name == "RL_POLICY"))
+    policy = _message_layout(next(m for m in messages if m.name == "RL_POLICY"))
     policy["total_bytes"] = policy["fixed_bytes"] + d["n_states"]
     ctx: dict[str, Any] = {
         "params": params,
         "columns": COLUMNS,
-        "messages": {m.name: m for m in MESSAGES},
-        "message_list": MESSAGES,
+        "messages": {m.name: m for m in messages},
+        "message_list": messages,
         "policy_layout": policy,
         "ack_reasons": ACK_REASONS,
         "actions": list(Action),
@@ -187,7 +189,7 @@ def build_context(params) -> dict[str, Any]:
             raise
         mod = None
     if mod is not None and hasattr(mod, "extra_context"):
-        extra = mod.extra_context(params)
+        extra = mod.extra_context(params, messages, paparazzi)
         clash = set(extra) & set(ctx)
         if clash:
             raise ValueError(f"codegen.paparazzi_context.extra_context redefines {sorted(clash)}")

@@ -11,7 +11,7 @@ line, fields separated by spaces, arrays comma-separated.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 #: pprzlink type name -> (struct format char, size in bytes)
 PPRZ_TYPES: dict[str, tuple[str, int]] = {
@@ -55,16 +55,19 @@ ACK_REASONS: tuple[str, ...] = (
 )
 
 #: ids that stock pprzlink leaves free in each class (message_definitions/v1.0/messages.xml of
-#: paparazzi/pprzlink, commit 01ef108; commit 968fe0c agrees from 172 on): the module's messages
-#: take free ones, so messages_airflow_oa.xml merges into a stock conf/messages.xml
+#: paparazzi/pprzlink master, commit f0abfd1, 2025-07): the module's default ids are free there and
+#: in the pprzlink of the paper's Paparazzi 5.x period (commit d9173a6, 2019-06), so the messages
+#: merge into a stock conf/messages.xml of either. `make module PAPARAZZI_HOME=...` checks the ids
+#: against the tree itself; other ids are chosen with `--msg-id NAME=ID` (MSG_IDS= for make).
 PPRZLINK_FREE_IDS: dict[str, frozenset[int]] = {
-    "telemetry": frozenset([95, 135, 139, 158, 172, *range(181, 193), 194, 195, 196, 199, 212]),
-    "datalink": frozenset(range(1, 256)) - frozenset([*range(1, 18), *range(20, 36), 40, *range(50, 58), 60,
-                                                       96, 97, 100, 101, *range(149, 160)]),
+    "telemetry": frozenset([7, 13, 51, 57, 192, 194, 195, 212, 250]),
+    "datalink": frozenset(range(1, 256)) - frozenset([*range(1, 6), *range(8, 18), *range(20, 36), 40, 41, 50,
+                                                       *range(54, 58), 60, *range(70, 75), 96, 97, 100, 101,
+                                                       *range(149, 161)]),
 }
 
 MESSAGES: tuple[Message, ...] = (
-    Message("RL_EPISODE", 181, "telemetry", "one finished episode (sent once at its end)", (
+    Message("RL_EPISODE", 192, "telemetry", "one finished episode (sent once at its end)", (
         MsgField("episode", "uint16", "", "episode number"),
         MsgField("outcome", "uint8", "", "how it ended", "RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT|ABORTED"),
         MsgField("ticks", "uint16", "1/512 s", "episode length"),
@@ -72,7 +75,7 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("policy_seq", "uint16", "", "sequence number of the policy flown"),
         MsgField("log_index", "uint16", "", "log file number: episode log is ep<log_index>.csv"),
     )),
-    Message("RL_STATUS", 182, "telemetry", "module status, periodic", (
+    Message("RL_STATUS", 194, "telemetry", "module status, periodic", (
         MsgField("phase", "uint8", "", "episode state machine phase",
                  "IDLE|INIT|WAIT_POLICY|DESCEND|ACTIVE|HOVERING|SAVING|RETURN"),
         MsgField("episode", "uint16"),
@@ -83,7 +86,7 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("log_dropped", "uint32", "", "log rows lost to a full ring buffer"),
         MsgField("uplink_rejected", "uint16", "", "rejected RL_POLICY messages"),
     )),
-    Message("RL_POLICY_ACK", 183, "telemetry", "answer to an RL_POLICY", (
+    Message("RL_POLICY_ACK", 195, "telemetry", "answer to an RL_POLICY", (
         MsgField("seq", "uint16", "", "sequence number of the RL_POLICY answered"),
         MsgField("reason", "uint8", "", "0 accepted, else why it was rejected", "|".join(ACK_REASONS)),
     )),
@@ -97,6 +100,35 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("policy", "uint8[]", "", "action code (1 no-action, 2 save, 3 hover) per state s = bin*3 + prev"),
     ), link="forwarded"),
 )
+
+
+def with_ids(ids: dict[str, int], messages: tuple[Message, ...] = MESSAGES) -> tuple[Message, ...]:
+    """The messages with some ids changed ({name: id}); ValueError naming the problem."""
+    known = {m.name for m in messages}
+    for name, i in ids.items():
+        if name not in known:
+            raise ValueError(f"no message {name!r}; known: {', '.join(sorted(known))}")
+        if not 1 <= int(i) <= 255:
+            raise ValueError(f"{name}: id {i} is not in 1..255")
+    out = tuple(replace(m, id=int(ids.get(m.name, m.id))) for m in messages)
+    seen: dict[tuple[str, int], str] = {}
+    for m in out:
+        other = seen.setdefault((m.msg_class, m.id), m.name)
+        if other != m.name:
+            raise ValueError(f"{m.name} and {other} both have {m.msg_class} id {m.id}")
+    return out
+
+
+def parse_id_options(options: list[str] | None) -> dict[str, int]:
+    """["RL_STATUS=200", ...] (command line --msg-id) -> {name: id}; ValueError on a bad one."""
+    out = {}
+    for opt in options or []:
+        for item in opt.replace(",", " ").split():
+            name, sep, val = item.partition("=")
+            if not sep or not val.strip().isdigit():
+                raise ValueError(f"--msg-id {item!r}: write NAME=ID, e.g. RL_STATUS=200")
+            out[name.strip()] = int(val)
+    return out
 
 
 def message(name: str) -> Message:

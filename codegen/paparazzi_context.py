@@ -10,8 +10,9 @@ section, and the flight-plan numbers. Everything is derived from codegen's
 declarations (codegen.messages, the profile), so nothing is written twice.
 
 `pprzlink_headers()` renders what pprzlink's C generator would produce for the
-module's messages (send prototypes, message ids, payload getters), so the glue
-can be compiled outside a Paparazzi tree against paparazzi_api/:
+module's messages, laid out as it lays them out (send prototypes and message ids
+under DOWNLINK, payload getters), so the glue can be compiled outside a
+Paparazzi tree against paparazzi_api/:
 
     python -m codegen.paparazzi_context --pprzlink-out build/bebop/gen
 """
@@ -24,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from codegen.columns import NAMES as COLUMN_NAMES
-from codegen.messages import HEADER_BYTES, MESSAGES, PPRZ_TYPES, Message
+from codegen.messages import MESSAGES, PPRZ_TYPES, Message
 from codegen.module_config import defines
 
 MODULE = "airflow_oa"
@@ -35,6 +36,31 @@ SOURCE_DIR = Path("sw") / "airborne" / "modules" / MODULE_DIR
 
 #: log drain frequency [Hz]: freq/LOG_FREQ rows per write, well inside the core's ring
 LOG_FREQ = 4
+
+#: The Paparazzi names the overlay uses that differ between the supported trees: current master
+#: and the 5.x series the paper flew (5.13, section VI.A.1). docs/paparazzi.md says how each
+#: was checked; tests/test_paparazzi_names.py keeps each target's rendering free of the other's.
+TARGETS: dict[str, dict[str, str]] = {
+    "master": {
+        "abi_h": "modules/core/abi.h", "gps_h": "modules/gps/gps.h",
+        "datalink_h": "modules/datalink/datalink.h", "downlink_h": "modules/datalink/downlink.h",
+        "telemetry_h": "modules/datalink/telemetry.h",
+        "imu_accel": "IMU_ACCEL", "msg_size": "DATALINK_MSG_SIZE", "v_mode": "guidance_v.mode",
+        "set_z": "guidance_v_set_z", "set_vz": "guidance_v_set_vz", "set_th": "guidance_v_set_th",
+        "climb_vspeed": "nav.climb_vspeed", "descend_vspeed": "nav.descend_vspeed",
+        "depends": "guidance_rotorcraft,@imu,@gps",  # @: any module providing it
+    },
+    "v5": {
+        "abi_h": "subsystems/abi.h", "gps_h": "subsystems/gps.h",
+        "datalink_h": "subsystems/datalink/datalink.h", "downlink_h": "subsystems/datalink/downlink.h",
+        "telemetry_h": "subsystems/datalink/telemetry.h",
+        "imu_accel": "IMU_ACCEL_INT32", "msg_size": "MSG_SIZE", "v_mode": "guidance_v_mode",
+        "set_z": "guidance_v_set_guided_z", "set_vz": "guidance_v_set_guided_vz",
+        "set_th": "guidance_v_set_guided_th",
+        "climb_vspeed": "nav_climb_vspeed", "descend_vspeed": "nav_descend_vspeed",
+        "depends": "",  # imu and gps are subsystems in 5.x, not modules a module can depend on
+    },
+}
 
 #: pprzlink msg_class ids as in Paparazzi's conf/messages.xml
 MSG_CLASS_IDS = {"telemetry": 1, "datalink": 2}
@@ -100,12 +126,14 @@ def generated_headers() -> list[str]:
     return _module_files(".h")
 
 
-def extra_context(params) -> dict[str, Any]:
+def extra_context(params, messages: tuple[Message, ...] = MESSAGES, paparazzi: str = "master") -> dict[str, Any]:
     """The Paparazzi templates' names, all under one key ``pprz``."""
+    if paparazzi not in TARGETS:
+        raise ValueError(f"paparazzi={paparazzi!r}: supported trees are {', '.join(TARGETS)}")
     ep, gd = params.episode, params.guidance
     classes = []
     for cls in ("telemetry", "datalink"):
-        msgs = [_msg(m) for m in MESSAGES if m.msg_class == cls]
+        msgs = [_msg(m) for m in messages if m.msg_class == cls]
         if msgs:
             classes.append({"name": cls, "id": MSG_CLASS_IDS[cls], "messages": msgs})
     return {"pprz": {
@@ -117,8 +145,10 @@ def extra_context(params) -> dict[str, Any]:
         "defines": defines(params),
         "settings": _settings(),
         "msg_classes": classes,
-        "telemetry": [_msg(m) for m in MESSAGES if m.msg_class == "telemetry"],
-        "datalink": [_msg(m) for m in MESSAGES if m.msg_class == "datalink"],
+        "telemetry": [_msg(m) for m in messages if m.msg_class == "telemetry"],
+        "datalink": [_msg(m) for m in messages if m.msg_class == "datalink"],
+        "target": {"name": paparazzi, **TARGETS[paparazzi]},
+        "datalink_class_id": MSG_CLASS_IDS["datalink"],
         "sources": generated_sources(),
         "headers": generated_headers(),
         "flight_plan": {
@@ -134,7 +164,12 @@ def extra_context(params) -> dict[str, Any]:
 # pprzlink-style C headers for building the glue outside a Paparazzi tree
 # --------------------------------------------------------------------------
 
-def _send_proto(msg: Message) -> str:
+#: pprzlink protocol version -> bytes of its payload header (2.0: sender, receiver, class/component,
+#: msg id; 1.0: sender, msg id)
+PPRZLINK_HEADER_BYTES = {"2.0": 4, "1.0": 2}
+
+
+def _send_args(msg: Message) -> list[str]:
     args = ["struct transport_tx *trans", "struct link_device *dev", "uint8_t ac_id"]
     for f in msg.fields:
         c = C_TYPES[f.base]
@@ -142,11 +177,11 @@ def _send_proto(msg: Message) -> str:
             args += [f"uint8_t nb_{f.name}", f"{c} *_{f.name}"]
         else:
             args.append(f"{c} *_{f.name}")
-    return f"extern void pprz_msg_send_{msg.name}({', '.join(args)});"
+    return args
 
 
-def _getters(msg: Message) -> list[str]:
-    lines, off = [], HEADER_BYTES
+def _getters(msg: Message, header: int) -> list[str]:
+    lines, off = [], header
     for f in msg.fields:
         c = C_TYPES[f.base]
         size = PPRZ_TYPES[f.base][1]
@@ -170,30 +205,53 @@ def _getters(msg: Message) -> list[str]:
     return lines
 
 
-def pprzlink_headers(messages: tuple[Message, ...] = MESSAGES) -> dict[str, str]:
-    """pprzlink/messages.h (telemetry) and pprzlink/dl_protocol.h (datalink) for the module's messages.
+def _message_header(m: Message, header: int) -> str:
+    """pprzlink/<class>/<MSG>.h as pprzlink's C generator lays it out: id and send function only
+    with DOWNLINK (else a no-op under the generator's other name, so an unguarded send does not
+    compile, as in a real tree), the payload getters always."""
+    guard = f"_VAR_MESSAGES_{m.msg_class}_{m.name}_H_"
+    args = _send_args(m)
+    return "\n".join([
+        f"/* {m.name}: {m.doc} (generated by codegen.paparazzi_context from codegen/messages.py) */",
+        f"#ifndef {guard}", f"#define {guard}", "",
+        "#include <stdint.h>", "#include <string.h>", '#include "pprzlink/pprzlink_device.h"',
+        '#include "pprzlink/pprzlink_transport.h"', "",
+        "#if DOWNLINK",
+        f"#define DL_{m.name} {m.id}", f"#define PPRZ_MSG_ID_{m.name} {m.id}",
+        f"extern void pprz_msg_send_{m.name}({', '.join(args)});",
+        "#else",
+        f"static inline void pprz_send_msg_{m.name}("
+        + ", ".join(a + " __attribute__((unused))" for a in args) + ") {}",
+        "#endif", "",
+        *_getters(m, header), "",
+        f"#endif /* {guard} */", ""])
 
-    Same names and signatures as pprzlink v2's C generator (pprz_msg_send_<MSG>,
-    PPRZ_MSG_ID_<MSG>, DL_<MSG>, DL_<MSG>_<field>(payload)); the payload offsets
-    follow codegen.messages (4 header bytes, then the fields packed in order).
+
+def pprzlink_headers(messages: tuple[Message, ...] = MESSAGES, protocol: str = "2.0") -> dict[str, str]:
+    """The module's messages as pprzlink's C generator writes them (gen_messages.py --lang C):
+    pprzlink/messages.h and pprzlink/dl_protocol.h including pprzlink/<class>/<MSG>.h.
+
+    Same names and signatures (pprz_msg_send_<MSG>, PPRZ_MSG_ID_<MSG>, DL_<MSG>,
+    DL_<MSG>_<field>(payload), pprzlink_get_<MSG>_<array>_length), payload offsets after the
+    header of the pprzlink protocol version (PPRZLINK_HEADER_BYTES).
     """
-    guard = "This file is generated by codegen.paparazzi_context from codegen/messages.py. Do not edit."
-    tele = [f"/* {guard} */", "#ifndef PPRZLINK_MESSAGES_H", "#define PPRZLINK_MESSAGES_H", "",
-            "#include <stdint.h>", '#include "pprzlink/pprzlink_device.h"',
-            '#include "pprzlink/pprzlink_transport.h"', ""]
-    dl = [f"/* {guard} */", "#ifndef PPRZLINK_DL_PROTOCOL_H", "#define PPRZLINK_DL_PROTOCOL_H", "",
-          "#include <stdint.h>", "#include <string.h>", '#include "pprzlink/pprzlink_device.h"',
-          '#include "pprzlink/pprzlink_transport.h"', ""]
-    tele.append(f"#define DL_telemetry_CLASS_ID {MSG_CLASS_IDS['telemetry']}")
-    dl.append(f"#define DL_datalink_CLASS_ID {MSG_CLASS_IDS['datalink']}")
-    for m in messages:
-        out = tele if m.msg_class == "telemetry" else dl
-        out += ["", f"/* {m.name}: {m.doc} */", f"#define DL_{m.name} {m.id}", f"#define PPRZ_MSG_ID_{m.name} {m.id}",
-                _send_proto(m)]
-        out += _getters(m)
-    tele += ["", "#endif /* PPRZLINK_MESSAGES_H */", ""]
-    dl += ["", "#endif /* PPRZLINK_DL_PROTOCOL_H */", ""]
-    return {"pprzlink/messages.h": "\n".join(tele), "pprzlink/dl_protocol.h": "\n".join(dl)}
+    if protocol not in PPRZLINK_HEADER_BYTES:
+        raise ValueError(f"protocol={protocol!r}: pprzlink {' or '.join(PPRZLINK_HEADER_BYTES)}")
+    header = PPRZLINK_HEADER_BYTES[protocol]
+    note = "/* Generated by codegen.paparazzi_context (pprzlink {p} layout) from codegen/messages.py. */"
+    out: dict[str, str] = {}
+    for top, cls, guard in (("messages.h", "telemetry", "PPRZLINK_MESSAGES_H"),
+                            ("dl_protocol.h", "datalink", "PPRZLINK_DL_PROTOCOL_H")):
+        msgs = [m for m in messages if m.msg_class == cls]
+        lines = [note.format(p=protocol), f"#ifndef {guard}", f"#define {guard}", ""]
+        if protocol == "2.0":  # the 1.0 generator writes no class id
+            lines += [f"#define DL_{cls}_CLASS_ID {MSG_CLASS_IDS[cls]}", ""]
+        lines += [f'#include "{cls}/{m.name}.h"' for m in msgs]
+        lines += ["", f"#endif /* {guard} */", ""]
+        out[f"pprzlink/{top}"] = "\n".join(lines)
+        for m in msgs:
+            out[f"pprzlink/{cls}/{m.name}.h"] = _message_header(m, header)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,9 +260,18 @@ def main(argv: list[str] | None = None) -> int:
                                              "(to build the glue against paparazzi_api/ outside Paparazzi).")
     ap.add_argument("--pprzlink-out", required=True, metavar="DIR",
                     help="directory that receives pprzlink/messages.h and pprzlink/dl_protocol.h")
+    ap.add_argument("--protocol", default="2.0", choices=sorted(PPRZLINK_HEADER_BYTES),
+                    help="pprzlink protocol version of the payload layout")
+    ap.add_argument("--msg-id", action="append", metavar="NAME=ID", help="as for python -m codegen generate")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    from codegen.messages import parse_id_options, with_ids
+    try:
+        messages = with_ids(parse_id_options(args.msg_id))
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     root = Path(args.pprzlink_out)
-    for rel, text in pprzlink_headers().items():
+    for rel, text in pprzlink_headers(messages, args.protocol).items():
         dest = root / rel
         dest.parent.mkdir(parents=True, exist_ok=True)
         data = text.encode()

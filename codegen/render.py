@@ -43,16 +43,20 @@ def _write(dest: Path, data: bytes) -> None:
         os.replace(tmp, dest)  # atomic: a parallel build never reads half a file
 
 
-def render(params, out_dir: str | Path, numeric: str = "float32", only: str | None = None) -> list[Path]:
+def render(params, out_dir: str | Path, numeric: str = "float32", only: str | None = None,
+           paparazzi: str = "master", msg_ids: dict[str, int] | None = None) -> list[Path]:
     """Render every template into out_dir; return the written paths (sorted).
 
     only: a glob on the output file name (e.g. "aoa_*" for the portable core alone).
+    paparazzi: the target tree, "master" or "v5" (codegen.paparazzi_context.TARGETS).
+    msg_ids: {message name: id} replacing codegen.messages' default ids.
     """
     from codegen.context import build_context
+    from codegen.messages import with_ids
     if numeric != "float32":
         raise ValueError(f"numeric={numeric!r}: only float32 is implemented (fixed point is reserved)")
     out_dir = Path(out_dir)
-    ctx = build_context(params)
+    ctx = build_context(params, with_ids(msg_ids or {}), paparazzi)
     ctx["numeric"] = numeric
     env = _env()
     written = []
@@ -81,9 +85,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="output directory (the overlay root)")
     ap.add_argument("--numeric", default="float32", choices=["float32"],
                     help="numeric type of the core (fixed point reserved for later)")
+    ap.add_argument("--paparazzi", default="master", choices=["master", "v5"],
+                    help="the Paparazzi tree: current master, or the 5.x series the paper flew (5.13)")
+    ap.add_argument("--msg-id", action="append", metavar="NAME=ID",
+                    help="message id other than codegen/messages.py's (repeatable, or comma-separated)")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     params = load_params_or_exit(args.params)
-    paths = render(params, args.out, args.numeric)
+    from codegen.messages import parse_id_options, with_ids
+    try:
+        ids = parse_id_options(args.msg_id)
+        with_ids(ids)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    paths = render(params, args.out, args.numeric, paparazzi=args.paparazzi, msg_ids=ids)
     for p in paths:
         print(p)
     return 0

@@ -8,6 +8,10 @@
 #include "math/pprz_algebra_float.h"
 #include "math/pprz_geodetic_float.h"
 
+/// The global state of the vehicle (struct State in Paparazzi; its members are not used here).
+struct State;
+extern struct State state;
+
 /// Test if local coordinates are valid.
 extern bool stateIsLocalCoordinateValid(void);
 /// Get position in local ENU coordinates (float).

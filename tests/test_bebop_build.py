@@ -30,7 +30,16 @@ from codegen.schema import load_params
 ROOT = Path(__file__).resolve().parent.parent
 API = ROOT / "paparazzi_api"
 MODDIR = Path("sw/airborne/modules/airflow_oa")
-CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-D_GNU_SOURCE", "-DBOARD_BEBOP"]
+#: the warnings Paparazzi builds with (conf/Makefile.linux), -Werror; the board as its Bebop makefile
+#: passes it (BOARD_CONFIG, no -DBOARD_BEBOP); sends on, as in an airframe with telemetry
+PPRZ_WARN = ["-Wall", "-Wextra", "-Wcast-qual", "-Wimplicit", "-Wcast-align", "-Wpointer-arith", "-Wswitch",
+             "-Wredundant-decls", "-Wreturn-type", "-Wshadow", "-Wunused", "-Wstrict-prototypes",
+             "-Wmissing-declarations", "-Wmissing-prototypes", "-Wnested-externs"]
+BOARD = '-DBOARD_CONFIG="boards/bebop.h"'
+CFLAGS = ["-std=gnu99", *PPRZ_WARN, "-Werror", "-D_GNU_SOURCE", BOARD, "-DDOWNLINK=1", "-DPERIODIC_TELEMETRY=1"]
+#: the fake Paparazzi below is test code: Paparazzi's warnings, but it may define without prototypes
+FAKE_FLAGS = ["-std=gnu99", "-Wall", "-Wextra", "-Werror", "-D_GNU_SOURCE", BOARD, "-DDOWNLINK=1",
+              "-DPERIODIC_TELEMETRY=1"]
 CROSS = "arm-linux-gnueabi-gcc"
 
 FAKE_PAPARAZZI_C = r'''/*
@@ -65,7 +74,7 @@ struct ActuatorsBebop actuators_bebop;
 struct pprz_transport pprz_tp;
 struct udp_periph udp0;
 struct periodic_telemetry pprz_telemetry;
-uint8_t dl_buffer[MSG_SIZE];
+static uint8_t dl_buffer[DATALINK_MSG_SIZE];
 
 /* ---- plant ---- */
 static struct EnuCoor_f pos, speed_enu;
@@ -102,7 +111,7 @@ void AbiBindMsgIMU_ACCEL(uint8_t sender_id, abi_event *ev, abi_callbackIMU_ACCEL
   accel_cb = cb;
 }
 
-int16_t register_periodic_telemetry(struct periodic_telemetry *pt, uint16_t id, telemetry_cb cb)
+int8_t register_periodic_telemetry(struct periodic_telemetry *pt, uint8_t id, telemetry_cb cb)
 {
   printf("TELEMETRY %u %d\n", (unsigned)id, pt == &pprz_telemetry);
   status_cb = cb;
@@ -215,7 +224,7 @@ static void uplink(const char *hex)
 {
   size_t i, n = strlen(hex) / 2;
   memset(dl_buffer, 0, sizeof(dl_buffer));
-  for (i = 0; i < n && i < MSG_SIZE; i++) {
+  for (i = 0; i < n && i < DATALINK_MSG_SIZE; i++) {
     unsigned v;
     sscanf(hex + 2 * i, "%2x", &v);
     dl_buffer[i] = (uint8_t)v;
@@ -273,19 +282,24 @@ int main(int argc, char **argv)
 '''
 
 
-@pytest.fixture(scope="module")
-def overlay(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("overlay")
-    render(load_params(ROOT / "params" / "bebop1.toml"), out)
-    gen = out / "_gen"
-    for rel, text in pprzlink_headers().items():
-        (gen / rel).parent.mkdir(parents=True, exist_ok=True)
-        (gen / rel).write_text(text)
+def _render(out: Path, paparazzi: str = "master") -> Path:
+    render(load_params(ROOT / "params" / "bebop1.toml"), out, paparazzi=paparazzi)
+    for protocol in ("2.0", "1.0"):
+        gen = out / f"_gen{protocol}"
+        for rel, text in pprzlink_headers(protocol=protocol).items():
+            (gen / rel).parent.mkdir(parents=True, exist_ok=True)
+            (gen / rel).write_text(text)
     return out
 
 
-def _includes(overlay: Path) -> list[str]:
-    return [f"-I{overlay / '_gen'}", f"-I{API}", f"-I{overlay / 'sw' / 'airborne'}"]
+@pytest.fixture(scope="module")
+def overlay(tmp_path_factory) -> Path:
+    return _render(tmp_path_factory.mktemp("overlay"))
+
+
+def _includes(overlay: Path, protocol: str = "2.0", paparazzi: str = "master") -> list[str]:
+    api = [f"-I{API / 'v5'}"] if paparazzi == "v5" else []
+    return [f"-I{overlay / f'_gen{protocol}'}", *api, f"-I{API}", f"-I{overlay / 'sw' / 'airborne'}"]
 
 
 @pytest.mark.skipif(shutil.which(CROSS) is None,
@@ -294,6 +308,9 @@ def test_make_module_cross_builds_arm_eabi5_and_installs(tmp_path):
     tree = tmp_path / "paparazzi"
     (tree / "sw" / "airborne").mkdir(parents=True)
     (tree / "conf").mkdir()
+    (tree / "conf" / "messages.xml").write_text(
+        '<?xml version="1.0"?>\n<protocol>\n  <msg_class name="telemetry" id="1">\n  </msg_class>\n'
+        '  <msg_class name="datalink" id="2">\n  </msg_class>\n</protocol>\n')
     bdir = tmp_path / "bebop"
     r = subprocess.run(["make", "--no-print-directory", "module", f"BEBOP_DIR={bdir}", f"PAPARAZZI_HOME={tree}"],
                        cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -321,21 +338,67 @@ def test_make_module_refuses_a_non_paparazzi_tree(tmp_path):
     assert r.returncode != 0 and "not a Paparazzi tree" in r.stdout + r.stderr
 
 
+def _cc(cc, flags, includes, src, out):
+    return subprocess.run([cc, *flags, *includes, "-c", str(src), "-o", str(out)], capture_output=True, text=True)
+
+
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
-def test_glue_compiles_for_the_host_against_paparazzi_api(overlay, tmp_path):
-    for src in sorted((overlay / MODDIR).glob("*.c")):
-        r = subprocess.run(["gcc", *CFLAGS, *_includes(overlay), "-c", str(src), "-o", str(tmp_path / "x.o")],
-                           capture_output=True, text=True)
-        assert r.returncode == 0, (src.name, r.stderr)
-    # without the Bebop (e.g. NPS) the RPM feedback is not read, and it still builds
+@pytest.mark.parametrize("paparazzi", ["master", "v5"])
+def test_glue_and_core_build_warning_free_with_paparazzis_flags(paparazzi, tmp_path):
+    """-Werror under Paparazzi's warnings, for each target tree, pprzlink 2.0 and 1.0 headers,
+    with and without DOWNLINK / PERIODIC_TELEMETRY (the sends are guarded as in stock modules)."""
+    out = _render(tmp_path / "o", paparazzi)
+    sends = ("-DDOWNLINK=1", "-DPERIODIC_TELEMETRY=1")
+    for protocol in ("2.0", "1.0"):
+        for flags in (CFLAGS, [f for f in CFLAGS if f not in sends], [f for f in CFLAGS if f != "-DPERIODIC_TELEMETRY=1"]):
+            for src in sorted((out / MODDIR).glob("*.c")):
+                r = _cc("gcc", flags, _includes(out, protocol, paparazzi), src, tmp_path / "x.o")
+                assert r.returncode == 0, (paparazzi, protocol, flags, src.name, r.stderr)
+    glue = out / MODDIR / "airflow_oa.c"
+    nps = [f for f in CFLAGS if f != BOARD] + ["-DUSE_NPS"]
+    r = _cc("gcc", nps, _includes(out, paparazzi=paparazzi), glue, tmp_path / "y.o")
+    assert r.returncode == 0, r.stderr  # NPS: no RPM feedback, still builds
+    if shutil.which(CROSS):
+        arm = [*CFLAGS, "-mfloat-abi=softfp", "-mfpu=vfp", "-march=armv7-a"]
+        for src in sorted((out / MODDIR).glob("*.c")):
+            r = _cc(CROSS, arm, _includes(out, paparazzi=paparazzi), src, tmp_path / "a.o")
+            assert r.returncode == 0, (src.name, r.stderr)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_rotor_speeds_come_from_the_board_config_or_the_build_fails(overlay, tmp_path):
     glue = overlay / MODDIR / "airflow_oa.c"
-    r = subprocess.run(["gcc", *[f for f in CFLAGS if f != "-DBOARD_BEBOP"], *_includes(overlay), "-c", str(glue),
-                        "-o", str(tmp_path / "y.o")], capture_output=True, text=True)
+    inc = _includes(overlay)
+    # BOARD_CONFIG alone (as Paparazzi's Bebop makefile passes it) selects the RPM feedback
+    macros = subprocess.run(["gcc", *CFLAGS, *inc, "-E", "-dM", str(glue)], capture_output=True, text=True)
+    assert macros.returncode == 0 and "#define AIRFLOW_OA_BEBOP_RPM 1" in macros.stdout.splitlines()
+    assert not any(f == "-DBOARD_BEBOP" for f in CFLAGS)
+    # a real board without a rotor-speed source: a compile error, not a silent 0 rpm
+    r = _cc("gcc", [f for f in CFLAGS if f != BOARD], inc, glue, tmp_path / "z.o")
+    assert r.returncode != 0 and "no rotor-speed source" in r.stderr
+    r = _cc("gcc", [*CFLAGS, "-DAIRFLOW_OA_BEBOP_RPM=0"], inc, glue, tmp_path / "z.o")
+    assert r.returncode != 0 and "no rotor-speed source" in r.stderr
+    # ... unless the state signal is injected (simulation)
+    r = _cc("gcc", [*[f for f in CFLAGS if f != BOARD], "-DAIRFLOW_OA_INJECT=1"], inc, glue, tmp_path / "z.o")
     assert r.returncode == 0, r.stderr
 
 
-def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, actions=None) -> bytes:
-    """An RL_POLICY payload built from codegen.messages (pprzlink v2, little endian)."""
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_telemetry_send_without_a_downlink_guard_does_not_compile(overlay, tmp_path):
+    """The generated pprzlink headers behave as the real ones: no pprz_msg_send_* without DOWNLINK,
+    so the guards in the glue are needed (and this check can fail)."""
+    c = tmp_path / "t.c"
+    c.write_text('#include "pprzlink/messages.h"\nvoid f(void);\nvoid f(void) { uint8_t a = 0; uint16_t b = 0;\n'
+                 "  pprz_msg_send_RL_POLICY_ACK(0, 0, 1, &b, &a); }\n")
+    ok = _cc("gcc", ["-std=gnu99", "-Werror", "-DDOWNLINK=1"], _includes(overlay), c, tmp_path / "t.o")
+    bad = _cc("gcc", ["-std=gnu99", "-Werror"], _includes(overlay), c, tmp_path / "t.o")
+    assert ok.returncode == 0, ok.stderr
+    assert bad.returncode != 0
+
+
+def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, actions=None, protocol="2.0") -> bytes:
+    """An RL_POLICY payload built from codegen.messages (little endian), after a pprzlink 2.0 header
+    (sender, receiver, class, id) or a 1.0 one (sender, id)."""
     msg = message("RL_POLICY")
     actions = [int(Action.NO_ACTION)] * 27 if actions is None else actions
     values = {"ac_id": ac_id, "seq": seq, "episode": episode, "flags": flags, "eps_step": eps, "explore": explore}
@@ -346,25 +409,33 @@ def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, acti
             body += bytes([len(actions)]) + bytes(actions)
         else:
             body += struct.pack("<" + fmt[f.type], values[f.name])
-    return bytes([0, ac_id, 2, msg.id]) + body
+    header = bytes([0, ac_id, 2, msg.id]) if protocol == "2.0" else bytes([0, msg.id])
+    return header + body
 
 
-@pytest.fixture(scope="module")
-def flight(overlay, tmp_path_factory):
+@pytest.fixture(scope="module", params=["2.0", "1.0"])
+def flight(overlay, tmp_path_factory, request):
+    """One flight of the glue + core + fake Paparazzi, against pprzlink 2.0 or 1.0 headers."""
     if shutil.which("gcc") is None:
         pytest.skip("gcc not installed")
+    protocol = request.param
     work = tmp_path_factory.mktemp("flight")
     logs = work / "logs"
     logs.mkdir()
     exe = work / "fake"
     fake = work / "fake_paparazzi.c"
     fake.write_text(FAKE_PAPARAZZI_C)
-    srcs = [str(p) for p in sorted((overlay / MODDIR).glob("*.c"))] + [str(fake)]
-    r = subprocess.run(["gcc", *CFLAGS, f'-DAIRFLOW_OA_LOG_PATH="{logs}"', *_includes(overlay), *srcs,
-                        "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
+    inc = _includes(overlay, protocol)
+    objs = []
+    for src, flags in [*[(p, CFLAGS) for p in sorted((overlay / MODDIR).glob("*.c"))], (fake, FAKE_FLAGS)]:
+        obj = work / f"{src.stem}.o"
+        r = _cc("gcc", [*flags, f'-DAIRFLOW_OA_LOG_PATH="{logs}"'], inc, src, obj)
+        assert r.returncode == 0, (src.name, r.stderr)
+        objs.append(str(obj))
+    r = subprocess.run(["gcc", *objs, "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    run = subprocess.run([str(exe), _policy_payload().hex()], capture_output=True, text=True, timeout=60,
-                         env={"AOA_LOG_DIR": str(logs)})
+    run = subprocess.run([str(exe), _policy_payload(protocol=protocol).hex()], capture_output=True, text=True,
+                         timeout=60, env={"AOA_LOG_DIR": str(logs)})
     assert run.returncode == 0, run.stderr
     events = [line.split() for line in run.stdout.splitlines()]
     return events, logs

@@ -158,8 +158,9 @@ def test_message_ids_are_free_in_stock_pprzlink():
         assert m.id in PPRZLINK_FREE_IDS[m.msg_class], f"{m.name}: id {m.id} is taken in pprzlink's {m.msg_class}"
     ids = [(m.msg_class, m.id) for m in MESSAGES]
     assert len(ids) == len(set(ids))
-    # the stock ids the first version collided with (NPS_SPEED_POS, NPS_RATE_ATTITUDE, NPS_GYRO_BIAS)
-    assert not {240, 241, 242} & PPRZLINK_FREE_IDS["telemetry"]
+    # ids earlier versions collided with: NPS_SPEED_POS, NPS_RATE_ATTITUDE, NPS_GYRO_BIAS (240-242), and in
+    # pprzlink master ROTATING_WING_STATE, GVF_IK, DOUBLET (181-183)
+    assert not {181, 182, 183, 240, 241, 242} & PPRZLINK_FREE_IDS["telemetry"]
 
 
 def test_flight_plan_blocks(out, glue_h, params):

@@ -7,7 +7,7 @@
 -->
 <protocol>
   <msg_class name="telemetry" id="1">
-    <message name="RL_EPISODE" id="181">
+    <message name="RL_EPISODE" id="192">
       <description>one finished episode (sent once at its end)</description>
       <field name="episode" type="uint16">episode number</field>
       <field name="outcome" type="uint8" values="RUNNING|CORRECT_SAVE|FALSE_SAVE|CRASH|TIMEOUT|ABORTED">how it ended</field>
@@ -16,7 +16,7 @@
       <field name="policy_seq" type="uint16">sequence number of the policy flown</field>
       <field name="log_index" type="uint16">log file number: episode log is ep&lt;log_index&gt;.csv</field>
     </message>
-    <message name="RL_STATUS" id="182">
+    <message name="RL_STATUS" id="194">
       <description>module status, periodic</description>
       <field name="phase" type="uint8" values="IDLE|INIT|WAIT_POLICY|DESCEND|ACTIVE|HOVERING|SAVING|RETURN">episode state machine phase</field>
       <field name="episode" type="uint16"/>
@@ -27,7 +27,7 @@
       <field name="log_dropped" type="uint32">log rows lost to a full ring buffer</field>
       <field name="uplink_rejected" type="uint16">rejected RL_POLICY messages</field>
     </message>
-    <message name="RL_POLICY_ACK" id="183">
+    <message name="RL_POLICY_ACK" id="195">
       <description>answer to an RL_POLICY</description>
       <field name="seq" type="uint16">sequence number of the RL_POLICY answered</field>
       <field name="reason" type="uint8" values="OK|WRONG_AC_ID|BAD_LENGTH|BAD_COUNT|BAD_ACTION|STALE_SEQUENCE|BAD_FLOAT|BAD_MSG_ID|BUSY|MALFORMED">0 accepted, else why it was rejected</field>

@@ -1,4 +1,5 @@
-/* Paparazzi API declarations (sw/airborne/modules/datalink/datalink.h); only what the glue uses.
+/* Paparazzi API declarations (sw/airborne/modules/datalink/datalink.h, master); only what the glue
+ * uses. Master defines DATALINK_MSG_SIZE (no MSG_SIZE, and dl_buffer is static in datalink.c).
  * pprzlink/dl_protocol.h is generated from the messages (datalink class). */
 #ifndef DATALINK_H
 #define DATALINK_H
@@ -6,7 +7,6 @@
 #include "std.h"
 #include "pprzlink/dl_protocol.h"
 
-#define MSG_SIZE 256
-extern uint8_t dl_buffer[MSG_SIZE];
+#define DATALINK_MSG_SIZE 256
 
 #endif /* DATALINK_H */

@@ -13,7 +13,7 @@ typedef void (*telemetry_cb)(struct transport_tx *trans, struct link_device *dev
 
 /** Periodic telemetry structure (filled by the generated periodic_telemetry.h) */
 struct periodic_telemetry {
-  uint16_t nb;
+  uint8_t nb;
   void *cbs;
 };
 
@@ -22,6 +22,11 @@ struct periodic_telemetry {
  * @param _id message ID (use PPRZ_MSG_ID_<message_name> define)
  * @param _cb callback function, called according to telemetry mode and specified period
  * @return -1 on failure to register, index of callback otherwise */
-extern int16_t register_periodic_telemetry(struct periodic_telemetry *_pt, uint16_t _id, telemetry_cb _cb);
+#if PERIODIC_TELEMETRY
+extern int8_t register_periodic_telemetry(struct periodic_telemetry *_pt, uint8_t _id, telemetry_cb _cb);
+#else
+static inline int8_t register_periodic_telemetry(struct periodic_telemetry *_pt UNUSED, uint8_t _id UNUSED,
+    telemetry_cb _cb UNUSED) { return -1; }
+#endif
 
 #endif /* TELEMETRY_COMMON_H */

@@ -5,7 +5,8 @@
   <doc>
     <description>
       Obstacle avoidance with reinforcement learning and obstacle-airflow interactions
-      (van Dam and van Kampen, AIAA SciTech 2020, AIAA 2020-2249), vehicle profile bebop1.
+      (van Dam and van Kampen, AIAA SciTech 2020, AIAA 2020-2249), vehicle profile bebop1,
+      for Paparazzi master.
       Runs at 512 Hz: estimator of the external vertical force F_ext,z/m (Eq 12, with the
       2.0 s rotor-gain initialisation), the on-board RL actor, a safety
       controller that ends an episode at z &lt;= 0.05 m, and a logger that writes
@@ -64,7 +65,7 @@
     </dl_settings>
   </settings>
   <dep>
-    <depends>guidance_rotorcraft</depends>
+    <depends>guidance_rotorcraft,@imu,@gps</depends>
   </dep>
   <header>
     <file name="airflow_oa.h"/>
