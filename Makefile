@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 PY := .venv/bin/python
 STAMP := .venv/.setup-stamp
-APT_PACKAGES := gcc clang gcc-arm-linux-gnueabi valgrind libxml2-utils file make
+APT_PACKAGES := gcc clang gcc-arm-linux-gnueabi qemu-user valgrind libxml2-utils file make
 
 .PHONY: setup test bench episodes help
 help:  ## list the targets
