@@ -46,7 +46,7 @@ TARGETS: dict[str, dict[str, str]] = {
         "datalink_h": "modules/datalink/datalink.h", "downlink_h": "modules/datalink/downlink.h",
         "telemetry_h": "modules/datalink/telemetry.h",
         "imu_accel": "IMU_ACCEL", "msg_size": "DATALINK_MSG_SIZE", "v_mode": "guidance_v.mode",
-        "set_z": "guidance_v_set_z", "set_vz": "guidance_v_set_vz", "set_th": "guidance_v_set_th",
+        "set_z": "guidance_v_set_z", "set_vz": "guidance_v_set_vz", "set_th": "guidance_v_set_th", "set_cast": "",
         "climb_vspeed": "nav.climb_vspeed", "descend_vspeed": "nav.descend_vspeed",
         "depends": "guidance_rotorcraft,@imu,@gps",  # @: any module providing it
     },
@@ -56,7 +56,7 @@ TARGETS: dict[str, dict[str, str]] = {
         "telemetry_h": "subsystems/datalink/telemetry.h",
         "imu_accel": "IMU_ACCEL_INT32", "msg_size": "MSG_SIZE", "v_mode": "guidance_v_mode",
         "set_z": "guidance_v_set_guided_z", "set_vz": "guidance_v_set_guided_vz",
-        "set_th": "guidance_v_set_guided_th",
+        "set_th": "guidance_v_set_guided_th", "set_cast": "(void)",  # they return whether GUIDED took it
         "climb_vspeed": "nav_climb_vspeed", "descend_vspeed": "nav_descend_vspeed",
         "depends": "",  # imu and gps are subsystems in 5.x, not modules a module can depend on
     },

@@ -350,7 +350,8 @@ def test_glue_and_core_build_warning_free_with_paparazzis_flags(paparazzi, tmp_p
     out = _render(tmp_path / "o", paparazzi)
     sends = ("-DDOWNLINK=1", "-DPERIODIC_TELEMETRY=1")
     for protocol in ("2.0", "1.0"):
-        for flags in (CFLAGS, [f for f in CFLAGS if f not in sends], [f for f in CFLAGS if f != "-DPERIODIC_TELEMETRY=1"]):
+        for flags in (CFLAGS, [f for f in CFLAGS if f not in sends], [f for f in CFLAGS if f != "-DPERIODIC_TELEMETRY=1"],
+                      [f for f in CFLAGS if f != "-DDOWNLINK=1"]):
             for src in sorted((out / MODDIR).glob("*.c")):
                 r = _cc("gcc", flags, _includes(out, protocol, paparazzi), src, tmp_path / "x.o")
                 assert r.returncode == 0, (paparazzi, protocol, flags, src.name, r.stderr)

@@ -273,7 +273,7 @@ static inline void airflow_oa_send_RL_POLICY_ACK(struct transport_tx *trans, str
 #define AIRFLOW_OA_SEND(_msg, _c) ((void)(_c))
 #endif
 
-#if PERIODIC_TELEMETRY
+#if PERIODIC_TELEMETRY && DOWNLINK
 static void send_rl_status(struct transport_tx *trans, struct link_device *dev)
 {
   aoa_status_t st;
@@ -431,7 +431,7 @@ void airflow_oa_init(void)
   aoa_has_vertical = false;
   FLOAT_VECT3_ZERO(accel_body);
   AbiBindMsgIMU_ACCEL(AIRFLOW_OA_IMU_ID, &accel_ev, accel_cb);
-#if PERIODIC_TELEMETRY
+#if PERIODIC_TELEMETRY && DOWNLINK
   if (register_periodic_telemetry(DefaultPeriodic, PPRZ_MSG_ID_RL_STATUS, send_rl_status) < 0) {
     /* RL_STATUS is not in the airframe's telemetry file (or its slots are full): say so */
     fprintf(stderr, "airflow_oa: RL_STATUS not registered; add <message name=\"RL_STATUS\" period=\"0.5\"/> "
