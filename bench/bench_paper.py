@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         workers = os.cpu_count() or 1
         with tempfile.TemporaryDirectory() as d:
             r = Runner(Path(d), workers=workers, progress=False)
-            tasks = [Task("bench", "bebop1", {}, 1, a, slots=1000) for a in split_agents(ag, -(-args.agents // workers))]
+            tasks = [Task("bench", P.to_dict(), 1, a, slots=1000) for a in split_agents(ag, -(-args.agents // workers))]
             t = time.perf_counter()
             res = r.run(tasks)
             wall = time.perf_counter() - t

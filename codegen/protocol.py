@@ -1,13 +1,20 @@
-"""Action codes, state indexing and episode phases shared by sim, C module and critic.
+"""The protocol shared by sim, C module and critic: actions, command modes, phases, outcomes,
+the state index, the decision code and the number of states.
 
-See docs/contracts.md. Codes follow the authors' original module.
+See docs/contracts.md. Codes follow the authors' original module. Everything else imports
+these names; no other file spells a code, a column or a state count.
 """
 from __future__ import annotations
 
 import enum
 
+import numpy as np
+
 N_ACTIONS = 3
 N_PREV = 3
+#: RL_POLICY carries the exploration mask in a uint32: bit s per state
+MAX_STATES = 32
+MAX_BINS = MAX_STATES // N_PREV
 
 
 class Action(enum.IntEnum):
@@ -27,9 +34,28 @@ class CommandMode(enum.IntEnum):
     THROTTLE = 3  # direct throttle in [0, 1]
 
 
+class Column(enum.IntEnum):
+    """Column of each decision action in Q tables (the action index; the critic's a)."""
+    NO_ACTION = 0
+    SAVE = 1
+    HOVER = 2
+
+
 #: column index of each action in Q tables and policies
-ACTION_INDEX = {Action.NO_ACTION: 0, Action.SAVE: 1, Action.HOVER: 2}
-INDEX_ACTION = (Action.NO_ACTION, Action.SAVE, Action.HOVER)
+ACTION_INDEX = {Action[c.name]: int(c) for c in Column}
+INDEX_ACTION = tuple(Action[c.name] for c in Column)
+#: action code -> column (numpy lookup; -1 for NONE and ABORTED, which are no decisions)
+CODE_TO_INDEX = np.full(len(Action), -1, dtype=np.int64)
+CODE_TO_INDEX[[int(a) for a in INDEX_ACTION]] = np.arange(N_ACTIONS)
+#: column -> action code
+INDEX_TO_CODE = np.array([int(a) for a in INDEX_ACTION], dtype=np.int64)
+
+
+class Explore(enum.IntEnum):
+    """Explore flag of a decision (log column ``explore``)."""
+    GREEDY = 0    # the greedy action of the policy
+    EPISODE = 1   # the episode-long exploratory action of the state (section IV.D)
+    STEP = 2      # an eps_step draw (uniform random action)
 
 
 class Phase(enum.IntEnum):
@@ -54,13 +80,26 @@ class Outcome(enum.IntEnum):
     ABORTED = 5       # invalid or lost height: the safety controller stopped the episode
 
 
-def n_states(n_bins: int) -> int:
-    return n_bins * N_PREV
+def n_states(params_or_bins) -> int:
+    """Number of states: n_bins (a profile or the number itself) times the N_PREV previous actions."""
+    n_bins = params_or_bins if isinstance(params_or_bins, (int, np.integer)) else params_or_bins.state.n_bins
+    return int(n_bins) * N_PREV
 
 
 def state_index(bin_: int, prev_index: int) -> int:
     """s = bin * 3 + prev_index (docs/contracts.md)."""
     return bin_ * N_PREV + prev_index
+
+
+def decision_code(state, column, flag):
+    """One decision in one small integer: (state * N_ACTIONS + column) * len(Explore) + flag
+    (scalars or numpy arrays); ``decision_parts`` inverts it."""
+    return (state * N_ACTIONS + column) * len(Explore) + flag
+
+
+def decision_parts(code):
+    """(state, column, explore flag) of a ``decision_code``."""
+    return code // (N_ACTIONS * len(Explore)), (code // len(Explore)) % N_ACTIONS, code % len(Explore)
 
 
 def log_file_name(index: int) -> str:

@@ -15,6 +15,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from codegen.protocol import MAX_BINS
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -118,7 +120,7 @@ FIELDS: tuple[Field, ...] = (
     _f("rewards", "hover_low", "", -1e6, 0.0, "hover at or below z_ge (Eq 20)"),
     _f("state", "bin_first_centre", "N/kg", -20.0, 5.0, "centre of the lowest F_ext,z/m bin"),
     _f("state", "bin_width", "N/kg", 0.001, 10.0, "bin width"),
-    _i("state", "n_bins", "", 2, 64, "number of F_ext,z/m bins"),
+    _i("state", "n_bins", "", 2, MAX_BINS, "F_ext,z/m bins (3 states each, 32 at most: RL_POLICY's explore mask is a uint32)"),
     _f("learning", "lambda_", "", 0.0, 1.0, "trace decay lambda (Eq 3)"),
     _f("learning", "gamma", "", 0.0, 1.0, "discount (Eq 4)"),
     _f("learning", "eps_step", "", 0.0, 1.0, "per-tick eps-greedy probability"),

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.messages import ACK_REASONS
-from codegen.protocol import Phase, log_file_name
+from codegen.protocol import CommandMode, Phase, log_file_name
 from harness.codec import CodecError, encode_payload
 from harness.ivylink import IvyLink
 from harness.module import Core
@@ -38,8 +38,6 @@ from sim.plant import VerticalPlant
 
 log = logging.getLogger("airflow_oa.drone")
 
-# aoa_command_t modes -> sim.plant modes
-AOA_CMD_NONE, AOA_CMD_CLIMB, AOA_CMD_HOVER, AOA_CMD_THROTTLE = 0, 1, 2, 3
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
 BLOCK = 64  # ticks simulated between two looks at the bus
 
@@ -132,9 +130,9 @@ class Drone:
         s["f_ext_inject"][0] = plant.f_ext[0] + self.noise.sample()[0]
         cmd = core.step()
         mode = int(cmd["mode"][0])
-        if mode == AOA_CMD_THROTTLE:
+        if mode == CommandMode.THROTTLE:
             self._mode[0], self._th[0] = plant.THROTTLE, cmd["throttle"][0]
-        elif mode == AOA_CMD_HOVER or mode == AOA_CMD_NONE:
+        elif mode in (CommandMode.HOVER, CommandMode.NONE):
             self._mode[0], self._zsp[0] = plant.HOVER, cmd["z_sp"][0]
         else:
             self._mode[0], self._vz[0] = plant.CLIMB, cmd["vz_sp"][0]

@@ -20,8 +20,8 @@ from typing import Mapping
 import numpy as np
 
 from codegen.logio import LogError, read_log
-from codegen.protocol import ACTION_INDEX, N_PREV, Action, Outcome
-from sim.rewards import action_reward, is_crash, save_outcome
+from codegen.protocol import CODE_TO_INDEX, INDEX_ACTION, N_PREV, Action, Column, Outcome, n_states
+from sim.rewards import decision_rewards, is_crash, save_outcome
 
 REQUIRED = ("tick", "episode", "z", "state", "action", "explore")
 
@@ -65,23 +65,20 @@ def load_episode(source: str | Path | Mapping[str, np.ndarray], params) -> Episo
     z = np.asarray(cols["z"], dtype=np.float64)
     code = np.asarray(cols["action"], dtype=np.int64)
     state = np.asarray(cols["state"], dtype=np.int64)
-    n_states = params.state.n_bins * N_PREV
+    ns = n_states(params)
     valid_codes = {int(a) for a in Action}
     bad = ~np.isin(code, list(valid_codes))
     if bad.any():
         raise EpisodeLogError(f"{name}: unknown action code {int(code[bad][0])} at tick {int(tick[bad][0])}")
-    decision = np.isin(code, [int(Action.NO_ACTION), int(Action.SAVE), int(Action.HOVER)])
+    decision = np.isin(code, [int(c) for c in INDEX_ACTION])
     if not decision.any():
         raise EpisodeLogError(f"{name}: no decision of the agent in this episode")
     idx = np.flatnonzero(decision)
     s = state[idx]
-    if np.any((s < 0) | (s >= n_states)):
-        raise EpisodeLogError(f"{name}: state index outside 0..{n_states - 1} at a decision")
-    lut = np.zeros(max(valid_codes) + 1, np.int64)
-    for act, col in ACTION_INDEX.items():
-        lut[int(act)] = col
-    a = lut[code[idx]]
-    prev = np.concatenate([[ACTION_INDEX[Action.NO_ACTION]], a[:-1]])
+    if np.any((s < 0) | (s >= ns)):
+        raise EpisodeLogError(f"{name}: state index outside 0..{ns - 1} at a decision")
+    a = CODE_TO_INDEX[code[idx]]
+    prev = np.concatenate([[int(Column.NO_ACTION)], a[:-1]])
     if np.any(s % N_PREV != prev):
         k = int(np.argmax(s % N_PREV != prev))
         raise EpisodeLogError(f"{name}: decision at tick {int(tick[idx[k]])} has state {int(s[k])} whose "
@@ -94,18 +91,16 @@ def load_episode(source: str | Path | Mapping[str, np.ndarray], params) -> Episo
                               "(height invalid or lost); an aborted episode is not learned from")
     if not np.all(np.isfinite(z[idx[0]:])):
         raise EpisodeLogError(f"{name}: non-finite height after the agent started; cannot compute rewards")
-    # the step during which the crash happened gets Eq 19's penalty
     crashed_tick = np.flatnonzero(crash)
-    rewards = action_reward(z[idx], a, params).astype(np.float64)
     outcome = Outcome.TIMEOUT
     if len(crashed_tick):
-        k = np.searchsorted(idx, crashed_tick[0], side="right") - 1
-        rewards[k] += params.rewards.crash
         outcome = Outcome.CRASH
-        keep = k + 1  # decisions after a crash cannot exist; refuse them
-        if keep != len(idx):
+        k = np.searchsorted(idx, crashed_tick[0], side="right") - 1
+        if k + 1 != len(idx):   # the crash happens during the last decision's action
             raise EpisodeLogError(f"{name}: decisions after the crash at tick {int(tick[crashed_tick[0]])}")
-    saves = np.flatnonzero(a == ACTION_INDEX[Action.SAVE])
+    # Eq 20 per decision, Eq 19's penalty on the step during which the crash happened
+    rewards = decision_rewards(z[idx][None, :], a[None, :], [len(idx)], [outcome == Outcome.CRASH], params)[0]
+    saves = np.flatnonzero(a == Column.SAVE)
     if len(saves):
         if saves[0] != len(a) - 1:
             raise EpisodeLogError(f"{name}: decisions after a save (a save ends the episode)")

@@ -29,7 +29,7 @@ from urllib.parse import urlparse
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, Outcome, log_file_name
+from codegen.protocol import INDEX_TO_CODE, Outcome, log_file_name, n_states
 from harness.checkpoint import read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
@@ -40,7 +40,6 @@ from sim.actor import build_episode_policy
 from sim.rng import XorShift32, agent_seed
 
 log = logging.getLogger("airflow_oa.ground")
-INDEX_TO_CODE = np.array([int(a) for a in INDEX_ACTION])
 
 
 class GroundError(RuntimeError):
@@ -91,7 +90,7 @@ class GroundStation:
         if self.ckpt_path.exists():
             self._load(read_json(self.ckpt_path))
         else:
-            self.critic = QLambdaCritic(1, crit_cfg, params.state.n_bins * 3)
+            self.critic = QLambdaCritic(1, crit_cfg, n_states(params))
             self.stream = XorShift32([agent_seed(cfg.seed, 0x6C)])
             self.done = 0
             self.results: list[dict[str, Any]] = []

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 
+from codegen.protocol import n_states
 from codegen.schema import ParamError, load_params
 from harness.checkpoint import write_json
 from harness.critic import CriticConfig, QLambdaCritic, Steps
@@ -21,7 +22,7 @@ from harness.qtable import q_to_json
 
 def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
     cfg = CriticConfig.from_params(params, n_episodes or max(len(logs), 1))
-    critic = QLambdaCritic(1, cfg, params.state.n_bins * 3)
+    critic = QLambdaCritic(1, cfg, n_states(params))
     problems = []
     for path in logs:
         try:

@@ -31,15 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, N_PREV
+from codegen.protocol import CODE_TO_INDEX, INDEX_TO_CODE, N_PREV, Explore, n_states
 from sim.rng import XorShift32, thr, u24, uniform_action, uniform_real
 
-#: action code (1 no-action, 2 save, 3 hover) -> Q-column index (0, 1, 2); code 0/4 invalid (-1)
-CODE_TO_INDEX = np.array([-1, 0, 1, 2, -1], dtype=np.int64)
-#: Q-column index -> action code
-INDEX_TO_CODE = np.array([int(c) for c in INDEX_ACTION], dtype=np.int64)
-
-FLAG_GREEDY, FLAG_EPISODE, FLAG_EPS = 0, 1, 2
 
 
 def bin_constants(params) -> tuple[np.float32, np.float32, int]:
@@ -104,7 +98,7 @@ class ReferenceActor:
         self.rng = XorShift32(seeds)
         self.n = self.rng.n
         self.e0, self.inv_w, self.n_bins = bin_constants(params)
-        self.n_states = self.n_bins * N_PREV
+        self.n_states = n_states(self.n_bins)
         self.policy_idx = np.zeros((self.n, self.n_states), dtype=np.int64)   # action indices
         self.explore = np.zeros((self.n, self.n_states), dtype=np.int64)
         self._pflat = self.policy_idx.reshape(-1)
@@ -160,7 +154,7 @@ class ReferenceActor:
         hit = (ua >> np.uint32(8)) < self.eps_thr[idx[pos]]
         if hit.any():
             a[pos[hit]] = uniform_action(ub[hit])
-            flag[pos[hit]] = FLAG_EPS
+            flag[pos[hit]] = Explore.STEP
         self.last[idx] = s
         self.prev[idx] = a
         return s, a, flag

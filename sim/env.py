@@ -43,15 +43,14 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.protocol import N_PREV, Outcome
-from sim.actor import INDEX_TO_CODE, ReferenceActor, codes_to_index, state_bin
+from codegen.protocol import INDEX_TO_CODE, Column, Outcome, decision_code, decision_parts, state_index
+from sim.actor import ReferenceActor, codes_to_index, state_bin
 from sim.noise import StateNoise
 from sim.cplant import make_plant
-from sim.plant import VerticalPlant
-from sim.rewards import action_reward
+from sim.plant import VerticalPlant, decision_commands
+from sim.rewards import action_reward, crash_penalty, decision_rewards
 from sim.rng import agent_seed
 
-NO_ACTION, SAVE, HOVER = 0, 1, 2
 BIG = np.iinfo(np.int64).max // 4
 
 PolicyFn = Callable[[np.ndarray, np.ndarray], tuple]
@@ -106,7 +105,7 @@ class CallbackAgent:
         return np.asarray(self._begin(idx, episodes), dtype=np.float32)
 
     def decide_index(self, idx, f):
-        s = state_bin(f, self.params) * N_PREV + self.prev[idx]
+        s = state_index(state_bin(f, self.params), self.prev[idx])
         codes, flags = self._decide(idx, f)
         a = codes_to_index(codes)
         self.prev[idx] = a
@@ -135,10 +134,8 @@ class EpisodeRecord:
     def _decode(self):
         if self._dec is None:
             code = self._code.astype(np.int64)
-            s, a, flag = code // 9, (code // 3) % 3, code % 3
-            r = action_reward(self.z.astype(np.float64), a, self._params)
-            if self.crashed and r.size:
-                r[-1] += self._params.rewards.crash
+            s, a, flag = decision_parts(code)
+            r = decision_rewards(self.z[None, :], a[None, :], [s.size], [self.crashed], self._params)[0]
             s_next = np.full(s.size, -1, dtype=np.int64)
             s_next[:-1] = s[1:]
             self._dec = (s, a, r, s_next, flag)
@@ -198,19 +195,10 @@ class BatchEnv:
         self.z_ge32 = np.float32(ep.z_ge)
         self.start = float(ep.start_height)
         self.start32 = np.float32(ep.start_height)
-        save_mode, save_vz, save_thr = {
-            "full_thrust": (VerticalPlant.THROTTLE, 0.0, 1.0),
-            "throttle": (VerticalPlant.THROTTLE, 0.0, ep.save_throttle),
-            "climb": (VerticalPlant.CLIMB, ep.save_climb_speed, 0.0)}[ep.save_form]
-        self.MODE = np.array([VerticalPlant.CLIMB, save_mode, VerticalPlant.CLIMB], dtype=np.int64)
-        self.VZ = np.array([-params.guidance.descent_speed, save_vz, 0.0])
-        self.THR = np.array([0.0, save_thr, 0.0])
-        self.DUR = np.array([1, BIG, ep.hover_ticks], dtype=np.int64)
+        self.MODE, self.VZ, self.THR = decision_commands(params)
+        self.DUR = np.zeros(len(Column), dtype=np.int64)
+        self.DUR[[Column.NO_ACTION, Column.SAVE, Column.HOVER]] = 1, BIG, ep.hover_ticks
         self.save_ticks = int(ep.save_ticks)
-        rw = params.rewards
-        self._zge, self._inv_span = float(ep.z_ge), 1.0 / (ep.z_ge - ep.z_term)
-        self._save_low, self._save_high = rw.save_low, rw.save_high
-        self._hover_low, self._hover_high = rw.hover_low, rw.hover_high
         self.max_episodes = (np.full(n, BIG, dtype=np.int64) if max_episodes is None
                              else np.broadcast_to(np.asarray(max_episodes, dtype=np.int64), (n,)).copy())
         # per-vehicle state
@@ -240,7 +228,7 @@ class BatchEnv:
         cap = self.timeout_ticks + 1
         self._cap = cap
         if record:
-            self._rec_code = np.zeros((n, cap), dtype=np.int16)   # s * 9 + a * 3 + flag
+            self._rec_code = np.zeros((n, cap), dtype=np.int16)   # codegen.protocol.decision_code
             self._rec_z = np.zeros((n, cap), dtype=np.float32)
             self._rec_f = np.zeros((n, cap), dtype=np.float32)
             self._rc, self._rz, self._rf = (x.reshape(-1) for x in (self._rec_code, self._rec_z, self._rec_f))
@@ -276,9 +264,9 @@ class BatchEnv:
         self.reward[idx] = 0.0
         self.n_dec[idx] = 0
         self.zf[idx] = self.start32
-        self.mode[idx] = self.MODE[NO_ACTION]
-        self.vz_sp[idx] = self.VZ[NO_ACTION]
-        self.throttle[idx] = self.THR[NO_ACTION]
+        self.mode[idx] = self.MODE[Column.NO_ACTION]
+        self.vz_sp[idx] = self.VZ[Column.NO_ACTION]
+        self.throttle[idx] = self.THR[Column.NO_ACTION]
         self.live[idx] = True
 
     def _flush_waiting(self) -> None:
@@ -291,7 +279,7 @@ class BatchEnv:
         """Close the episodes of vehicles idx (end checks of this tick) and record them;
         they wait (hovering, not live) until the next batched restart."""
         crashed = self.zf[idx] <= self.z_term32
-        self.reward[idx[crashed]] += self.params.rewards.crash
+        self.reward[idx] += crash_penalty(crashed, self.params)
         zs = self.z_save[idx]
         saved = ~np.isnan(zs)
         out = np.where(crashed, int(Outcome.CRASH),
@@ -373,27 +361,19 @@ class BatchEnv:
         zd = self.zf[dec]
         if self.record:
             pos = self._row[dec] + self.n_dec[dec]
-            self._rc[pos] = s * 9 + a * 3 + flag
+            self._rc[pos] = decision_code(s, a, flag)
             self._rz[pos] = zd
             self._rf[pos] = f
         self.n_dec[dec] += 1
         act = np.flatnonzero(a)                       # hover or save: reward, new command
         if act.size:
             da, aa = dec[act], a[act]
-            self.reward[da] += self._reward(zd[act], aa)
-            sv = aa == SAVE
+            self.reward[da] += action_reward(zd[act].astype(np.float64), aa, self.params)
+            sv = aa == Column.SAVE
             if sv.any():
                 ds = da[sv]
                 self.z_save[ds] = zd[act][sv]
                 self.end_tick[ds] = np.minimum(t[act][sv] + self.save_ticks, self.timeout_ticks)
-
-    def _reward(self, z32: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Eq 20 for hover/save decisions (same numbers as sim.rewards.action_reward)."""
-        z = z32.astype(np.float64)
-        low = z <= self._zge
-        frac = np.minimum(np.maximum((self._zge - z) * self._inv_span, 0.0), 1.0)
-        save = np.where(low, self._save_low * frac, self._save_high)
-        return np.where(a == SAVE, save, np.where(low, self._hover_low, self._hover_high))
 
     # --- running ------------------------------------------------------------------------
     def run(self, ticks: int) -> None:

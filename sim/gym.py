@@ -24,14 +24,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from codegen.protocol import N_PREV, Outcome
+from codegen.protocol import Column, Outcome, n_states, state_index
 from codegen.schema import Params, load_params
-from sim.actor import bin_constants, state_bin
+from sim.actor import state_bin
 from sim.noise import episode_noise
-from sim.plant import VerticalPlant
-from sim.rewards import action_reward
+from sim.plant import VerticalPlant, decision_commands
+from sim.rewards import action_reward, crash_penalty
 
-NO_ACTION, SAVE, HOVER = 0, 1, 2
 FORCE_BOUND = 100.0  # N/kg, |F_ext,z/m| bound of the Box observation (the signal is clipped to it)
 
 
@@ -47,19 +46,15 @@ class AirflowDescentEnv(gym.Env):
         self.params = load_params(params) if isinstance(params, str) else params
         p, ep = self.params, self.params.episode
         self.obs_kind, self.sigma, self.evaluation = observation, sigma, evaluation
-        self.n_states = bin_constants(p)[2] * N_PREV
-        self.action_space = spaces.Discrete(3)
+        self.n_states = n_states(p)
+        self.action_space = spaces.Discrete(len(Column))
         self.observation_space = (spaces.Discrete(self.n_states) if observation == "state" else
                                   spaces.Box(-FORCE_BOUND, FORCE_BOUND, shape=(1,), dtype=np.float32))
         self.plant = VerticalPlant(1, p, variant=variant)
         self.T = int(round(ep.timeout * ep.freq))
         self.z_term32, self.z_ge32 = np.float32(ep.z_term), np.float32(ep.z_ge)
-        save = {"full_thrust": (VerticalPlant.THROTTLE, 0.0, 1.0),
-                "throttle": (VerticalPlant.THROTTLE, 0.0, ep.save_throttle),
-                "climb": (VerticalPlant.CLIMB, ep.save_climb_speed, 0.0)}[ep.save_form]
-        self._cmd = [(VerticalPlant.CLIMB, -p.guidance.descent_speed, 0.0), save,
-                     (VerticalPlant.CLIMB, 0.0, 0.0)]
-        self._dur = [1, None, ep.hover_ticks]
+        self._cmd = list(zip(*decision_commands(p)))
+        self._dur = {Column.NO_ACTION: 1, Column.SAVE: None, Column.HOVER: ep.hover_ticks}
         self._mode, self._vz, self._thr = np.zeros(1, np.int64), np.zeros(1), np.zeros(1)
         self._live = False
 
@@ -94,7 +89,7 @@ class AirflowDescentEnv(gym.Env):
         self.f = self._signal()
         if self.obs_kind == "force":
             return np.clip(np.array([self.f], dtype=np.float32), -FORCE_BOUND, FORCE_BOUND)
-        return int(state_bin(self.f, self.params)) * N_PREV + self.prev
+        return state_index(int(state_bin(self.f, self.params)), self.prev)
 
     # --- gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -108,8 +103,8 @@ class AirflowDescentEnv(gym.Env):
                                    self.T + 1, self.params, self.sigma)
         self.plant.reset(None, ep.start_height)
         self.tick, self.next_dec, self.save_end = 0, 0, None
-        self.active, self.prev, self.z_save = False, NO_ACTION, None
-        self._set_cmd(NO_ACTION)
+        self.active, self.prev, self.z_save = False, Column.NO_ACTION, None
+        self._set_cmd(Column.NO_ACTION)
         ev = self._run_until_decision()
         if ev != "decide":
             raise RuntimeError(f"the episode ended ({ev}) before the agent became active; check "
@@ -131,7 +126,7 @@ class AirflowDescentEnv(gym.Env):
         reward = float(action_reward(float(z32), a, self.params))
         self._set_cmd(a)
         self.prev = a
-        if a == SAVE:
+        if a == Column.SAVE:
             self.save_end, self.z_save = self.tick + self.params.episode.save_ticks, z32
         else:
             self.next_dec = self.tick + self._dur[a]
@@ -141,7 +136,7 @@ class AirflowDescentEnv(gym.Env):
             return self._obs(), reward, False, False, self._info(Outcome.RUNNING)
         self._live = False
         if ev == "crash":
-            reward += self.params.rewards.crash
+            reward += float(crash_penalty(True, self.params))
             out = Outcome.CRASH
         elif ev == "save":
             out = Outcome.CORRECT_SAVE if self.z_save <= self.z_ge32 else Outcome.FALSE_SAVE

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import CommandMode
+from codegen.protocol import Column, CommandMode
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.quadrotor import VerticalDynamics
 from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
@@ -31,6 +31,23 @@ G = 9.81
 MODE_OF_COMMAND = np.zeros(len(CommandMode), dtype=np.int64)
 MODE_OF_COMMAND[[CommandMode.NONE, CommandMode.CLIMB, CommandMode.HOVER, CommandMode.THROTTLE]] = (
     HOVER, CLIMB, HOVER, THROTTLE)
+
+
+def decision_commands(params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant command of each decision action of the reference sims, by Q column
+    (codegen.protocol.Column): (mode, vz_sp [m/s, up], throttle) arrays.
+
+    no-action: the flight plan's descent (CLIMB at -descent_speed); hover: CLIMB at 0 m/s;
+    save: episode.save_form (full_thrust: THROTTLE 1.0, throttle: THROTTLE save_throttle,
+    climb: CLIMB at save_climb_speed), as the C core's AOA_SAVE_MODE.
+    """
+    ep = params.episode
+    save = {"full_thrust": (THROTTLE, 0.0, 1.0), "throttle": (THROTTLE, 0.0, ep.save_throttle),
+            "climb": (CLIMB, ep.save_climb_speed, 0.0)}[ep.save_form]
+    cmd = {Column.NO_ACTION: (CLIMB, -params.guidance.descent_speed, 0.0), Column.SAVE: save,
+           Column.HOVER: (CLIMB, 0.0, 0.0)}
+    mode, vz, thr = zip(*(cmd[c] for c in Column))
+    return np.array(mode, dtype=np.int64), np.array(vz, dtype=np.float64), np.array(thr, dtype=np.float64)
 
 
 def reset_selection(n: int, mask: np.ndarray | None, z0: float | np.ndarray):

@@ -23,20 +23,20 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.protocol import Outcome
+from codegen.protocol import N_PREV, Action, Column, Outcome, n_states
 from codegen.schema import load_params
 
-NO, SAVE, HOVER = 1, 2, 3
+NO, SAVE, HOVER = Action.NO_ACTION, Action.SAVE, Action.HOVER
 THRESHOLD_BIN = 4          # bin centred at -0.6 N/kg: bins 0..4 are F < -0.55 N/kg
 REFERENCE_LINES = {"always crash": -2000.0, "always save at start": -500.0, "save at last moment": -50.0}
 
 
 def reference_policies(n_bins: int = 9, threshold_bin: int = THRESHOLD_BIN) -> dict[str, np.ndarray]:
     """The reference tables (action codes, n_bins * 3 entries)."""
-    ns = n_bins * 3
-    low = np.arange(ns) // 3 <= threshold_bin
-    prev = np.arange(ns) % 3
-    hover_then_save = np.where(low, np.where(prev == 2, SAVE, HOVER), NO)
+    ns = n_states(n_bins)
+    low = np.arange(ns) // N_PREV <= threshold_bin
+    prev = np.arange(ns) % N_PREV
+    hover_then_save = np.where(low, np.where(prev == Column.HOVER, SAVE, HOVER), NO)
     return {"no_action": np.full(ns, NO), "always_save": np.full(ns, SAVE),
             "hover_then_save": hover_then_save, "threshold": np.where(low, SAVE, NO)}
 

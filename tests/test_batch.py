@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from codegen.protocol import Action
+from codegen.protocol import INDEX_TO_CODE, Action
 from codegen.schema import load_params
 from harness.batch.agent_critic import AgentCritic
 from harness.batch.agents import Agents
@@ -22,7 +22,6 @@ from harness.batch.trainer import BatchTrainer
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import load_episode
 from harness.module import policy_payload
-from sim.actor import INDEX_TO_CODE
 from sim.env import run_episodes
 
 P = load_params("bebop1")
@@ -108,14 +107,18 @@ def test_episode_steps_follow_episode_log_rules(seed):
         assert total[i] == pytest.approx(e.total_reward, abs=1e-9)
 
 
-def test_per_agent_critic_equals_stock_critic_per_configuration():
+@pytest.mark.parametrize("gamma", [1.0, 0.9])
+def test_per_agent_critic_equals_stock_critic_per_configuration(gamma):
+    """gamma is the profile's (Eq 4): with gamma < 1 the steps stay uncompressed, as the trainer does."""
     rng = np.random.default_rng(3)
     configs = [(0.1, 0.5, 500.0), (0.9, 0.1, 250.0), (0.0, 0.9, 40.0)]
     k = len(configs)
-    mixed = AgentCritic(k)
+    compress = gamma == 1.0
+    mixed = AgentCritic(k, 27, gamma)
     for i, (lam, a0, kk) in enumerate(configs):
         mixed.lambda_[i], mixed.alpha0[i], mixed.k[i] = lam, a0, kk
-    stock = [QLambdaCritic(1, CriticConfig(n_episodes=int(kk), lambda_=lam, alpha0=a0)) for lam, a0, kk in configs]
+    stock = [QLambdaCritic(1, CriticConfig(n_episodes=int(kk), lambda_=lam, alpha0=a0, gamma=gamma))
+             for lam, a0, kk in configs]
     for _ in range(30):
         eps = []
         for i in range(k):
@@ -124,10 +127,10 @@ def test_per_agent_critic_equals_stock_critic_per_configuration():
             a = np.where(rng.random(m) < 0.8, 0, rng.integers(0, 3, m))
             r = np.where(a == 0, 0.0, -rng.integers(1, 500, m).astype(float))
             eps.append((s, a, r))
-        steps = Steps.from_lists(eps, compress=True)
+        steps = Steps.from_lists(eps, compress=compress)
         mixed.update(np.arange(k), steps)
         for i in range(k):
-            stock[i].update(np.array([0]), Steps.from_lists([eps[i]], compress=True))
+            stock[i].update(np.array([0]), Steps.from_lists([eps[i]], compress=compress))
     for i in range(k):
         np.testing.assert_array_equal(mixed.q[i], stock[i].q[0])
 
@@ -167,3 +170,12 @@ def test_results_do_not_depend_on_batch_size_or_rounds():
     for g in (4, 1):
         np.testing.assert_array_equal(a[g].q, c[g].q)
         np.testing.assert_array_equal(a[g].eval_outcome, c[g].eval_outcome)
+
+
+def test_the_batch_honours_n_bins():
+    """state.n_bins of the profile sets the number of states everywhere (core, critic, payloads, results)."""
+    p8 = P.replace(state__n_bins=8)
+    res = BatchTrainer(p8, Agents.table1(np.arange(3), 6, 2, p8, eps_step=0.05), seed=2).run()
+    for r in res.values():
+        assert r.q.shape == (24, 3) and r.greedy.shape == r.eval_visits.shape == (24,)
+        assert np.any(r.q != 0)

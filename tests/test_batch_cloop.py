@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from codegen.logio import read_log
-from codegen.protocol import Phase
+from codegen.protocol import Column, Explore, Phase, decision_code
 from codegen.schema import load_params
 from harness.batch.agents import Agents
 from harness.batch.episode_steps import episode_steps
 from harness.batch.trainer import BatchTrainer
+from sim.rewards import decision_rewards
 
 P = load_params("bebop1")
 RESULT_ARRAYS = ("q", "greedy", "train_reward", "train_outcome", "eval_reward", "eval_outcome", "eval_visits",
@@ -58,7 +59,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
         if t % 40 == 0 and ready.size:  # the C steps of the finished episodes = the numpy ones
             w = max(int(c.ndec[ready].max()), 1)
             s_c, tot_c = c.cloop.steps(ready, w)
-            s_py, tot_py = episode_steps(c.codes[ready, :w], c.zdec[ready, :w], c.ndec[ready], c.crashed[ready], P)
+            s_py, tot_py = episode_steps(c.codes[ready, :w], c.decision_z[ready, :w], c.ndec[ready], c.crashed[ready], P)
             for f in ("states", "actions", "rewards", "n_steps", "repeat"):
                 np.testing.assert_array_equal(getattr(s_c, f), getattr(s_py, f), err_msg=f)
             np.testing.assert_array_equal(tot_c, tot_py)
@@ -98,3 +99,33 @@ def test_c_loop_logs_equal_the_python_loop_logs(tmp_path):
 def test_c_loop_needs_the_c_plant():
     with pytest.raises(ValueError, match="C plant"):
         BatchTrainer(P, _agents(n=4), loop="c", plant="numpy")
+
+
+def test_c_rewards_equal_the_reward_owner_over_random_decisions():
+    """aoa_batch_steps (C) against sim.rewards.decision_rewards (the owner of Eq 19/20) and
+    codegen.protocol.decision_parts, on random decision logs: heights across z_term and z_ge,
+    every action, crashes; the state changes at every decision so that no step is merged."""
+    rng = np.random.default_rng(11)
+    tr = BatchTrainer(P, _agents(8), seed=1, loop="c")
+    k, w = tr.n, 40
+    n = rng.integers(0, w + 1, k)
+    s = np.cumsum(rng.integers(1, tr.n_states, (k, w)), axis=1) % tr.n_states   # s[j] != s[j-1]
+    a = rng.integers(0, len(Column), (k, w))
+    flag = rng.integers(0, len(Explore), (k, w))
+    z = rng.uniform(-0.05, 1.2, (k, w)).astype(np.float32)
+    z[:, ::7] = np.float32(P.episode.z_ge)                                        # on the edges too
+    z[:, 3::11] = np.float32(P.episode.z_term)
+    crashed = rng.random(k) < 0.5
+    tr.codes[:, :w] = decision_code(s, a, flag)
+    tr.decision_z[:, :w] = z
+    tr.ndec[:] = n
+    tr.crashed[:] = crashed
+    steps, total = tr.cloop.steps(np.arange(k), w)
+    want = decision_rewards(z, a, n, crashed, P)
+    for i in range(k):
+        m = int(n[i])
+        assert steps.n_steps[i] == m
+        np.testing.assert_array_equal(steps.states[i, :m], s[i, :m])
+        np.testing.assert_array_equal(steps.actions[i, :m], a[i, :m])
+        np.testing.assert_array_equal(steps.rewards[i, :m], want[i, :m])
+        assert total[i] == want[i, :m].sum() + (P.rewards.crash if crashed[i] and m == 0 else 0.0)

@@ -16,7 +16,8 @@ import pytest
 from codegen.protocol import Action, Outcome, Phase
 from codegen.schema import load_params
 from harness.module import Core, policy_payload
-from sim.actor import INDEX_TO_CODE, ReferenceActor, build_episode_policy
+from codegen.protocol import INDEX_TO_CODE
+from sim.actor import ReferenceActor, build_episode_policy
 from sim.groundeffect import f_ext_eq18
 from sim.rng import XorShift32, agent_seeds
 

@@ -16,7 +16,7 @@ P = load_params("bebop1")
 
 
 def _tasks(agents, block, study="t"):
-    return [Task(study, "bebop1", {}, 3, a, slots=50) for a in split_agents(agents, block)]
+    return [Task(study, P.to_dict(), 3, a, slots=50) for a in split_agents(agents, block)]
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,7 @@ def test_correct_saves_rise_with_snr(tmp_path):
     sig, db = levels(P)
     pick = [25, 12, 7, 1]              # from low noise to 10x the Bebop noise
     parts = [Agents.table1(i * 100 + np.arange(8), 60, 20, P, sigma=sig[li]) for i, li in enumerate(pick)]
-    from harness.experiments.snr import concat
-    res = merge_agents(Runner(tmp_path, workers=2, progress=False).run(_tasks(concat(parts), 16)))
+    res = merge_agents(Runner(tmp_path, workers=2, progress=False).run(_tasks(Agents.concat(parts), 16)))
     corr = [np.mean(metrics.summarise({g: a for g, a in res.items() if g // 100 == i})["correct"])
             for i in range(len(pick))]
     assert corr[0] > corr[-1] + 20
@@ -154,3 +153,19 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
     assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
     for d in ("train", "evaluate", "snr", "episodes", "grid", "variants/save_climb", "variants/eps_tick_snr"):
         assert (tmp_path / d / "REPORT.md").is_file(), d
+
+
+def test_an_edited_profile_or_other_code_runs_the_task_again(tmp_path):
+    """The cache is keyed on the profile's content and the code version, not on the profile's name."""
+    ag = Agents.table1(np.arange(2), 2, 1, P)
+    runner = Runner(tmp_path, workers=1, progress=False)
+
+    def run(params, **kw):
+        before = dict(runner.stats)
+        runner.run([Task("t", params.to_dict(), 3, a, slots=2, source="bebop1", **kw) for a in split_agents(ag, 2)])
+        return runner.stats["tasks_run"] - before["tasks_run"], runner.stats["tasks_cached"] - before["tasks_cached"]
+
+    assert run(P) == (1, 0)
+    assert run(P) == (0, 1)                                           # same content: from the cache
+    assert run(P.replace(rewards__hover_low=-30.0)) == (1, 0)         # same name, edited value: runs again
+    assert run(P, code="0" * 16) == (1, 0)                            # other code: runs again

@@ -1,5 +1,9 @@
 /*
  * batch_loop.c -- see batch_loop.h. Each step mirrors a line of BatchTrainer.tick.
+ *
+ * From codegen/protocol.py, as macros of the build (harness/batch/cloop.py): AOA_BATCH_N_FLAGS
+ * (len(Explore)), AOA_BATCH_SAVE and AOA_BATCH_HOVER (Column.SAVE, Column.HOVER). A decision is
+ * stored as protocol.decision_code: (state * AOA_N_ACTIONS + column) * AOA_BATCH_N_FLAGS + flag.
  */
 #include "numpy/random/distributions.h"
 
@@ -43,22 +47,23 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
       aoa_step(mi, si, ci);
       if (mi->state >= 0) {
         const int64_t k = b->ndec[i];
-        if (mi->action < 1 || mi->action > 3) {
+        if (mi->action < 0 || mi->action > 4 || b->code_to_index[mi->action] < 0) {
           b->bad_action++;      /* a decision must be no-action, save or hover */
         } else if (k < b->cap) {
           const long pos = i * b->cap + (long)k;
-          b->codes[pos] = (int16_t)(mi->state * 9 + b->code_to_index[mi->action] * 3 + mi->explore);
-          b->zdec[pos] = si->z;
-          if (b->tdec) {
-            b->tdec[pos] = (int32_t)mi->ep_tick - 1;
+          b->codes[pos] = (int16_t)((mi->state * AOA_N_ACTIONS + b->code_to_index[mi->action]) * AOA_BATCH_N_FLAGS
+                                    + mi->explore);
+          b->decision_z[pos] = si->z;
+          if (b->decision_tick) {
+            b->decision_tick[pos] = (int32_t)mi->ep_tick - 1;
           }
           b->ndec[i] = k + 1;
         } else {
           b->overflow++;
         }
       }
-      if (b->ztick && b->live[i] && mi->phase != b->phase_end) {
-        b->ztick[i * b->cap + (long)mi->ep_tick - 1] = si->z;
+      if (b->tick_z && b->live[i] && mi->phase != b->phase_end) {
+        b->tick_z[i * b->cap + (long)mi->ep_tick - 1] = si->z;
       }
       if (b->live[i] && mi->phase == b->phase_end) {
         b->live[i] = 0;
@@ -82,8 +87,8 @@ static inline double action_reward(const aoa_rewards_t *rw, double z, int64_t a)
   frac = frac > 0.0 ? frac : 0.0;
   frac = frac < 1.0 ? frac : 1.0;
   save = low ? rw->save_low * frac : rw->save_high;
-  other = (low ? rw->hover_low : rw->hover_high) * (double)(a == 2);   /* -0.0 for no-action */
-  return a == 1 ? save : other;
+  other = (low ? rw->hover_low : rw->hover_high) * (double)(a == AOA_BATCH_HOVER);   /* -0.0 for no-action */
+  return a == AOA_BATCH_SAVE ? save : other;
 }
 
 /* decision j of slot i: state, Q column and reward (the crash penalty on the last one) */
@@ -92,9 +97,9 @@ static inline void decision(const aoa_batch_t *b, const aoa_rewards_t *rw, long 
 {
   const long pos = i * b->cap + (long)j;
   const int64_t code = b->codes[pos];
-  *s = code / 9;
-  *a = (code / 3) % 3;
-  *r = action_reward(rw, (double)b->zdec[pos], *a);
+  *s = code / (AOA_N_ACTIONS * AOA_BATCH_N_FLAGS);
+  *a = (code / AOA_BATCH_N_FLAGS) % AOA_N_ACTIONS;
+  *r = action_reward(rw, (double)b->decision_z[pos], *a);
   if (j == n - 1 && b->crashed[i]) {
     *r = *r + rw->crash;
   }

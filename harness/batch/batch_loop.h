@@ -31,8 +31,8 @@ typedef struct {
   int32_t phase_end;       /* core phase that ends an episode (Phase.RETURN) */
   int32_t phase_wait;      /* core phase waiting for a policy (Phase.WAIT_POLICY) */
   int32_t action_aborted;  /* action code of a crash (Action.ABORTED) */
-  int64_t cmd_to_plant[4]; /* AOA_CMD_* -> plant mode (CLIMB/HOVER/THROTTLE) */
-  int8_t code_to_index[5]; /* action code -> Q column */
+  int64_t cmd_to_plant[4]; /* AOA_CMD_* -> plant mode (sim.plant.MODE_OF_COMMAND) */
+  int8_t code_to_index[5]; /* action code -> Q column, -1 no decision (codegen.protocol.CODE_TO_INDEX) */
   /* noise (sim/noise.py): y = b0 x + z0; z0 = z1 + b1 x - a1 y; z1 = b2 x - a2 y */
   double nb[3], na[3];     /* lfilter's b and a (a[0] = 1) */
   double noise_mean;
@@ -45,9 +45,9 @@ typedef struct {
   uint8_t *crashed;        /* the episode ended in a crash */
   int64_t *ndec;           /* decisions logged in the episode */
   int16_t *codes;          /* n x cap */
-  float *zdec;             /* n x cap: sensor height at each decision */
-  int32_t *tdec;           /* n x cap: episode tick of each decision, or NULL */
-  float *ztick;            /* n x cap: sensor height of each episode tick, or NULL */
+  float *decision_z;             /* n x cap: sensor height at each decision */
+  int32_t *decision_tick;           /* n x cap: episode tick of each decision, or NULL */
+  float *tick_z;            /* n x cap: sensor height of each episode tick, or NULL */
   int64_t *ep_ticks;       /* ticks of the episode that ended */
   float *z_end;            /* n: sensor height at its last tick */
   int64_t agent_ticks;     /* += ticks of every episode that ends */

@@ -13,17 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.protocol import Action, Phase
+from codegen.protocol import CODE_TO_INDEX, Action, Column, Explore, Phase
 from harness.batch.episode_steps import episode_totals
 from harness.build import core_parts
 from harness.critic import Steps
 from sim import cplant
-from sim.actor import CODE_TO_INDEX
 from sim.cffi_build import digest, load_or_build
 from sim.plant import MODE_OF_COMMAND
 
 SRC_DIR = Path(__file__).resolve().parent
 CFLAGS = cplant.CFLAGS   # the plant's flags (a superset of the core's; results unchanged, tested)
+#: the protocol's numbers the loop needs (codegen.protocol), as macros
+PROTOCOL_MACROS = [("AOA_BATCH_N_FLAGS", str(len(Explore))), ("AOA_BATCH_SAVE", str(int(Column.SAVE))),
+                   ("AOA_BATCH_HOVER", str(int(Column.HOVER)))]
 
 
 def _cdef() -> str:
@@ -47,12 +49,12 @@ def build(params=None, defines: dict[str, int] | None = None, verbose: bool = Fa
     np_inc, np_lib = numpy_random()
     plant_src = [cplant.SRC_DIR / n for n in cplant.SOURCES]
     tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", Path(__file__)],
-                 c["tag"], CFLAGS, np.__version__)
+                 c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
     cdef = "\n".join([c["cdef"], cplant.cdef(), _cdef()])
     source = c["headers"] + '#include "plant.h"\n#include "batch_loop.h"\n'
     sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(SRC_DIR / "batch_loop.c")]
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
-                         c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), np_inc], CFLAGS, c["macros"],
+                         c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), np_inc], CFLAGS, c["macros"] + PROTOCOL_MACROS,
                          verbose, extra_objects=[np_lib])
 
 
@@ -98,9 +100,9 @@ class CLoop:
         b.live, b.ready, b.crashed = (ptr("uint8_t *", a) for a in (tr.live, tr.ready, tr.crashed))
         b.ndec, b.ep_ticks = ptr("int64_t *", tr.ndec), ptr("int64_t *", tr.ep_ticks)
         b.z_end = ptr("float *", tr.z_end)
-        b.codes, b.zdec = ptr("int16_t *", tr.codes), ptr("float *", tr.zdec)
-        b.tdec = ffi.NULL if tr.tdec is None else ptr("int32_t *", tr.tdec)
-        b.ztick = ffi.NULL if tr.ztick is None else ptr("float *", tr.ztick)
+        b.codes, b.decision_z = ptr("int16_t *", tr.codes), ptr("float *", tr.decision_z)
+        b.decision_tick = ffi.NULL if tr.decision_tick is None else ptr("int32_t *", tr.decision_tick)
+        b.tick_z = ffi.NULL if tr.tick_z is None else ptr("float *", tr.tick_z)
         self.args = (tr.core.c_cores, tr.core.c_sensors, tr.core.c_commands, tr.plant.c_plant, b)
         rw = self.rewards = ffi.new("aoa_rewards_t *")
         ep, r = tr.params.episode, tr.params.rewards

@@ -1,51 +1,56 @@
 """RL_POLICY payloads for many agents at once, laid out by codegen/messages.py."""
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from codegen.messages import HEADER_BYTES, PPRZ_TYPES, message
-from harness.batch.agents import N_STATES
+from codegen.protocol import MAX_STATES, Action
 from harness.module import policy_payload
 
+_NP_OF = {"B": "u1", "H": "<u2", "I": "<u4", "f": "<f4", "b": "i1", "h": "<i2", "i": "<i4"}
 
-def _payload_dtype() -> tuple[np.dtype, int]:
-    msg = message("RL_POLICY")
+
+@lru_cache(maxsize=None)
+def payload_layout(n_states: int) -> tuple[np.dtype, bytes]:
+    """(numpy dtype of one RL_POLICY payload with n_states policy entries, its 4 header bytes)."""
+    if not 1 <= n_states <= MAX_STATES:
+        raise ValueError(f"{n_states} states: RL_POLICY carries 1 .. {MAX_STATES} (the explore mask is a uint32)")
     names, formats = ["hdr"], [("u1", (HEADER_BYTES,))]
-    np_of = {"B": "u1", "H": "<u2", "I": "<u4", "f": "<f4", "b": "i1", "h": "<i2", "i": "<i4"}
-    for f in msg.fields:
-        code = np_of[PPRZ_TYPES[f.base][0]]
+    for f in message("RL_POLICY").fields:
+        code = _NP_OF[PPRZ_TYPES[f.base][0]]
         if f.is_array:
             names += [f.name + "_count", f.name]
-            formats += ["u1", (code, (N_STATES,))]
+            formats += ["u1", (code, (n_states,))]
         else:
             names.append(f.name)
             formats.append(code)
     dt = np.dtype({"names": names, "formats": formats})  # packed (no alignment), as on the wire
-    return dt, msg.id
+    # the header bytes exactly as harness.module.policy_payload writes them
+    return dt, policy_payload(1, 1, 0, [int(Action.NO_ACTION)] * n_states)[:HEADER_BYTES]
 
 
-_PAYLOAD_DT, _POLICY_ID = _payload_dtype()
-#: the 4 header bytes exactly as harness.module.policy_payload writes them
-_HEADER = policy_payload(1, 1, 0, [1] * N_STATES)[:HEADER_BYTES]
+def explore_masks(explore: np.ndarray) -> np.ndarray:
+    """(k, n_states) booleans -> the RL_POLICY explore field (bit s: state s), uint32."""
+    bits = np.uint64(1) << np.arange(explore.shape[1], dtype=np.uint64)
+    return (explore.astype(np.uint64) * bits).sum(axis=1).astype(np.uint32)
 
 
 def policy_payloads(ac_id: int, seq: np.ndarray, episode: np.ndarray, policy: np.ndarray,
                     explore_mask: np.ndarray, eps_step: np.ndarray, flags: np.ndarray) -> list[bytes]:
     """RL_POLICY payloads for k agents (same bytes as harness.module.policy_payload; tested)."""
-    k = len(seq)
-    p = np.zeros(k, _PAYLOAD_DT)
-    p["hdr"][:] = np.frombuffer(_HEADER, np.uint8)
+    k, n_states = np.shape(policy)
+    dt, header = payload_layout(n_states)
+    p = np.zeros(k, dt)
+    p["hdr"][:] = np.frombuffer(header, np.uint8)
     p["ac_id"] = ac_id
     p["seq"] = seq
     p["episode"] = episode
     p["flags"] = flags
     p["eps_step"] = eps_step
     p["explore"] = explore_mask
-    p["policy_count"] = N_STATES
+    p["policy_count"] = n_states
     p["policy"] = policy
     raw = p.tobytes()
-    sz = _PAYLOAD_DT.itemsize
-    return [raw[i * sz:(i + 1) * sz] for i in range(k)]
-
-
-POLICY_BITS = (np.uint64(1) << np.arange(N_STATES, dtype=np.uint64))
+    return [raw[i * dt.itemsize:(i + 1) * dt.itemsize] for i in range(k)]

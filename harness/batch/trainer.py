@@ -47,15 +47,16 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.protocol import Action, Outcome, Phase
+from codegen.protocol import (CODE_TO_INDEX, INDEX_TO_CODE, Action, Column, Outcome, Phase, decision_code,
+                              decision_parts, n_states)
 from harness.batch import cloop
 from harness.batch.agent_critic import AgentCritic
-from harness.batch.agents import N_STATES, POLICY_STREAM_BIT, Agents
+from harness.batch.agents import POLICY_STREAM_BIT, Agents
 from harness.batch.episode_steps import episode_steps
-from harness.batch.payloads import POLICY_BITS, policy_payloads
+from harness.batch.payloads import explore_masks, policy_payloads
 from harness.critic import Steps
 from harness.module import Core
-from sim.actor import CODE_TO_INDEX, INDEX_TO_CODE, build_episode_policy
+from sim.actor import build_episode_policy
 from sim.cplant import CVerticalPlant, make_plant
 from sim.noise import StateNoise
 from sim.plant import MODE_OF_COMMAND
@@ -66,14 +67,14 @@ from sim.rng import XorShift32, agent_seed
 class AgentResult:
     """Everything kept of one agent (arrays; see BatchTrainer.results)."""
     gid: int
-    q: np.ndarray                  # (27, 3) final Q
-    greedy: np.ndarray             # (27,) greedy action codes after training
+    q: np.ndarray                  # (n_states, 3) final Q
+    greedy: np.ndarray             # (n_states,) greedy action codes after training
     train_reward: np.ndarray       # (n_train,)
     train_outcome: np.ndarray      # (n_train,) codegen.protocol.Outcome
     eval_reward: np.ndarray        # (n_eval,)
     eval_outcome: np.ndarray       # (n_eval,)
-    eval_visits: np.ndarray        # (27,) evaluation episodes in which each state was visited
-    eval_save_state: np.ndarray    # (27,) evaluation saves decided in each state
+    eval_visits: np.ndarray        # (n_states,) evaluation episodes in which each state was visited
+    eval_save_state: np.ndarray    # (n_states,) evaluation saves decided in each state
     last_change: int               # training episode after which the greedy policy last changed (-1 never)
     mean_q: np.ndarray             # (n_train,) mean Q after each training episode
     policy_changes: np.ndarray     # (n_train,) states whose greedy action changed in each episode
@@ -135,7 +136,10 @@ class BatchTrainer:
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
         if loop == "python":   # every slot has a stream from the start (the C loop: CLoop.__init__)
             self.noise.reset(np.arange(n), np.zeros(n, np.int64))
-        self.critic = AgentCritic(n, params.learning.trace_min)
+        self.n_states = n_states(params)
+        # runs of greedy self-transitions merge into one step only with gamma = 1 (harness.critic)
+        self.compress = params.learning.gamma == 1.0
+        self.critic = AgentCritic(n, self.n_states, params.learning.gamma, params.learning.trace_min)
         self.stream = XorShift32(np.ones(n, np.uint32))
         # per-slot bookkeeping
         self.slot_agent = np.full(n, -1, np.int64)      # index into agents, -1 free
@@ -146,11 +150,11 @@ class BatchTrainer:
         self.crashed = np.zeros(n, bool)
         self.ndec = np.zeros(n, np.int64)
         self.codes = np.zeros((n, self.cap), np.int16)
-        self.zdec = np.zeros((n, self.cap), np.float32)
+        self.decision_z = np.zeros((n, self.cap), np.float32)
         # with keep_logs: the episode tick of each decision and the height of every episode tick
-        self.tdec = np.zeros((n, self.cap), np.int32) if keep_logs is not None else None
-        self.ztick = np.zeros((n, self.cap), np.float32) if keep_logs is not None else None
-        self._cflat, self._zflat = self.codes.reshape(-1), self.zdec.reshape(-1)
+        self.decision_tick = np.zeros((n, self.cap), np.int32) if keep_logs is not None else None
+        self.tick_z = np.zeros((n, self.cap), np.float32) if keep_logs is not None else None
+        self._codes_flat, self._decision_z_flat = self.codes.reshape(-1), self.decision_z.reshape(-1)
         self._row = np.arange(n, dtype=np.int64) * self.cap
         self.ep_ticks = np.zeros(n, np.int64)
         self.z_end = np.zeros(n, np.float32)             # sensor height at the episode's last tick
@@ -194,12 +198,13 @@ class BatchTrainer:
             self.critic.episode[s] = 0
             self.critic.lambda_[s] = ag.lambda_[j]
             self.critic.alpha0[s] = ag.alpha0[j]
-            self.critic.k[s] = ag.alpha_k[j]
+            self.critic.k[s] = ag.eq21_k[j]
             self.episode[s] = 0
             nt, ne = int(ag.n_train[j]), int(ag.n_eval[j])
             self._cur[s] = dict(gid=gid, train_reward=np.zeros(nt), train_outcome=np.zeros(nt, np.int8),
                                 eval_reward=np.zeros(ne), eval_outcome=np.zeros(ne, np.int8),
-                                eval_visits=np.zeros(N_STATES, np.int64), eval_save=np.zeros(N_STATES, np.int64),
+                                eval_visits=np.zeros(self.n_states, np.int64),
+                                eval_save=np.zeros(self.n_states, np.int64),
                                 last_change=-1, mean_q=np.zeros(nt), changes=np.zeros(nt, np.int16), ticks=0)
             take.append(s)
         if take:
@@ -215,7 +220,7 @@ class BatchTrainer:
         train = k < ntr
         greedy = INDEX_TO_CODE[self.critic.greedy(slots)]
         policy = greedy.copy()
-        mask = np.zeros(len(slots), np.uint64)
+        mask = np.zeros(len(slots), np.uint32)
         if train.any():
             ts = slots[train]
             jt = j[train]
@@ -223,10 +228,10 @@ class BatchTrainer:
             eps_ep = ag.eps_episode0[jt] * np.clip(1.0 - k[train] / half, 0.0, 1.0)
             pol, exp = build_episode_policy(greedy[train], eps_ep, self.stream, ts)
             policy[train] = pol
-            mask[train] = (exp.astype(np.uint64) * POLICY_BITS).sum(axis=1)
+            mask[train] = explore_masks(exp)
         eps = np.where(train, ag.eps_step[j], 0.0).astype(np.float32)
         flags = np.where(train, 0, 1).astype(np.uint8)
-        pays = policy_payloads(self.core.ac_id, k + 1, k, policy, mask.astype(np.uint32), eps, flags)
+        pays = policy_payloads(self.core.ac_id, k + 1, k, policy, mask, eps, flags)
         up = self.core.uplink
         for s, pay in zip(slots.tolist(), pays):
             r = up(s, pay)
@@ -267,11 +272,11 @@ class BatchTrainer:
         n = self.ndec[slots]
         w = max(int(n.max()), 1)
         codes = self.codes[slots, :w]
-        zd = self.zdec[slots, :w]
-        if self.loop == "c":
+        zd = self.decision_z[slots, :w]
+        if self.loop == "c" and self.compress:
             steps, total = self.cloop.steps(slots, w)
         else:
-            steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
+            steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params, self.compress)
         outcome = self._outcome(slots, codes, zd, n)
         if self.keep_logs is not None:
             self._write_logs(slots, codes, n, outcome)
@@ -305,7 +310,7 @@ class BatchTrainer:
                 vs = np.unique(steps.states[idx, :steps.n_steps[idx]])
                 c["eval_visits"][vs] += 1
                 if outcome[idx] in (int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE)):
-                    c["eval_save"][int(codes[idx, n[idx] - 1]) // 9] += 1
+                    c["eval_save"][decision_parts(int(codes[idx, n[idx] - 1]))[0]] += 1
         self.episode[slots] += 1
         done = self.episode[slots] >= ntr + ag.n_eval[j]
         if done.any():
@@ -319,7 +324,7 @@ class BatchTrainer:
         out = self._summary_outcome[slots].astype(np.int64)
         if self.check_summary:
             last = codes[np.arange(len(slots)), np.maximum(n - 1, 0)] if codes.shape[1] else np.zeros(len(slots))
-            saved = (n > 0) & ((last // 3) % 3 == 1)
+            saved = (n > 0) & (decision_parts(last)[1] == Column.SAVE)
             zs = zd[np.arange(len(slots)), np.maximum(n - 1, 0)]
             want = np.where(self.crashed[slots], int(Outcome.CRASH),
                             np.where(saved, np.where(zs <= self.z_ge32, int(Outcome.CORRECT_SAVE),
@@ -350,14 +355,15 @@ class BatchTrainer:
             # the last row is the tick that ended the episode (action 4 after a crash)
             state = np.full(t_end + 1, -1)
             action, explore = np.zeros(t_end + 1, np.int64), np.zeros(t_end + 1, np.int64)
-            at = self.tdec[s, :m]
-            state[at], action[at], explore[at] = c // 9, INDEX_TO_CODE[(c // 3) % 3], c % 3
+            at = self.decision_tick[s, :m]
+            s_, a_, flag = decision_parts(c)
+            state[at], action[at], explore[at] = s_, INDEX_TO_CODE[a_], flag
             action[t_end] = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
             d = self.keep_logs / f"agent{gid}"
             d.mkdir(parents=True, exist_ok=True)
             write_log(d / f"ep{int(self.episode[s])}.csv", {
                 "tick": np.arange(t_end + 1), "episode": np.full(t_end + 1, int(self.episode[s]), np.int64),
-                "z": np.append(self.ztick[s, :t_end], self.z_end[s]).astype(np.float64),
+                "z": np.append(self.tick_z[s, :t_end], self.z_end[s]).astype(np.float64),
                 "state": state, "action": action, "explore": explore})
 
     # --- the tick -------------------------------------------------------------------
@@ -380,15 +386,15 @@ class BatchTrainer:
                 raise RuntimeError(f"decisions with action codes {np.unique(self._action[dec][a < 0])}: "
                                    "a decision must be no-action, save or hover")
             pos = self._row[dec] + self.ndec[dec]
-            self._cflat[pos] = st[dec] * 9 + a * 3 + self._explore[dec]
-            self._zflat[pos] = self._sz[dec]
-            if self.tdec is not None:
-                self.tdec.reshape(-1)[pos] = self._ep_tick[dec] - 1
+            self._codes_flat[pos] = decision_code(st[dec], a, self._explore[dec])
+            self._decision_z_flat[pos] = self._sz[dec]
+            if self.decision_tick is not None:
+                self.decision_tick.reshape(-1)[pos] = self._ep_tick[dec] - 1
             self.ndec[dec] += 1
         ended = np.flatnonzero(self.live & (self._phase == Phase.RETURN))
-        if self.ztick is not None:
+        if self.tick_z is not None:
             inep = np.flatnonzero(self.live & (self._phase != Phase.RETURN))
-            self.ztick[inep, self._ep_tick[inep] - 1] = self._sz[inep]
+            self.tick_z[inep, self._ep_tick[inep] - 1] = self._sz[inep]
         np.take(MODE_OF_COMMAND, self._cmode, out=self._mode)
         plant.step(self._mode, self._cvz, self._cthr)
         self.noise.advance()

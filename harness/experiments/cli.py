@@ -30,8 +30,6 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     m.add_argument("--profile", default="bebop1", help="vehicle profile in params/ (default bebop1)")
     m.add_argument("--set", dest="set_", action="append", metavar="SECTION__KEY=VALUE",
                    help="change a profile key, e.g. --set guidance__variant=authors (repeatable)")
-    m.add_argument("--alpha-k", choices=("n_episodes", "half"), default="n_episodes",
-                   help="K of Eq 21: N (paper, default) or N/2 (authors' critic)")
     x = p.add_argument_group("execution")
     x.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     x.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786", help="run the tasks on this Dask cluster")

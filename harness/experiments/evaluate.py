@@ -7,33 +7,22 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.protocol import Outcome
-from harness.batch.agents import Agents
+from codegen.protocol import INDEX_TO_CODE, Outcome, n_states
+from harness.batch.agents import Agents, q_for_policy
 from harness.experiments import metrics
-from harness.experiments.report import out_dir
-from harness.experiments.tasks import params_of, runner_of, tasks_for
-from harness.experiments.report import comparison_table, write_json
-from harness.experiments.tasks import merge_agents
-from sim.actor import CODE_TO_INDEX
+from harness.experiments.report import comparison_table, out_dir, write_json
+from harness.experiments.tasks import merge_agents, params_of, runner_of, tasks_for
 
 EVAL_SEED_OFFSET = 7919   # evaluation draws are independent of the training seeds
 
 
-def q_for_policy(policy) -> np.ndarray:
-    """A Q table (27, 3) whose greedy policy is ``policy`` (action codes)."""
-    idx = CODE_TO_INDEX[np.asarray(policy, dtype=np.int64)]
-    q = np.zeros((len(idx), 3))
-    q[np.arange(len(idx)), idx] = 1.0
-    return q
-
-
 def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate",
                     extra_changes: dict | None = None) -> dict:
-    params, changes = params_of(args, extra_changes)
+    params = params_of(args, extra_changes)
     n = blocks
-    ag = Agents.table1(np.arange(n), 0, per_block, params, q0=np.broadcast_to(q_for_policy(policy), (n, 27, 3)))
+    ag = Agents.table1(np.arange(n), 0, per_block, params, q0=np.broadcast_to(q_for_policy(policy), (n, *np.shape(q_for_policy(policy)))))
     seed = (args.seed + EVAL_SEED_OFFSET) % (1 << 32)
-    res = merge_agents(runner.run(tasks_for(study, args, ag, changes, seed=seed), desc=study))
+    res = merge_agents(runner.run(tasks_for(study, args, ag, params, seed=seed), desc=study))
     r = np.concatenate([res[g]["eval_reward"] for g in sorted(res)])
     c = np.concatenate([np.asarray(res[g]["eval_outcome"]) == int(Outcome.CORRECT_SAVE) for g in sorted(res)])
     st = metrics.block_stats(r, c, per_block)
@@ -43,21 +32,23 @@ def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: st
     return st
 
 
-def load_policy(args) -> tuple[list[int], str]:
+def load_policy(args, params) -> tuple[list[int], str]:
+    """The policy to evaluate (--policy, default the train study's top policy): n_states action codes."""
+    ns, codes = n_states(params), sorted(int(c) for c in INDEX_TO_CODE)
     p = Path(args.policy) if args.policy else Path(args.out) / "train" / "top_policy.json"
     if not p.is_file():
-        raise SystemExit(f"no policy at {p}: run `python -m harness experiments train` first or pass --policy FILE "
-                         "(JSON with a 'policy' list of 27 action codes)")
+        raise UsageError(f"no policy at {p}: run `python -m harness experiments train` first or pass --policy FILE "
+                         f"(JSON with a 'policy' list of {ns} action codes)")
     data = json.loads(p.read_text())
     pol = data["policy"] if isinstance(data, dict) else data
-    if len(pol) != 27 or not set(pol) <= {1, 2, 3}:
-        raise SystemExit(f"{p}: 'policy' must be 27 action codes 1/2/3")
+    if len(pol) != ns or not set(pol) <= set(codes):
+        raise UsageError(f"{p}: 'policy' must be {ns} action codes out of {codes}")
     return pol, str(p)
 
 
 def run(args) -> dict:
     runner = runner_of(args)
-    policy, src = load_policy(args)
+    policy, src = load_policy(args, params_of(args))
     st = evaluate_policy(args, runner, policy, args.blocks, args.per_block)
     st["policy"], st["policy_source"] = policy, src
     d = out_dir(args, "evaluate")

@@ -23,7 +23,6 @@ from harness.experiments.report import out_dir
 from harness.experiments.tasks import params_of, runner_of, tasks_for
 from harness.experiments.published import TABLE1
 from harness.experiments.report import fmt, write_csv, write_json
-from harness.experiments.snr import concat
 from harness.experiments.tasks import merge_agents
 
 LEVELS = {"lambda_": (0.0, 0.1, 0.5, 0.9), "eps_step": (0.001, 0.01, 0.05), "alpha0": (0.1, 0.5, 0.9),
@@ -47,8 +46,8 @@ def _set_agents(sl: list[dict], args, params, q0=None) -> Agents:
     parts = []
     for i, hs in enumerate(sl):
         parts.append(Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
-                                   params, alpha_k=args.alpha_k, q0=q0, **hs))
-    return concat(parts)
+                                   params, q0=q0, **hs))
+    return Agents.concat(parts)
 
 
 def _scores(res: dict, sl: list[dict]) -> list[dict]:
@@ -61,22 +60,21 @@ def _scores(res: dict, sl: list[dict]) -> list[dict]:
 
 def run(args) -> dict:
     runner = runner_of(args)
-    params, changes = params_of(args)
+    params = params_of(args)
     sl = sets(args.sets)
-    init = _scores(merge_agents(runner.run(tasks_for("grid", args, _set_agents(sl, args, params), changes),
+    init = _scores(merge_agents(runner.run(tasks_for("grid", args, _set_agents(sl, args, params), params),
                                            desc="grid initial")), sl)
     # continued training: base agents (Table 1 initial row, default environment)
-    base = Agents.table1(np.arange(args.agents), args.episodes, 0, params, alpha_k=args.alpha_k, **TABLE1["initial"])
-    base_res = merge_agents(runner.run(tasks_for("grid", args, base, changes, tag="base"), desc="grid base"))
+    base = Agents.table1(np.arange(args.agents), args.episodes, 0, params, **TABLE1["initial"])
+    base_res = merge_agents(runner.run(tasks_for("grid", args, base, params, tag="base"), desc="grid base"))
     q0 = np.array([base_res[g]["q"] for g in sorted(base_res)])
     e2 = params.ground_effect.e + CONTINUED_SHIFT
-    ch2 = {**changes, "ground_effect__e": e2}
-    params2, _ = params_of(args, {"ground_effect__e": e2})
+    params2 = params_of(args, {"ground_effect__e": e2})
     parts = []
     for i, hs in enumerate(sl):
         parts.append(Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
-                                   params2, alpha_k=args.alpha_k, q0=q0, **hs))
-    cont = _scores(merge_agents(runner.run(tasks_for("grid", args, concat(parts), ch2, tag="continued"),
+                                   params2, q0=q0, **hs))
+    cont = _scores(merge_agents(runner.run(tasks_for("grid", args, Agents.concat(parts), params2, tag="continued"),
                                            desc="grid continued")), sl)
     d = out_dir(args, "grid")
     hdr = list(LEVELS) + ["mean_reward", "mean_correct_pct"]

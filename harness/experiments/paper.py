@@ -60,10 +60,8 @@ def run(args) -> dict:
 
 def _variant_args(args, v: str, agents: int | None = None):
     """The arguments and profile changes of modelling variant v (variants.VARIANTS)."""
-    ch, ak, _ = VARIANTS[v]
+    ch, _ = VARIANTS[v]
     a = copy.copy(args)
-    if ak:
-        a.alpha_k = ak
     if agents is not None:
         a.agents = agents
     return a, ch
@@ -131,7 +129,7 @@ harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {
                          f"{fmt(tr['mean_reward'])} | {fmt(tr['top_reward'])} / {fmt(tr['top_correct'])} | "
                          f"{tr['key_state']} | {ev_cell(ev)} |")
         for v, r in va.items():
-            parts.append(f"| {v} | {VARIANTS[v][2]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
+            parts.append(f"| {v} | {VARIANTS[v][1]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
                          f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
                          f"{r['key_state']} | {ev_cell(r.get('evaluate'))} |")
         parts.append("")

@@ -61,15 +61,15 @@ def thresholds(db: np.ndarray, beat: np.ndarray, saves0: np.ndarray, correct: np
 
 def run(args, name: str = "snr", extra_changes: dict | None = None, title: str | None = None) -> dict:
     runner = runner_of(args)
-    params, changes = params_of(args, extra_changes)
+    params = params_of(args, extra_changes)
     sig, db = levels(params)
     sel = pick(len(sig), args.levels)
     parts = []
     for li in sel:
         parts.append(Agents.table1(li * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
-                                   params, sigma=sig[li], alpha_k=args.alpha_k))
-    ag = concat(parts)
-    res = merge_agents(runner.run(tasks_for(name, args, ag, changes), desc=name))
+                                   params, sigma=sig[li]))
+    ag = Agents.concat(parts)
+    res = merge_agents(runner.run(tasks_for(name, args, ag, params), desc=name))
     rows, per_level = [], []
     for li in sel:
         sub = {g: a for g, a in res.items() if g // GID_STRIDE == li}
@@ -96,14 +96,6 @@ def run(args, name: str = "snr", extra_changes: dict | None = None, title: str |
                     "Fig 13: correct saves vs SNR", d / "fig13.png", refs=False)
     (d / "REPORT.md").write_text(report(per_level, th, args, title or "Noise study (Fig 12, 13)"))
     return {"levels": per_level, "thresholds": th}
-
-
-def concat(parts: list[Agents]) -> Agents:
-    keys = ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step", "alpha0", "eps_episode0", "alpha_k",
-            "schedule_n")
-    q0 = None if all(p.q0 is None for p in parts) else np.concatenate(
-        [p.q0 if p.q0 is not None else np.zeros((len(p), 27, 3)) for p in parts])
-    return Agents(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in keys}, q0=q0)
 
 
 def report(per_level: list[dict], th: dict, args, title: str = "Noise study (Fig 12, 13)") -> str:

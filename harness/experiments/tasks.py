@@ -1,10 +1,11 @@
 """Work split into tasks (blocks of agents), run on a local process pool or a Dask cluster.
 
-A task is a plain, JSON-able description: profile, parameter changes (section__key), seed
-and an agent table (harness.batch.agents.Agents as lists). ``run_task`` runs it in one
-``harness.batch.trainer.BatchTrainer``; its result is JSON. A task's hash names its cache file
-``results/<name>/tasks/<hash>.json``, so an interrupted study resumes where it stopped and
-a finished task is never run twice. Since an agent's run depends only on its own seeds
+A task is a plain, JSON-able description: the profile's values (after --set), seed, an agent
+table (harness.batch.agents.Agents as lists) and the version of the code that runs it.
+``run_task`` runs it in one ``harness.batch.trainer.BatchTrainer``; its result is JSON. A
+task's hash names its cache file ``results/<name>/tasks/<hash>.json``, so an interrupted study
+resumes where it stopped and a finished task is never run twice; the hash covers the profile's
+content (not its name) and ``code_version()``, so an edited profile or changed code runs again. Since an agent's run depends only on its own seeds
 (harness.batch), splitting a study into tasks, the number of workers and the scheduler never
 change the numbers.
 """
@@ -15,32 +16,48 @@ import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
-from codegen.schema import load_params
+from codegen.schema import Params, load_params
+from sim.cffi_build import digest
 
-TASK_VERSION = 1          # bump when the meaning of a task's result changes
-AGENT_KEYS = ("gid", "n_train", "n_eval", "sigma", "lambda_", "eps_step", "alpha0", "eps_episode0",
-              "alpha_k", "schedule_n")
+TASK_VERSION = 2          # bump when the meaning of a task's result changes
+ROOT = Path(__file__).resolve().parents[2]
+#: the code a task's result depends on (the batch trainer, its C parts, the generated core, the plant)
+CODE_PARTS = ("codegen", "sim", "harness/batch", "harness/critic.py", "harness/module.py", "harness/build.py",
+              "harness/codec.py", "harness/experiments/tasks.py")
+
+
+@lru_cache(maxsize=None)
+def code_version() -> str:
+    """16 hex digits over the sources that produce a task's result (CODE_PARTS)."""
+    files = []
+    for part in CODE_PARTS:
+        p = ROOT / part
+        files += [p] if p.is_file() else sorted(f for f in p.rglob("*") if f.is_file() and f.suffix in
+                                                (".py", ".c", ".h", ".j2", ".xml", ".toml"))
+    return digest(files, TASK_VERSION)
 
 
 @dataclass
 class Task:
     """One block of agents with one plant/core configuration."""
     study: str
-    profile: str
-    changes: dict
+    profile: dict                     # the profile's values (codegen.schema.Params.to_dict)
     seed: int
-    agents: dict                      # AGENT_KEYS -> lists; optional "q0" (n, 27, 3) lists
+    agents: dict                      # harness.batch.agents.Agents.to_dict
     slots: int = 1000
     tag: str = ""
     keep_logs: str | None = None      # folder for the decision logs as CSV (not part of the key)
+    source: str = ""                  # where the profile came from (a label, not part of the key)
+    code: str = field(default_factory=code_version)
 
     def key(self) -> str:
-        blob = json.dumps({"v": TASK_VERSION, "profile": self.profile, "changes": self.changes, "seed": self.seed,
+        blob = json.dumps({"v": TASK_VERSION, "code": self.code, "profile": self.profile, "seed": self.seed,
                            "agents": self.agents}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
@@ -52,17 +69,10 @@ class Task:
         return float(np.sum(np.asarray(self.agents["n_train"]) + np.asarray(self.agents["n_eval"])))
 
 
-def agents_dict(agents) -> dict:
-    d = {k: np.asarray(getattr(agents, k)).tolist() for k in AGENT_KEYS}
-    if agents.q0 is not None:
-        d["q0"] = np.asarray(agents.q0).round(12).tolist()
-    return d
-
-
 def split_agents(agents, block: int) -> list[dict]:
     """The agent table in blocks of at most ``block`` agents (in gid order)."""
     n = len(agents)
-    return [agents_dict(agents.take(np.arange(i, min(i + block, n)))) for i in range(0, n, max(1, block))]
+    return [agents.take(np.arange(i, min(i + block, n))).to_dict() for i in range(0, n, max(1, block))]
 
 
 def run_task(task: Task) -> dict:
@@ -70,11 +80,8 @@ def run_task(task: Task) -> dict:
     from harness.batch.agents import Agents
     from harness.batch.trainer import BatchTrainer
 
-    params = load_params(task.profile)
-    if task.changes:
-        params = params.replace(**task.changes)
-    a = task.agents
-    agents = Agents(**{k: np.asarray(a[k]) for k in AGENT_KEYS}, q0=None if "q0" not in a else np.asarray(a["q0"]))
+    params = Params(task.profile, task.source)
+    agents = Agents.from_dict(task.agents)
     logs = None if task.keep_logs is None else Path(task.keep_logs) / task.study
     tr = BatchTrainer(params, agents, seed=task.seed, n_slots=task.slots, keep_logs=logs)
     res = tr.run()
@@ -183,12 +190,11 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
     return out
 
 
-def params_of(args, extra: dict | None = None):
-    """The profile of a study with its --set changes (and ``extra``): (Params, changes)."""
-    ch = dict(getattr(args, "changes", {}) or {})
-    ch.update(extra or {})
+def params_of(args, extra: dict | None = None) -> Params:
+    """The profile of a study with its --set changes (and ``extra``)."""
+    ch = {**(getattr(args, "changes", None) or {}), **(extra or {})}
     p = load_params(args.profile)
-    return p.replace(**ch) if ch else p, ch
+    return p.replace(**ch) if ch else p
 
 
 def runner_of(args) -> Runner:
@@ -196,11 +202,11 @@ def runner_of(args) -> Runner:
     return Runner(Path(args.out), workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
 
 
-def tasks_for(study: str, args, agents, changes: dict, seed: int | None = None, tag: str = "") -> list[Task]:
-    """The agents of a study as tasks for ``Runner.run``."""
+def tasks_for(study: str, args, agents, params: Params, seed: int | None = None, tag: str = "") -> list[Task]:
+    """The agents of a study as tasks for ``Runner.run``, on profile ``params``."""
     # a multiple of the workers in tasks of at most --block agents: no core idles at the end
     workers = args.workers or os.cpu_count() or 1
     n_tasks = -(-max(-(-len(agents) // max(1, args.block)), 1) // workers) * workers
     block = max(1, -(-len(agents) // n_tasks))
-    return [Task(study, args.profile, changes, args.seed if seed is None else seed, a, slots=args.slots, tag=tag,
-                 keep_logs=getattr(args, "keep_logs", None)) for a in split_agents(agents, block)]
+    return [Task(study, params.to_dict(), args.seed if seed is None else seed, a, slots=args.slots, tag=tag,
+                 keep_logs=getattr(args, "keep_logs", None), source=params.source) for a in split_agents(agents, block)]

@@ -16,10 +16,9 @@ from harness.experiments.tasks import merge_agents
 def train_agents(args, runner, study: str = "train", extra_changes: dict | None = None,
                  gid0: int = 0) -> tuple[dict, object]:
     """Run the training study; return ({gid: agent}, params)."""
-    params, changes = params_of(args, extra_changes)
-    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params,
-                       alpha_k=args.alpha_k)
-    res = runner.run(tasks_for(study, args, ag, changes), desc=study)
+    params = params_of(args, extra_changes)
+    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params)
+    res = runner.run(tasks_for(study, args, ag, params), desc=study)
     return merge_agents(res), params
 
 
@@ -72,7 +71,7 @@ def run(args, name: str = "train", extra_changes: dict | None = None, title: str
 
 def vars_of(args) -> dict:
     return {k: v for k, v in vars(args).items() if k in ("agents", "episodes", "eval_episodes", "seed", "profile",
-                                                          "changes", "alpha_k")}
+                                                          "changes")}
 
 
 def report(a: dict, args, title: str = "Training study (Fig 9, 10, 11)") -> str:
@@ -80,7 +79,7 @@ def report(a: dict, args, title: str = "Training study (Fig 9, 10, 11)") -> str:
             ("share with >= 80% correct saves [%]", "share_80pct_saves", a["share_80pct_saves"])]
     return f"""# {title}
 
-{scale_note(args)} Eq 21 K = {"N" if args.alpha_k == "n_episodes" else "N/2"}.
+{scale_note(args)} Eq 21 K = {"N" if params_of(args).learning.alpha_k == "n_episodes" else "N/2"}.
 
 {comparison_table(rows)}
 

@@ -8,7 +8,6 @@ from harness.experiments import figures, metrics
 from harness.experiments.report import out_dir
 from harness.experiments.tasks import params_of, runner_of, tasks_for
 from harness.experiments.report import comparison_table, fmt, write_csv, write_json
-from harness.experiments.snr import concat
 from harness.experiments.tasks import merge_agents
 
 GID_STRIDE = 10000
@@ -17,11 +16,11 @@ PAPER_KEYS = {50: "optimal_after_50", 100: "optimal_after_100", 500: "optimal_af
 
 def run(args) -> dict:
     runner = runner_of(args)
-    params, changes = params_of(args)
+    params = params_of(args)
     ns = [int(x) for x in args.ns]
-    ag = concat([Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), n, args.eval_episodes, params,
-                               alpha_k=args.alpha_k) for i, n in enumerate(ns)])
-    res = merge_agents(runner.run(tasks_for("episodes", args, ag, changes), desc="episodes"))
+    ag = Agents.concat([Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), n, args.eval_episodes, params)
+                         for i, n in enumerate(ns)])
+    res = merge_agents(runner.run(tasks_for("episodes", args, ag, params), desc="episodes"))
     groups = {n: metrics.summarise({g: a for g, a in res.items() if g // GID_STRIDE == i + 1})
               for i, n in enumerate(ns)}
     ref_n = 500 if 500 in groups else max(ns)
