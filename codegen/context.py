@@ -35,14 +35,7 @@ def flit(x: float) -> str:
     return s + "f"
 
 
-def butter_section(cutoff_hz: float, freq_hz: float, q: float) -> dict[str, float]:
-    """One Paparazzi second-order low-pass section (SPEC 2), in double precision."""
-    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
-    k = math.tan((1.0 / freq_hz) / (2.0 * tau))
-    poly = k * k + k / q + 1.0
-    b0 = k * k / poly
-    return {"a0": 2.0 * (k * k - 1.0) / poly, "a1": (k * k - k / q + 1.0) / poly,
-            "b0": b0, "b1": 2.0 * b0, "K": k}
+from codegen.butterworth import butter_section  # noqa: E402
 
 
 def f32(x: float) -> float:

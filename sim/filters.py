@@ -5,7 +5,7 @@ attitude and rotor signal with a 4th-order Butterworth low-pass at 3 Hz to
 remove noise while keeping the signals synchronised; the simulator models the
 actuator dynamics with a 2nd-order Butterworth at 15 Hz (section V.A.1).
 
-Paparazzi's second-order section (filters/low_pass_filter.h), reproduced here:
+Paparazzi's second-order section (filters/low_pass_filter.h; coefficients from codegen.butterworth):
 
     tau = 1 / (2 pi fc),  K = tan(Ts / (2 tau)),  poly = K^2 + K/Q + 1
     a0 = 2 (K^2 - 1) / poly,  a1 = (K^2 - K/Q + 1) / poly
@@ -33,8 +33,8 @@ import math
 import numpy as np
 from scipy import signal as _sig
 
-Q_BUTTER2: float = 0.7071
-Q_BUTTER4: tuple[float, float] = (1.30651, 0.51184)
+from codegen.butterworth import Q_BUTTER2, Q_BUTTER4, butter_section
+
 
 
 def section_coeffs(fc: float, fs: float, q: float) -> tuple[float, float, float, float]:
@@ -48,13 +48,8 @@ def section_coeffs(fc: float, fs: float, q: float) -> tuple[float, float, float,
         raise ValueError(f"cut-off {fc} Hz must be in (0, fs/2 = {fs / 2} Hz); lower it or raise the sample rate")
     if q <= 0.0:
         raise ValueError(f"quality factor {q} must be > 0")
-    tau = 1.0 / (2.0 * math.pi * fc)
-    k = math.tan((1.0 / fs) / (2.0 * tau))
-    poly = k * k + k / q + 1.0
-    a0 = 2.0 * (k * k - 1.0) / poly
-    a1 = (k * k - k / q + 1.0) / poly
-    b0 = k * k / poly
-    return b0, 2.0 * b0, a0, a1
+    c = butter_section(fc, fs, q)
+    return c["b0"], c["b1"], c["a0"], c["a1"]
 
 
 def butterworth_k(fc: float, fs: float) -> float:

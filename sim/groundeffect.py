@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from codegen.fits.ground_effect import eq18_coefficients, eq18_denominator
+
 G = 9.81
 
 
@@ -58,13 +60,7 @@ class GroundEffect:
 def quad_ratio(z: np.ndarray | float, ge: GroundEffect = GroundEffect()) -> np.ndarray:
     """Eq 18 thrust ratio T_g/T_inf of the quadrotor at height z (clamped at ge.z_min)."""
     z = np.maximum(np.asarray(z, dtype=np.float64), ge.z_min)
-    R2 = ge.R * ge.R
-    z4 = 4.0 * z * z
-    den = (1.0 - (ge.R / (4.0 * z)) ** 2
-           - R2 * z / np.sqrt((ge.d ** 2 + z4) ** 3)
-           - 0.5 * R2 * z / np.sqrt((2.0 * ge.d ** 2 + z4) ** 3)
-           - 2.0 * R2 * z / np.sqrt((ge.b ** 2 + z4) ** 3) * ge.Kb)
-    return 1.0 / den
+    return 1.0 / eq18_denominator(z, ge.R, ge.d, ge.b, ge.Kb)
 
 
 def f_ext_eq18(z: np.ndarray | float, ge: GroundEffect = GroundEffect()) -> np.ndarray:
@@ -86,9 +82,7 @@ class Eq18Batch:
         self._z4 = np.empty(n)
         self._t = np.empty(n)
         self._u = np.empty(n)
-        R2 = ge.R * ge.R
-        self.c1 = (ge.R / 4.0) ** 2
-        self.terms = ((ge.d ** 2, R2), (2.0 * ge.d ** 2, 0.5 * R2), (ge.b ** 2, 2.0 * R2 * ge.Kb))
+        self.c1, self.terms = eq18_coefficients(ge.R, ge.d, ge.b, ge.Kb)
 
     def evaluate(self, z: np.ndarray, out: np.ndarray) -> np.ndarray:
         zc, z4, t, u = self._zc, self._z4, self._t, self._u

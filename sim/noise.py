@@ -31,7 +31,8 @@ import math
 import numpy as np
 from numpy.random import PCG64, Generator, SeedSequence
 
-from sim.filters import Q_BUTTER2, section_coeffs
+from codegen.butterworth import Q_BUTTER2
+from sim.filters import section_coeffs
 from sim.groundeffect import GroundEffect, f_ext_eq18
 
 SNR_HEIGHT = 0.15  # m, where Eq 22 takes the signal strength

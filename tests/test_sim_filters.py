@@ -88,3 +88,21 @@ def test_sos_layout_and_bad_order():
         butter_sos(3, 3.0, FS)
     with pytest.raises(ValueError, match="cut-off"):
         section_coeffs(300.0, FS, 0.7)
+
+
+def test_the_generated_filters_and_the_simulator_use_one_section():
+    """codegen.butterworth owns the section: the C module's filters (codegen.context) and the
+    simulator's (sim.filters, sim.noise) are the same numbers, and they are scipy's (above)."""
+    from codegen.butterworth import Q_BUTTER2, Q_BUTTER4, butter_section
+    from codegen.context import derived
+    from codegen.schema import load_params
+    from sim.noise import butterworth2_coeffs
+
+    p = load_params("bebop1")
+    d = derived(p)
+    fs, fl = p.episode.freq, p.filters
+    for sec, q in zip(d["lp4"], Q_BUTTER4):
+        assert (sec["b0"], sec["b1"], sec["a0"], sec["a1"]) == section_coeffs(fl.imu_cutoff, fs, q)
+    assert d["lp2"] == butter_section(fl.noise_cutoff, fs, Q_BUTTER2)
+    b0, b1, a0, a1 = section_coeffs(fl.noise_cutoff, fs, Q_BUTTER2)
+    assert butterworth2_coeffs(fl.noise_cutoff, fs) == (b0, b1, b0, a0, a1)

@@ -58,3 +58,18 @@ def test_wall_effect_vanishes_beyond_clearance():
     fa, fd, tau = wall_effect(np.array([0.0, 0.1, 0.35, 1.0]))
     assert fa[0] > fa[1] > 0 and fa[2] == 0 and fa[3] == 0
     assert fd[0] > 0 and tau[0] > 0 and fd[3] == 0 and tau[3] == 0
+
+
+def test_one_eq18_for_fits_sim_and_c_plant():
+    """codegen.fits.ground_effect owns Eq 18: the simulator's model is the same numbers, and the
+    coefficient form of the batched evaluators (Eq18Batch, the C plant) is the same curve."""
+    from codegen.fits.ground_effect import eq18, eq18_coefficients, eq18_denominator
+    from sim.groundeffect import GroundEffect, quad_ratio
+
+    ge = GroundEffect()
+    z = np.geomspace(ge.z_min, 5.0, 400)
+    np.testing.assert_array_equal(f_ext_eq18(z, ge), eq18(z, ge.R, ge.d, ge.b, ge.Kb, ge.e))
+    np.testing.assert_array_equal(quad_ratio(z, ge), 1.0 / eq18_denominator(z, ge.R, ge.d, ge.b, ge.Kb))
+    c1, terms = eq18_coefficients(ge.R, ge.d, ge.b, ge.Kb)
+    den = 1.0 - c1 / z ** 2 - sum(coef * z / (c2 + 4.0 * z ** 2) ** 1.5 for c2, coef in terms)
+    np.testing.assert_allclose(den, eq18_denominator(z, ge.R, ge.d, ge.b, ge.Kb), rtol=1e-13)

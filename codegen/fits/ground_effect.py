@@ -70,15 +70,32 @@ Z_GE_CHECK = 0.2  # m: a log must reach below this height to show the ground eff
 Z_MAX_PLAUSIBLE = 50.0  # m: higher "heights" are taken for a unit error (mm, cm)
 
 
+def eq18_denominator(z: np.ndarray | float, R: float, d: float, b: float, Kb: float) -> np.ndarray:
+    """T_inf/T_g of Eq 18 at height z [m]: 1 - (R/4z)^2 - the three image-rotor terms.
+
+    The one Eq 18 of the project: the fit below, the simulator (sim.groundeffect) and, through
+    ``eq18_coefficients``, the C plant (sim/cplant) use it."""
+    z = np.asarray(z, dtype=np.float64)
+    R2 = R * R
+    z4 = 4.0 * z * z
+    return (1.0 - (R / (4.0 * z)) ** 2
+            - R2 * z / np.sqrt((d ** 2 + z4) ** 3)
+            - 0.5 * R2 * z / np.sqrt((2.0 * d ** 2 + z4) ** 3)
+            - 2.0 * R2 * z / np.sqrt((b ** 2 + z4) ** 3) * Kb)
+
+
+def eq18_coefficients(R: float, d: float, b: float, Kb: float) -> tuple[float, tuple[tuple[float, float], ...]]:
+    """Eq 18's denominator as 1 - c1 / z^2 - sum coef * z / (c2 + 4 z^2)^1.5: (c1, ((c2, coef) x 3)),
+    the form the batched evaluators (sim.groundeffect.Eq18Batch, the C plant) compute."""
+    R2 = R * R
+    return (R / 4.0) ** 2, ((d ** 2, R2), (2.0 * d ** 2, 0.5 * R2), (b ** 2, 2.0 * R2 * Kb))
+
+
 def eq18(z: np.ndarray | float, R: float, d: float, b: float, Kb: float, e: float,
          g: float = G) -> np.ndarray:
-    """F_ext,z/m [N/kg] of Eq 18 at height z [m] above the obstacle."""
-    z = np.asarray(z, dtype=float)
-    den = (1.0 - (R / (4.0 * z)) ** 2
-           - R ** 2 * z / np.sqrt((d ** 2 + 4.0 * z ** 2) ** 3)
-           - (R ** 2 / 2.0) * z / np.sqrt((2.0 * d ** 2 + 4.0 * z ** 2) ** 3)
-           - 2.0 * R ** 2 * z / np.sqrt((b ** 2 + 4.0 * z ** 2) ** 3) * Kb)
-    den = np.maximum(den, DEN_FLOOR)
+    """F_ext,z/m [N/kg] of Eq 18 at height z [m] above the obstacle (the denominator floored at
+    DEN_FLOOR, so that the fit's residuals stay finite beyond the model's pole)."""
+    den = np.maximum(eq18_denominator(z, R, d, b, Kb), DEN_FLOOR)
     return -g * (1.0 / den - 1.0) + e
 
 
