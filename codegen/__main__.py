@@ -5,40 +5,37 @@ import argparse
 import sys
 
 
-def _check(argv: list[str]) -> int:
-    from codegen.schema import ParamError, load_params
+def check(argv: list[str]) -> int:
+    """Validate each --params (with the --set changes); exit 2 if one is bad."""
+    from codegen.schema import ParamError, UsageError, load_params, parse_changes
     ap = argparse.ArgumentParser(prog="python -m codegen check", description="Validate vehicle profiles.")
-    ap.add_argument("profiles", nargs="+", help="TOML files or names in params/")
+    ap.add_argument("--params", action="append", required=True, metavar="NAME|PATH",
+                    help="a profile: a name in params/ or a TOML path (repeatable)")
+    ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",
+                    help="check the profiles with this key changed (repeatable)")
     args = ap.parse_args(argv)
     rc = 0
-    for prof in args.profiles:
+    for prof in args.params:
         try:
-            load_params(prof)
+            changes = parse_changes(args.set_)
+            p = load_params(prof)
+            if changes:
+                p.replace(**changes)
             print(f"{prof}: ok")
-        except ParamError as exc:
+        except (ParamError, UsageError) as exc:
             print(f"error: {exc}", file=sys.stderr)
-            rc = 1
+            rc = 2
     return rc
 
 
+COMMANDS = {"check": ("validate vehicle profiles", "codegen.__main__:check"),
+            "fit": ("fit vehicle parameters from measurement logs", "codegen.fits.cli:main"),
+            "generate": ("render the Paparazzi module", "codegen.render:main")}
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    commands = {"check": "validate vehicle profiles",
-                "fit": "fit vehicle parameters from measurement logs",
-                "generate": "render the Paparazzi module"}
-    if not argv or argv[0] in ("-h", "--help") or argv[0] not in commands:
-        print("usage: python -m codegen {check,fit,generate} ...\n")
-        for k, v in commands.items():
-            print(f"  {k:10s} {v}")
-        return 0 if argv and argv[0] in ("-h", "--help") else 2
-    cmd, rest = argv[0], argv[1:]
-    if cmd == "check":
-        return _check(rest)
-    if cmd == "fit":
-        from codegen.fits.cli import main as fit_main
-        return fit_main(rest)
-    from codegen.render import main as gen_main
-    return gen_main(rest)
+    from codegen.schema import dispatch
+    return dispatch("codegen", COMMANDS, argv)
 
 
 if __name__ == "__main__":

@@ -262,18 +262,79 @@ def load_params_or_exit(path_or_name: str | Path) -> Params:
     try:
         return load_params(path_or_name)
     except ParamError as exc:
-        import sys
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
+# --------------------------------------------------------------------------------------
+# the command-line convention of every command that uses a profile
+# --------------------------------------------------------------------------------------
+DEFAULT_PROFILE = "bebop1"
+DEFAULT_SEED = 1
+
+
+class UsageError(ValueError):
+    """Bad command-line input: the commands print it as one line (problem and fix) and exit with 2."""
+
+
+def add_profile_arguments(ap, default: str = DEFAULT_PROFILE) -> None:
+    """--params NAME|PATH and --set SECTION__KEY=VALUE (read back with ``profile_from_args``)."""
+    ap.add_argument("--params", default=default, metavar="NAME|PATH",
+                    help=f"vehicle profile: a name in params/ or a TOML path (default {default})")
+    ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",
+                    help="change a profile key, e.g. --set learning__gamma=0.9 (repeatable)")
+
+
+def add_seed_argument(ap, what: str = "master seed") -> None:
+    ap.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"{what} (default {DEFAULT_SEED})")
+
+
+def profile_from_args(args) -> Params:
+    """The profile of --params with the --set changes (ParamError / UsageError when bad)."""
+    p = load_params(args.params)
+    changes = parse_changes(args.set_)
+    return p.replace(**changes) if changes else p
+
+
+def run_command(main, argv) -> int:
+    """``main(argv)`` with the convention for bad input: one line on stderr, exit code 2."""
+    try:
+        return main(argv)
+    except (UsageError, ParamError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def dispatch(prog: str, commands: dict[str, tuple[str, str]], argv: list[str] | None) -> int:
+    """``python -m <prog> COMMAND ...``: commands maps a name to (what it does, "module:function");
+    the function gets the remaining words. --help lists them (exit 0); a missing or unknown
+    command is one line on stderr (exit 2)."""
+    import importlib
+
+    argv = sys.argv[1:] if argv is None else argv
+    usage = "\n".join([f"usage: python -m {prog} {{{','.join(commands)}}} ... (each with --help)", ""]
+                      + [f"  {k:12s} {v[0]}" for k, v in commands.items()])
+    if argv and argv[0] in ("-h", "--help"):
+        print(usage)
+        return 0
+    if not argv or argv[0] not in commands:
+        what = f"unknown command {argv[0]!r}" if argv else "no command"
+        print(f"error: {what}; use one of {', '.join(commands)} (python -m {prog} --help)", file=sys.stderr)
+        return 2
+    module, _, func = commands[argv[0]][1].partition(":")
+    return getattr(importlib.import_module(module), func)(argv[1:])
+
+
 def parse_changes(items: list[str] | None) -> dict:
-    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers parsed)."""
+    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers and true/false parsed)."""
     out = {}
     for it in items or []:
-        if "=" not in it or "__" not in it.split("=", 1)[0]:
-            raise SystemExit(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
-        k, v = it.split("=", 1)
+        k, eq, v = it.partition("=")
+        sec, _, key = k.partition("__")
+        if not eq or not key:
+            raise UsageError(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
+        if not any(f.section == sec and f.name == key for f in FIELDS):
+            raise UsageError(f"--set {it!r}: the profile has no key {sec}.{key} (see codegen/schema.py)")
         for conv in (int, float):
             try:
                 v = conv(v)

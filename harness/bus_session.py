@@ -20,6 +20,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from codegen.schema import (DEFAULT_PROFILE, DEFAULT_SEED, add_profile_arguments, add_seed_argument,
+                            profile_from_args, run_command)
 from harness.checkpoint import read_json, write_json
 from harness.ivylink import bus_address, free_port
 
@@ -29,10 +31,13 @@ def _spawn(args: list[str], **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "harness", *args], env=env, **kw)
 
 
-def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int = 1, ac_id: int = 1,
-        bus: str | None = None, ftp: str = "ftp://127.0.0.1:0/", realtime: bool = False,
-        progress: bool = True) -> dict:
-    """Run a whole training + evaluation over a real bus; returns the summary."""
+def run(out: Path, n_train: int, n_eval: int, params: str = DEFAULT_PROFILE, seed: int = DEFAULT_SEED,
+        ac_id: int = 1, bus: str | None = None, ftp: str = "ftp://127.0.0.1:0/", realtime: bool = False,
+        progress: bool = True, changes: list[str] = ()) -> dict:
+    """Run a whole training + evaluation over a real bus; returns the summary.
+
+    params: a profile name or path; changes: its --set items (SECTION__KEY=VALUE), for both sides."""
+    profile = ["--params", str(params)] + [w for c in changes for w in ("--set", c)]
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
@@ -40,7 +45,7 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
     ready = out / "drone_ready"
     ready.unlink(missing_ok=True)
     drone_args = ["drone", "--bus", bus, "--ac-id", str(ac_id), "--flash", str(out / "flash"),
-                  "--params", params, "--seed", str(seed), "--noise-seed", str(seed),
+                  *profile, "--seed", str(seed), "--noise-seed", str(seed),
                   "--ftp", ftp, "--ready-file", str(ready)] + (["--realtime"] if realtime else [])
     drone = _spawn(drone_args, stderr=open(out / "drone.log", "w"))
     try:
@@ -51,17 +56,21 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
             time.sleep(0.05)
         ftp = ready.read_text().strip()
         ground = _spawn(["ground", "--bus", bus, "--ac-id", str(ac_id), "--ftp", ftp,
-                         "--run-dir", str(out / "ground"), "--params", params,
+                         "--run-dir", str(out / "ground"), *profile,
                          "--train", str(n_train), "--eval", str(n_eval), "--seed", str(seed)],
                         stdout=subprocess.PIPE, stderr=open(out / "ground.log", "w"), text=True)
-        bar = tqdm(total=n_train + n_eval, desc="episodes", unit="ep", disable=not progress)
-        saves = seen = 0
+        bar = tqdm(total=n_train + n_eval, desc=f"episodes ({n_train} train + {n_eval} eval)", unit="ep",
+                   disable=not progress)
+        seen = {True: 0, False: 0}
+        saves = {True: 0, False: 0}
         for line in ground.stdout:
             res = json.loads(line)
-            seen += 1
-            saves += res["outcome"] == "CORRECT_SAVE"
-            bar.set_postfix_str(f"{'train' if res['training'] else 'eval'} {res['outcome']}, "
-                                f"saves {saves / seen:.0%}")
+            t = bool(res["training"])
+            seen[t] += 1
+            saves[t] += res["outcome"] == "CORRECT_SAVE"
+            phase = "train" if t else "eval"
+            bar.set_postfix_str(f"last: {phase} {res['outcome']}; correct saves: train {saves[True]}/{seen[True]}"
+                                + (f", eval {saves[False]}/{seen[False]}" if seen[False] else ""))
             bar.update(1)
         bar.close()
         if ground.wait() != 0:
@@ -73,7 +82,7 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
         except subprocess.TimeoutExpired:
             drone.kill()
     ck = read_json(out / "ground" / "ground_checkpoint.json")
-    summary = {"bus": bus, "ftp": ftp, "params": params, "seed": seed, "train": n_train, "eval": n_eval,
+    summary = {"bus": bus, "ftp": ftp, "params": str(params), "set": list(changes), "seed": seed, "train": n_train, "eval": n_eval,
                "critic": ck["critic"]["config"], **read_json(out / "ground" / "ground_summary.json"),
                "results": ck["results"]}
     write_json(out / "summary.json", summary)
@@ -83,12 +92,17 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m harness episodes", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
     ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
-    ap.add_argument("--seed", type=int, default=1, help="seed (exploration, on-board stream, noise)")
+    add_profile_arguments(ap)
+    add_seed_argument(ap, "seed (exploration, on-board stream, noise)")
     ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
     ap.add_argument("--bus", default=None,
                     help="Ivy bus, e.g. 127.255.255.255:2010 (default: loopback, a free port)")
@@ -97,10 +111,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--realtime", action="store_true", help="fly at 512 Hz wall clock (slow)")
     ap.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     args = ap.parse_args(argv)
+    profile_from_args(args)          # a bad profile or --set stops here, before the processes start
     out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
         s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.bus, args.ftp,
-                args.realtime)
+                args.realtime, changes=args.set_)
     except RuntimeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import load_params_or_exit
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
@@ -235,9 +235,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
                     help="FTP address to serve the logs on (port 0: a free one), or 'none'")
     ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the on-board random stream")
-    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state noise")
+    add_profile_arguments(ap)
+    add_seed_argument(ap, "seed of the on-board random stream")
+    ap.add_argument("--noise-seed", type=int, default=None, help="seed of the simulated state noise (default: --seed)")
     ap.add_argument("--realtime", action="store_true", help="pace the simulation at 512 Hz wall clock")
     ap.add_argument("--policy-timeout", type=float, default=60.0,
                     help="seconds without a valid policy before reporting it (keeps hovering)")
@@ -245,7 +245,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
-    params = load_params_or_exit(args.params)
+    params = run_command(lambda _: profile_from_args(args), None)
+    if isinstance(params, int):
+        return params
+    if args.noise_seed is None:
+        args.noise_seed = args.seed
     from urllib.parse import urlparse
     flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)

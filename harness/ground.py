@@ -216,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import sys
 
-    from codegen.schema import load_params_or_exit
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
@@ -225,19 +225,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
     ap.add_argument("--ftp", required=True, help="where the logs are: ftp://HOST:PORT/DIR or a folder")
     ap.add_argument("--run-dir", default="runs/ground", help="checkpoint, fetched logs, results")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
     ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the exploration stream")
-    ap.add_argument("--alpha-k", choices=("n_episodes", "half"), default=None,
-                    help="K of Eq 21: N (paper) or N/2 (authors' critic); default from the profile")
+    add_seed_argument(ap, "seed of the exploration stream")
     ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
-    params = load_params_or_exit(args.params)
-    critic = {"alpha_k": args.alpha_k} if args.alpha_k else {}
+    params = run_command(lambda _: profile_from_args(args), None)
+    if isinstance(params, int):
+        return params
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
-                       episode_timeout=args.episode_timeout, critic=critic)
+                       episode_timeout=args.episode_timeout)
     with IvyLink(f"airflow_oa_ground_{args.ac_id}", args.bus) as link:
         station = GroundStation(link, args.ftp, Path(args.run_dir), params, cfg)
         try:

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from codegen.protocol import n_states
-from codegen.schema import ParamError, load_params
+from codegen.schema import ParamError, UsageError, add_profile_arguments, profile_from_args
 from harness.checkpoint import write_json
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import EpisodeLogError, load_episode
@@ -41,15 +41,15 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("logs", nargs="+", help="episode logs (CSV), replayed in this order")
     ap.add_argument("--out", required=True, help="Q table JSON to write")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--episodes", type=int, default=None,
                     help="N of the schedules (Eq 21); default: the number of logs")
     ap.add_argument("--strict", action="store_true", help="stop at the first bad log")
     args = ap.parse_args(argv)
     try:
-        params = load_params(args.params)
+        params = profile_from_args(args)
         critic, problems = replay(args.logs, params, args.episodes, args.strict)
-    except (ParamError, EpisodeLogError) as exc:
+    except (ParamError, UsageError, EpisodeLogError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for p in problems:

@@ -15,6 +15,9 @@ noise of ``sim.noise.episode_noise``; the tests check both give the same episode
 Exploring start: ``z_expl ~ U[z_expl_min, z_expl_max)`` from the env's ``np_random`` unless
 ``reset(options={"z_expl": z})``; ``evaluation=True`` starts deciding at tick 0. The noise
 seed of an episode is drawn from ``np_random`` (or ``options={"noise_seed": s}``).
+
+Registered as ``ENV_ID`` (versioned): ``gymnasium.make("sim.gym:AirflowDescent-v0")`` imports and
+builds it (keywords as the constructor's, e.g. ``params="bebop1", observation="force"``).
 """
 from __future__ import annotations
 
@@ -144,3 +147,8 @@ class AirflowDescentEnv(gym.Env):
             out = Outcome.TIMEOUT
         obs = self._obs()
         return obs, reward, out != Outcome.TIMEOUT, out == Outcome.TIMEOUT, self._info(out)
+
+
+ENV_ID = "AirflowDescent-v0"   # bump the version when the task's rules change
+if ENV_ID not in gym.registry:
+    gym.register(id=ENV_ID, entry_point=AirflowDescentEnv)

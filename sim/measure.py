@@ -38,7 +38,7 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import load_params_or_exit
+from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -206,16 +206,21 @@ def truth(params, seed: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim measure",
                                  description="Simulated measurement flights (6-DoF model, noisy sensors) "
                                              "written as CSV logs plus truth.json, for the parameter fits.")
-    ap.add_argument("--vehicle", default="bebop1", help="profile name in params/ or a TOML path (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
-    ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    add_seed_argument(ap, "sensor-noise seed")
     ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
     a = ap.parse_args(argv)
-    params = load_params_or_exit(a.vehicle)
+    params = profile_from_args(a)
     names = [f.strip() for f in a.flights.split(",") if f.strip()]
     bad = [f for f in names if f not in FLIGHTS]
     if bad:

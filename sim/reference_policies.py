@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import N_PREV, Action, Column, Outcome, n_states
-from codegen.schema import load_params
+from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
 
 NO, SAVE, HOVER = Action.NO_ACTION, Action.SAVE, Action.HOVER
 THRESHOLD_BIN = 4          # bin centred at -0.6 N/kg: bins 0..4 are F < -0.55 N/kg
@@ -105,19 +105,24 @@ def plot(summary: dict, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim episodes", description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=200, help="greedy episodes per policy (default 200)")
     ap.add_argument("--vehicles", type=int, default=100, help="vehicles simulated side by side (default 100)")
-    ap.add_argument("--seed", type=int, default=0, help="master seed of actors and noise (default 0)")
+    add_seed_argument(ap, "master seed of actors and noise")
     ap.add_argument("--sigma", type=float, default=None, help="unfiltered noise std [N/kg] (default: profile, 1.392)")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile name or TOML path (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--out", default="runs", help="output folder; results go to <out>/<timestamp>/ (default runs)")
     args = ap.parse_args(argv)
     if args.episodes < 1 or args.vehicles < 1:
         ap.error("--episodes and --vehicles must be >= 1")
     from tqdm import tqdm
 
-    params = load_params(args.params)
+    params = profile_from_args(args)
     sigma = params.filters.noise_sigma if args.sigma is None else args.sigma
     pols = reference_policies(params.state.n_bins)
     out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")

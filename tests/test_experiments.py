@@ -169,3 +169,27 @@ def test_an_edited_profile_or_other_code_runs_the_task_again(tmp_path):
     assert run(P) == (0, 1)                                           # same content: from the cache
     assert run(P.replace(rewards__hover_low=-30.0)) == (1, 0)         # same name, edited value: runs again
     assert run(P, code="0" * 16) == (1, 0)                            # other code: runs again
+
+
+def test_editing_the_profile_file_reruns_the_study(tmp_path):
+    """The stale-cache case from the command line: same path, edited value -> the task runs again."""
+    import json
+    import shutil
+
+    from codegen.schema import PARAMS_DIR
+    from harness.experiments.cli import main
+
+    prof = tmp_path / "vehicle.toml"
+    shutil.copy(PARAMS_DIR / "bebop1.toml", prof)
+    argv = ["train", "--params", str(prof), "--agents", "2", "--episodes", "2", "--eval-episodes", "1",
+            "--workers", "1", "--no-progress", "--out", str(tmp_path / "out")]
+
+    def runner_stats():
+        assert main(argv) == 0
+        st = json.loads((tmp_path / "out" / "train" / "summary.json").read_text())["runner"]
+        return st["tasks_run"], st["tasks_cached"]
+
+    assert runner_stats() == (1, 0)
+    assert runner_stats() == (0, 1)
+    prof.write_text(prof.read_text().replace("hover_low = -25.0", "hover_low = -30.0"))
+    assert runner_stats() == (1, 0)

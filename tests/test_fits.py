@@ -414,7 +414,7 @@ def measured(tmp_path_factory):
         pytest.skip("sim/measure.py does not exist yet: round-trip tests need `python -m sim measure`")
     import json
     out = tmp_path_factory.mktemp("measure")
-    r = subprocess.run([PY, "-m", "sim", "measure", "--vehicle", "bebop1", "--out", str(out)], cwd=ROOT,
+    r = subprocess.run([PY, "-m", "sim", "measure", "--params", "bebop1", "--out", str(out), "--seed", "0"], cwd=ROOT,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     return out, json.loads((out / "truth.json").read_text())
@@ -448,7 +448,7 @@ def measured_clean(tmp_path_factory):
         pytest.skip("sim/measure.py does not exist yet: round-trip tests need `python -m sim measure`")
     import json
     out = tmp_path_factory.mktemp("measure_clean")
-    r = subprocess.run([PY, "-m", "sim", "measure", "--vehicle", "bebop1", "--out", str(out), "--noise-scale", "0",
+    r = subprocess.run([PY, "-m", "sim", "measure", "--params", "bebop1", "--out", str(out), "--seed", "0", "--noise-scale", "0",
                         "--flights", "descent"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     return out, json.loads((out / "truth.json").read_text())

@@ -70,3 +70,17 @@ def test_errors():
         env.step(5)
     with pytest.raises(ValueError, match="observation"):
         AirflowDescentEnv(P, observation="pixels")
+
+
+def test_registered_under_a_versioned_id():
+    import gymnasium
+
+    env = gymnasium.make("sim.gym:AirflowDescent-v0", params="bebop1", evaluation=True)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs) and info["outcome"] == 0
+    total, done = 0.0, False
+    while not done:   # always save: a false save from the start height, Eq 20's save_high
+        obs, r, term, trunc, info = env.step(1)
+        total, done = total + r, term or trunc
+    assert total == P.rewards.save_high
+    env.close()

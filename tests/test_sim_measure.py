@@ -17,7 +17,7 @@ P = load_params("bebop1")
 @pytest.fixture(scope="module")
 def cli_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("meas")
-    assert main(["--vehicle", "bebop1", "--out", str(out), "--seed", "3"]) == 0
+    assert main(["--params", "bebop1", "--out", str(out), "--seed", "3"]) == 0
     return out
 
 
@@ -88,14 +88,13 @@ def test_help(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--help"])
     assert exc.value.code == 0
-    assert "--vehicle" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "--params" in out and "--set" in out
 
 
 def test_unknown_profile_is_refused_with_the_reason(tmp_path, capsys):
     from sim.measure import main
 
-    with pytest.raises(SystemExit) as exc:
-        main(["--vehicle", "no_such_vehicle", "--out", str(tmp_path)])
-    assert exc.value.code == 2
+    assert main(["--params", "no_such_vehicle", "--out", str(tmp_path)]) == 2
     assert "no profile 'no_such_vehicle'" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())

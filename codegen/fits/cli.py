@@ -19,16 +19,14 @@ import numpy as np
 
 from codegen.fits import FitError, FitResult
 from codegen.logio import LogError, read_log
-from codegen.schema import ParamError, Params, load_params
+from codegen.schema import ParamError, Params, UsageError, add_profile_arguments, profile_from_args
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_FIT = 1
 
 
 def _common(ap: argparse.ArgumentParser, filtered: bool = True) -> None:
-    ap.add_argument("--params", default="bebop1", metavar="PROFILE",
-                    help="profile to read constants from and to update with --out: a TOML path or a name in "
-                         "params/ (default bebop1)")
+    add_profile_arguments(ap)   # the profile the constants come from, and that --out updates
     ap.add_argument("--out", metavar="PARAMS.toml", help="write the profile with the fitted keys replaced here")
     ap.add_argument("--freq", type=float, default=None,
                     help="sample rate of the log in Hz (default: the profile's episode.freq, 512)")
@@ -145,7 +143,7 @@ def _note(args: argparse.Namespace, logs: Sequence[str], res: FitResult) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    prof: Params = load_params(args.params)
+    prof: Params = profile_from_args(args)
     fs = float(args.freq) if args.freq else float(prof.episode.freq)
     if fs <= 0:
         raise LogError(f"--freq {fs}: the sample rate must be positive")
@@ -201,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return _run(args)
-    except (LogError, ParamError) as exc:
+    except (LogError, ParamError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except FitError as exc:

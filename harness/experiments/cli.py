@@ -12,6 +12,8 @@ import os
 import sys
 import time
 
+from codegen.schema import (UsageError, add_profile_arguments, add_seed_argument, parse_changes, profile_from_args,
+                            run_command)
 from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
@@ -25,11 +27,8 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     g.add_argument("--episodes", type=int, default=episodes, help=f"training episodes per agent (default {episodes})")
     g.add_argument("--eval-episodes", type=int, default=eval_episodes,
                    help=f"greedy evaluation episodes per agent (default {eval_episodes})")
-    g.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
-    m = p.add_argument_group("model")
-    m.add_argument("--profile", default="bebop1", help="vehicle profile in params/ (default bebop1)")
-    m.add_argument("--set", dest="set_", action="append", metavar="SECTION__KEY=VALUE",
-                   help="change a profile key, e.g. --set guidance__variant=authors (repeatable)")
+    add_seed_argument(g)
+    add_profile_arguments(p.add_argument_group("model"))
     x = p.add_argument_group("execution")
     x.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     x.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786", help="run the tasks on this Dask cluster")
@@ -82,15 +81,19 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from codegen.schema import parse_changes
+    """Entry point; bad input (arguments, profile, --set) prints one line and returns 2."""
+    return run_command(_main, sys.argv[1:] if argv is None else argv)
 
-    args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+
+def _main(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
+    profile_from_args(args)          # a bad profile or value stops here, before any work
     for k in ("agents", "eval_episodes", "block", "slots"):
         if getattr(args, k) < (0 if k == "eval_episodes" else 1):
-            raise SystemExit(f"--{k.replace('_', '-')} must be positive")
+            raise UsageError(f"--{k.replace('_', '-')} must be positive")
     if args.cmd != "evaluate" and args.eval_episodes < 1:
-        raise SystemExit("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
+        raise UsageError("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
     if args.workers is None:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()

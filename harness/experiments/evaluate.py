@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import INDEX_TO_CODE, Outcome, n_states
+from codegen.schema import UsageError
 from harness.batch.agents import Agents, q_for_policy
 from harness.experiments import metrics
 from harness.experiments.report import comparison_table, out_dir, write_json
@@ -65,7 +66,7 @@ def report(st: dict, args) -> str:
     return f"""# Evaluation of one policy (section V.B)
 
 Policy {st["policy"]} from {st["policy_source"]}; {st["episodes"]} greedy episodes in {st["blocks"]} blocks of
-{args.per_block}, profile {args.profile} {args.changes or ""}, seed {args.seed} + {EVAL_SEED_OFFSET}.
+{args.per_block}, profile {args.params} {args.changes or ""}, seed {args.seed} + {EVAL_SEED_OFFSET}.
 
 {comparison_table(rows)}
 

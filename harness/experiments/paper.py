@@ -94,7 +94,7 @@ def report(out: dict, args, times: dict) -> str:
     parts = [f"""# The simulation study of van Dam & van Kampen (AIAA SciTech 2020), reproduced
 
 Batch mode: the generated C core (paper mode) against sim.plant, the Q(lambda) critic of
-harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {args.agents} agents x
+harness.critic; profile {args.params} {args.changes or ""}, seed {args.seed}; {args.agents} agents x
 {args.episodes} training episodes x {args.eval_episodes} evaluation episodes (train, snr, episodes per N),
 {args.grid_agents} agents per grid set. Per-experiment details: ../train, ../evaluate, ../snr,
 ../episodes, ../grid, ../variants (each has its own REPORT.md and figures).

@@ -51,7 +51,7 @@ def write_csv(path: Path, header: list[str], rows) -> Path:
 
 def scale_note(args) -> str:
     return (f"Scale: {args.agents} agents, {args.episodes} training episodes, {args.eval_episodes} greedy "
-            f"evaluation episodes per agent, seed {args.seed}, profile {args.profile}"
+            f"evaluation episodes per agent, seed {args.seed}, profile {args.params}"
             + (f", changes {args.changes}" if getattr(args, "changes", None) else "") + ".")
 
 

@@ -193,7 +193,7 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
 def params_of(args, extra: dict | None = None) -> Params:
     """The profile of a study with its --set changes (and ``extra``)."""
     ch = {**(getattr(args, "changes", None) or {}), **(extra or {})}
-    p = load_params(args.profile)
+    p = load_params(args.params)
     return p.replace(**ch) if ch else p
 
 

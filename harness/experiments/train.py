@@ -57,7 +57,7 @@ def run(args, name: str = "train", extra_changes: dict | None = None, title: str
               [(int(g), float(r), float(c), int(sc), int(k), int(g in a["optimal_gids"]))
                for g, r, c, sc, k in zip(s["gid"], s["reward"], s["correct"], s["since_change"], s["key_state"])])
     write_json(d / "summary.json", {**a, "scale": vars_of(args), "runner": runner.stats})
-    write_json(d / "top_policy.json", {"policy": a["top_policy"], "gid": a["top_gid"], "profile": args.profile,
+    write_json(d / "top_policy.json", {"policy": a["top_policy"], "gid": a["top_gid"], "profile": args.params,
                                        "changes": args.changes})
     figures.fig9(s, d / "fig9.png")
     figures.fig10(np.array(a["top_policy"]), a["key_state"], params, d / "fig10.png")
