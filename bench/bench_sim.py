@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from codegen.protocol import N_PREV, Action, n_states  # noqa: E402
 from codegen.schema import load_params  # noqa: E402
 from sim.env import BatchEnv  # noqa: E402
 
@@ -38,9 +39,9 @@ def cpu_name() -> str:
 def measure(n: int, seconds: float, record: bool) -> dict:
     p = load_params("bebop1")
     env = BatchEnv(n, p, seed=1, record=record)
-    pol = np.ones(27, dtype=np.int64)
-    pol[:15] = 2                         # save in bins <= -0.6 N/kg
-    env.agent.set_policy(np.broadcast_to(pol, (n, 27)), None, 0.01, False)
+    pol = np.full(n_states(p), int(Action.NO_ACTION), dtype=np.int64)
+    pol[:5 * N_PREV] = int(Action.SAVE)  # save in bins <= -0.6 N/kg
+    env.agent.set_policy(np.broadcast_to(pol, (n, pol.size)), None, 0.01, False)
     env.run(300)                         # warm-up
     plant_step = env.plant.step
     spent = [0.0]
