@@ -5,9 +5,9 @@ table (harness.batch.agents.Agents as lists) and the version of the code that ru
 ``run_task`` runs it in one ``harness.batch.trainer.BatchTrainer``; its result is JSON. A
 task's hash names its cache file ``results/<name>/tasks/<hash>.json``, so an interrupted study
 resumes where it stopped and a finished task is never run twice; the hash covers the profile's
-content (not its name) and ``code_version()``, so an edited profile or changed code runs again. Since an agent's run depends only on its own seeds
-(harness.batch), splitting a study into tasks, the number of workers and the scheduler never
-change the numbers.
+content (not its name) and ``code_version()``, so an edited profile or changed code runs again.
+Since an agent's run depends only on its own seeds (harness.batch.trainer), splitting a study
+into tasks, the number of workers and the scheduler never change the numbers.
 """
 from __future__ import annotations
 
