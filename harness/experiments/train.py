@@ -70,8 +70,9 @@ def run(args, name: str = "train", extra_changes: dict | None = None, title: str
 
 
 def vars_of(args) -> dict:
-    return {k: v for k, v in vars(args).items() if k in ("agents", "episodes", "eval_episodes", "seed", "profile",
-                                                          "changes")}
+    """The scale and the profile of a study, for its summary."""
+    return {"agents": args.agents, "episodes": args.episodes, "eval_episodes": args.eval_episodes, "seed": args.seed,
+            "profile": args.params, "changes": args.changes}
 
 
 def report(a: dict, args, title: str = "Training study (Fig 9, 10, 11)") -> str:
