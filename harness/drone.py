@@ -222,10 +222,16 @@ class Drone:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    from codegen.schema import run_command
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
@@ -245,9 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
-    params = run_command(lambda _: profile_from_args(args), None)
-    if isinstance(params, int):
-        return params
+    params = profile_from_args(args)
     if args.noise_seed is None:
         args.noise_seed = args.seed
     from urllib.parse import urlparse

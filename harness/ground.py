@@ -212,11 +212,17 @@ class GroundStation:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    from codegen.schema import run_command
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     import argparse
     import json
     import sys
 
-    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
@@ -232,9 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
-    params = run_command(lambda _: profile_from_args(args), None)
-    if isinstance(params, int):
-        return params
+    params = profile_from_args(args)
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
                        episode_timeout=args.episode_timeout)
     with IvyLink(f"airflow_oa_ground_{args.ac_id}", args.bus) as link:
