@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from codegen.messages import ACK_REASONS
-from codegen.protocol import CommandMode, Phase, log_file_name
+from codegen.protocol import Phase, log_file_name
 from harness.codec import CodecError, encode_payload
 from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
-from sim.plant import VerticalPlant
+from sim.plant import MODE_OF_COMMAND, VerticalPlant
 
 log = logging.getLogger("airflow_oa.drone")
 
@@ -129,13 +129,9 @@ class Drone:
         s["acc_z"][0] = plant.acc_z[0]
         s["f_ext_inject"][0] = plant.f_ext[0] + self.noise.sample()[0]
         cmd = core.step()
-        mode = int(cmd["mode"][0])
-        if mode == CommandMode.THROTTLE:
-            self._mode[0], self._th[0] = plant.THROTTLE, cmd["throttle"][0]
-        elif mode in (CommandMode.HOVER, CommandMode.NONE):
-            self._mode[0], self._zsp[0] = plant.HOVER, cmd["z_sp"][0]
-        else:
-            self._mode[0], self._vz[0] = plant.CLIMB, cmd["vz_sp"][0]
+        # the plant reads vz_sp in CLIMB, the throttle in THROTTLE and z_sp in HOVER (sim.plant.MODE_OF_COMMAND)
+        self._mode[0] = MODE_OF_COMMAND[int(cmd["mode"][0])]
+        self._vz[0], self._th[0], self._zsp[0] = cmd["vz_sp"][0], cmd["throttle"][0], cmd["z_sp"][0]
         plant.step(self._mode, self._vz, self._th)
         if self._mode[0] == plant.HOVER:
             plant.set_hover_height(self._zsp)

@@ -196,3 +196,18 @@ def test_the_batch_honours_gamma(tmp_path):
         assert not problems
         np.testing.assert_allclose(critic.q[0], q[gamma], rtol=0, atol=1e-12)
     assert not np.array_equal(q[1.0], q[0.9])
+
+
+def test_the_agent_table_round_trips_and_joins():
+    """Agents owns its fields: JSON round trip (the tasks), take and concat (the experiments)."""
+    from harness.batch.agents import FIELDS
+
+    a = Agents.table1(np.arange(4), 10, 3, P, sigma=[0.0, 1.0, 2.0, 3.0], q0=np.arange(4 * 27 * 3).reshape(4, 27, 3))
+    b = Agents.from_dict(a.to_dict())
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_array_equal(a.q0, b.q0)
+    j = Agents.concat([a.take([0, 1]), Agents.table1([7], 5, 1, P)])
+    assert j.gid.tolist() == [0, 1, 7] and j.n_train.tolist() == [10, 10, 5]
+    assert j.q0.shape == (3, 27, 3) and not j.q0[2].any()
+    assert Agents.table1([0], 10, 0, P.replace(learning__alpha_k="half")).eq21_k.tolist() == [5.0]   # Eq 21 K = N/2
