@@ -34,12 +34,10 @@ from harness.codec import CodecError, encode_payload
 from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
-from sim.plant import VerticalPlant
+from sim.plant import MODE_OF_COMMAND, VerticalPlant
 
 log = logging.getLogger("airflow_oa.drone")
 
-# aoa_command_t modes -> sim.plant modes
-AOA_CMD_NONE, AOA_CMD_CLIMB, AOA_CMD_HOVER, AOA_CMD_THROTTLE = 0, 1, 2, 3
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
 BLOCK = 64  # ticks simulated between two looks at the bus
 
@@ -131,13 +129,9 @@ class Drone:
         s["acc_z"][0] = plant.acc_z[0]
         s["f_ext_inject"][0] = plant.f_ext[0] + self.noise.sample()[0]
         cmd = core.step()
-        mode = int(cmd["mode"][0])
-        if mode == AOA_CMD_THROTTLE:
-            self._mode[0], self._th[0] = plant.THROTTLE, cmd["throttle"][0]
-        elif mode == AOA_CMD_HOVER or mode == AOA_CMD_NONE:
-            self._mode[0], self._zsp[0] = plant.HOVER, cmd["z_sp"][0]
-        else:
-            self._mode[0], self._vz[0] = plant.CLIMB, cmd["vz_sp"][0]
+        # the plant reads vz_sp in CLIMB, the throttle in THROTTLE and z_sp in HOVER (sim.plant.MODE_OF_COMMAND)
+        self._mode[0] = MODE_OF_COMMAND[int(cmd["mode"][0])]
+        self._vz[0], self._th[0], self._zsp[0] = cmd["vz_sp"][0], cmd["throttle"][0], cmd["z_sp"][0]
         plant.step(self._mode, self._vz, self._th)
         if self._mode[0] == plant.HOVER:
             plant.set_hover_height(self._zsp)
@@ -224,10 +218,16 @@ class Drone:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    from codegen.schema import run_command
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import load_params_or_exit
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
@@ -237,9 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
                     help="FTP address to serve the logs on (port 0: a free one), or 'none'")
     ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the on-board random stream")
-    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state noise")
+    add_profile_arguments(ap)
+    add_seed_argument(ap, "seed of the on-board random stream")
+    ap.add_argument("--noise-seed", type=int, default=None, help="seed of the simulated state noise (default: --seed)")
     ap.add_argument("--realtime", action="store_true", help="pace the simulation at 512 Hz wall clock")
     ap.add_argument("--policy-timeout", type=float, default=60.0,
                     help="seconds without a valid policy before reporting it (keeps hovering)")
@@ -247,7 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
-    params = load_params_or_exit(args.params)
+    params = profile_from_args(args)
+    if args.noise_seed is None:
+        args.noise_seed = args.seed
     from urllib.parse import urlparse
     flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)
