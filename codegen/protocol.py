@@ -46,6 +46,12 @@ class Outcome(enum.IntEnum):
     ABORTED = 5       # invalid or lost height: the safety controller stopped the episode
 
 
+#: a state signal F_ext,z/m that is not a number strictly inside +-SIGNAL_MAX N/kg (NaN, +-inf,
+#: absurd) is unknown and falls in bin 0, the strongest upward push: an agent that cannot see
+#: the obstacle acts as if it were close (docs/contracts.md "State bins"; sim.actor, C aoa_bin)
+SIGNAL_MAX = 1.0e6
+
+
 def n_states(n_bins: int) -> int:
     return n_bins * N_PREV
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, N_PREV
+from codegen.protocol import INDEX_ACTION, N_PREV, SIGNAL_MAX
 from sim.rng import XorShift32, thr, u24, uniform_action, uniform_real
 
 #: action code (1 no-action, 2 save, 3 hover) -> Q-column index (0, 1, 2); code 0/4 invalid (-1)
@@ -40,6 +40,7 @@ CODE_TO_INDEX = np.array([-1, 0, 1, 2, -1], dtype=np.int64)
 INDEX_TO_CODE = np.array([int(c) for c in INDEX_ACTION], dtype=np.int64)
 
 FLAG_GREEDY, FLAG_EPISODE, FLAG_EPS = 0, 1, 2
+_SMAX = np.float32(SIGNAL_MAX)
 
 
 def bin_constants(params) -> tuple[np.float32, np.float32, int]:
@@ -50,13 +51,16 @@ def bin_constants(params) -> tuple[np.float32, np.float32, int]:
 
 
 def state_bin(f: np.ndarray | float, params) -> np.ndarray:
-    """Bin of F_ext,z/m: t = (f - e0) * inv_w in float32; 0 if t < 0, else min(int(t) + 1, n_bins - 1)."""
+    """Bin of F_ext,z/m: t = (f - e0) * inv_w in float32; 0 if t < 0, else min(int(t) + 1, n_bins - 1);
+    0 as well for an unknown signal (NaN, +-inf, |f| >= SIGNAL_MAX: codegen.protocol.SIGNAL_MAX)."""
     e0, inv_w, nb = bin_constants(params)
+    f32 = np.asarray(f, dtype=np.float32)
     with np.errstate(over="ignore", invalid="ignore"):
-        t = (np.asarray(f, dtype=np.float32) - e0) * inv_w
-    # clamp before the cast so huge t cannot overflow (the C mirror clamps as well); NaN -> bin 0
+        t = (f32 - e0) * inv_w
+        known = (t >= 0) & (f32 < _SMAX)  # t >= 0 already excludes NaN, -inf and f < e0
+    # clamp before the cast so huge t cannot overflow (the C mirror clamps as well)
     tc = np.minimum(t, np.float32(nb))
-    b = np.where(t >= 0, np.minimum(np.nan_to_num(tc, nan=-1.0).astype(np.int64) + 1, nb - 1), 0)
+    b = np.where(known, np.minimum(np.nan_to_num(tc, nan=-1.0).astype(np.int64) + 1, nb - 1), 0)
     return b.astype(np.int64)
 
 
@@ -137,12 +141,15 @@ class ReferenceActor:
 
     def state_index(self, idx: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         """s = bin(f_ext) * 3 + prev for agents idx (no draw)."""
-        t = (np.asarray(f_ext, dtype=np.float32) - self.e0) * self.inv_w
+        f = np.asarray(f_ext, dtype=np.float32)
+        t = (f - self.e0) * self.inv_w
+        known = f < _SMAX               # +inf and absurd signals are unknown: bin 0
+        known &= t >= 0                 # t < 0 (or NaN) -> bin 0
         np.minimum(t, np.float32(self.n_bins), out=t)
         b = t.astype(np.int64)          # t in [0, n_bins]: truncation = floor
         b += 1
         np.minimum(b, self.n_bins - 1, out=b)
-        b *= t >= 0                     # t < 0 (or NaN) -> bin 0
+        b *= known
         b *= N_PREV
         b += self.prev[idx]
         return b

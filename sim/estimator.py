@@ -10,14 +10,22 @@ The generated C module must reproduce this to 1e-5; the definition, per
    put at steady state at that tick's sample, then stepped with it (so a
    constant input gives a constant output from the start). Rotor speeds:
    omega_i = rpm_f_i * 2 pi / 60 (filtered rpm, then converted).
+   Bad samples (docs/contracts.md "Sensor checks"): a sample that is not a
+   number strictly inside +-SIGNAL_MAX, or a rotor speed <= 0 rpm, is replaced
+   by the last good sample of its signal; a filter is primed at the first good
+   sample of its signal (never at a NaN or a 0 rpm start), and reads 0 until then.
 2. Rotor-gain initialisation (Eq 10, Eq 11) over the first
    n_init = round(init_hover_time * freq) ticks (2 s) after a reset, assumed
    hover with F_ext = drag = 0; with a = -acc_z_f - p_f v_f + q_f u_f:
      Eq 10 (mode "equal_gain"):  k/m = mean_ticks( a / sum_i omega_i^2 ), same for all rotors
      Eq 11 (mode "equal_thrust"): k_i/m = mean_ticks( a / (4 omega_i^2) )
-   The means include ticks 0 .. n_init-1; the new gains are used from tick
-   n_init on. Before that the prior gains (params.vehicle.k_over_m, or the
-   `k_over_m` given) are used. init mode "none" keeps the prior gains.
+   The means are over the *good* ticks of 0 .. n_init-1 (every signal of Eq 10
+   good on that tick and primed, sum omega^2 > 0); the new gains are used from
+   tick n_init on. Before that the prior gains (params.vehicle.k_over_m, or the
+   `k_over_m` given) are used. init mode "none" keeps the prior gains. The
+   result is kept only when at least half the window's ticks were good and
+   every gain lies within params.vehicle.k_over_m * (1 +- safety.k_over_m_tol);
+   otherwise the prior gains stay (`k_default` True, reported in RL_STATUS).
 3. Outputs, every tick (Eq 12-17), with F_drag/m = -kD v|v| per axis:
      f_ext_z = acc_z_f + p_f v_f - q_f u_f + sum_i (k_i/m) omega_i^2 + kD_z w_f |w_f|     (Eq 12)
      f_ext_x = acc_x_f + q_f w_f - r_f v_f + kD_x u_f |u_f|                               (Eq 13)
@@ -40,6 +48,7 @@ from typing import Mapping
 
 import numpy as np
 
+from codegen.protocol import SIGNAL_MAX
 from sim.filters import SosFilter, filter_signal
 
 RAW = ("acc_x", "acc_y", "acc_z", "p", "q", "r", "u", "v", "w", "rpm_1", "rpm_2", "rpm_3", "rpm_4")
@@ -48,6 +57,24 @@ ROLL_SIGN = np.array([1.0, -1.0, -1.0, 1.0])
 PITCH_SIGN = np.array([1.0, 1.0, -1.0, -1.0])
 YAW_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
 INIT_MODES = ("equal_gain", "equal_thrust", "none")
+RPM_COLS = slice(9, 13)
+#: the signals Eq 10 uses: acc_z, p, q, u, v, rpm_1..4
+EQ10_COLS = np.array([2, 3, 4, 6, 7, 9, 10, 11, 12])
+
+
+def good_samples(x: np.ndarray) -> np.ndarray:
+    """Which raw samples (..., 13 in RAW order) are usable: finite, inside +-SIGNAL_MAX, rpm > 0."""
+    with np.errstate(invalid="ignore"):
+        ok = (x < SIGNAL_MAX) & (x > -SIGNAL_MAX)
+        ok[..., RPM_COLS] &= x[..., RPM_COLS] > 0.0
+    return ok
+
+
+def gains_plausible(k: np.ndarray, params) -> np.ndarray:
+    """Eq 10 / 11 result (..., 4) within params.vehicle.k_over_m * (1 +- safety.k_over_m_tol), all rotors."""
+    k0, tol = params.vehicle.k_over_m, params.safety.k_over_m_tol
+    with np.errstate(invalid="ignore"):
+        return np.all((k >= k0 * (1.0 - tol)) & (k <= k0 * (1.0 + tol)), axis=-1)
 
 
 class Estimator:
@@ -71,8 +98,12 @@ class Estimator:
         self.k_prior = np.broadcast_to(np.asarray(v.k_over_m if k_over_m is None else k_over_m, dtype=np.float64),
                                        (n, 4)).copy()
         self.k = self.k_prior.copy()
+        self.params = params
+        self.k_default = np.zeros(n, dtype=bool)   # Eq 10 result refused: prior gains kept
         self.filt = SosFilter((n, len(RAW)), 4, params.filters.imu_cutoff, self.freq)
         self.x = np.zeros((n, len(RAW)))
+        self.primed = np.zeros((n, len(RAW)), dtype=bool)
+        self._good_ticks = np.zeros(n, dtype=np.int64)
         self.f_ext_z, self.f_ext_x, self.f_ext_y = np.zeros(n), np.zeros(n), np.zeros(n)
         self.tau = np.zeros((n, 3))
         self.ticks = np.zeros(n, dtype=np.int64)
@@ -84,15 +115,21 @@ class Estimator:
         m = slice(None) if mask is None else np.asarray(mask, dtype=bool)
         self.ticks[m] = 0
         self.k[m] = self.k_prior[m]
+        self.k_default[m] = False
         self._acc[m] = 0.0
+        self._good_ticks[m] = 0
+        self.primed[m] = False
 
     def step(self, raw: Mapping[str, np.ndarray]) -> None:
         x = self.x
-        for j, name in enumerate(RAW):
-            x[:, j] = raw[name]
+        new = np.column_stack([np.asarray(raw[name], dtype=np.float64) for name in RAW])
+        good = good_samples(new)
+        np.copyto(x, new, where=good)                # bad samples: the last good one is held
+        prime = good & ~self.primed
+        if prime.any():
+            self.filt.reset(prime, x)                # steady state at the first good sample
+            self.primed |= prime                     # (never a good sample yet: x stays 0)
         first = self.ticks == 0
-        if first.any():
-            self.filt.reset(first, x)
         y = self.filt.step(x)
         ax, ay, az, p, q, r, u, v, w = (y[:, j] for j in range(9))
         om2 = (y[:, 9:13] * RPM2RADS) ** 2
@@ -112,14 +149,22 @@ class Estimator:
             active = self.ticks < self.n_init
             if active.any():
                 a = -az - p * v + q * u
-                if self.init == "equal_gain":
-                    s = (a / om2.sum(axis=1))[:, None] * np.ones(4)
-                else:
-                    s = a[:, None] / (4.0 * om2)
-                self._acc[active] += s[active]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    if self.init == "equal_gain":
+                        s = (a / om2.sum(axis=1))[:, None] * np.ones(4)
+                    else:
+                        s = a[:, None] / (4.0 * om2)
+                use = active & np.all(good[:, EQ10_COLS] & self.primed[:, EQ10_COLS], axis=1) \
+                    & np.all(np.isfinite(s), axis=1) & (om2.sum(axis=1) > 0)
+                self._acc[use] += s[use]
+                self._good_ticks[use] += 1
                 done = self.ticks == self.n_init - 1
                 if done.any():
-                    self.k[done] = self._acc[done] / self.n_init
+                    cnt = np.maximum(self._good_ticks, 1)[:, None]
+                    k_new = self._acc / cnt
+                    ok = done & (2 * self._good_ticks >= self.n_init) & gains_plausible(k_new, self.params)
+                    self.k[ok] = k_new[ok]
+                    self.k_default[done & ~ok] = True
         self.ticks += 1
 
 
@@ -148,10 +193,15 @@ def estimate_log(log: Mapping[str, np.ndarray], params, init: str = "equal_gain"
     n_init = int(round(params.episode.init_hover_time * freq)) if init != "none" else 0
     if n_init and n >= n_init:
         a = (-az - p * vv + q * u)[:n_init]
-        if init == "equal_gain":
-            k_used = np.full(4, np.mean(a / om2[:n_init].sum(axis=1)))
-        else:
-            k_used = np.mean(a[:, None] / (4.0 * om2[:n_init]), axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if init == "equal_gain":
+                s = (a / om2[:n_init].sum(axis=1))[:, None] * np.ones(4)
+            else:
+                s = a[:, None] / (4.0 * om2[:n_init])
+        use = np.all(np.isfinite(s), axis=1) & (om2[:n_init].sum(axis=1) > 0)   # good ticks only
+        k_new = s[use].mean(axis=0) if use.any() else k_prior
+        if 2 * int(use.sum()) >= n_init and gains_plausible(k_new, params):
+            k_used = k_new.copy() if init == "equal_thrust" else np.full(4, k_new[0])
         k_rows[n_init:] = k_used
     thrust = k_rows * om2
     out = {

@@ -27,6 +27,8 @@ def xs(x: int) -> int:
 
 
 def plain_bin(f: float) -> int:
+    if not (-1e6 < f32(f) < 1e6):  # unknown signal (NaN, inf, absurd): bin 0, the near-ground side
+        return 0
     e0, inv_w = f32(-1.0 + 0.05), f32(1.0 / 0.1)
     t = f32(f32(f32(f) - e0) * inv_w)
     return 0 if t < 0 else min(int(min(t, 9.0)) + 1, 8)
@@ -64,10 +66,14 @@ class PlainActor:
 
 def test_bins_paper_edges():
     # centres -1.0 .. -0.2, edges -0.95 .. -0.25; F < -0.95 lowest, F >= -0.25 highest
-    f = np.array([-5.0, -0.951, -0.95, -0.8501, -0.6, -0.55, -0.2501, -0.25, 0.0, 3e38, np.nan], dtype=np.float32)
+    f = np.array([-5.0, -0.951, -0.95, -0.8501, -0.6, -0.55, -0.2501, -0.25, 0.0, 999999.94, 1e6, 3e38,
+                  np.inf, -np.inf, np.nan], dtype=np.float32)
     got = A.state_bin(f, P).tolist()
-    assert got == [plain_bin(float(v)) if not np.isnan(v) else 0 for v in f]
-    assert got[:3] == [0, 0, 1] and got[7:9] == [8, 8]
+    assert got == [plain_bin(float(v)) for v in f]
+    assert got[:3] == [0, 0, 1] and got[7:10] == [8, 8, 8]
+    assert got[10:] == [0, 0, 0, 0, 0]  # unknown signals (>= 1e6, inf, NaN) fall in bin 0
+    act = A.ReferenceActor(P, np.array([1], dtype=np.uint32))
+    assert act.state_index(np.zeros(len(f), np.int64), f).tolist() == [3 * b for b in got]
     # bin of -0.6 is the one centred at -0.6 (index 4)
     assert got[4] == 4
 
