@@ -17,7 +17,9 @@ import numpy as np
 
 from codegen.columns import COLUMNS
 from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
-from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase
+from codegen.crc32 import crc32_table
+from codegen.protocol import (ACTION_INDEX, INDEX_ACTION, LOG_INDEX_NONE, N_ACTIONS, N_PREV, SIGNAL_MAX, Action,
+                              CommandMode, Outcome, Phase, StatusFlag)
 
 #: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
 Q_BUTTER2 = 0.7071
@@ -80,7 +82,7 @@ def derived(params) -> dict[str, Any]:
         "e0": e0, "inv_w": inv_w,
         "lp4": lp4, "lp2": lp2,
         "rpm_to_rad": 2.0 * math.pi / 60.0,
-        "signal_max": 1.0e6,
+        "signal_max": SIGNAL_MAX,
         "save_mode": save_form,
         "eps_on_change": int(params.learning.eps_draw == "state_change"),
         "save_throttle": save_throttle,
@@ -168,6 +170,9 @@ def build_context(params) -> dict[str, Any]:
         "phases": list(Phase),
         "outcomes": list(Outcome),
         "command_modes": list(CommandMode),
+        "status_flags": list(StatusFlag),
+        "log_index_none": LOG_INDEX_NONE,
+        "crc32_table": crc32_table(),
         "d": d,
         "lit": d["lit"],
         "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},

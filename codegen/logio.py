@@ -61,7 +61,12 @@ def read_log(path: str | Path, required: Iterable[str] = (), min_rows: int = 1,
     if missing:
         raise LogError(f"{path}: missing column(s) {missing}; it has {header[:12]}"
                        f"{'...' if len(header) > 12 else ''} — name the right ones with the column options")
-    body = [r for r in rows[1:] if r]
+    body = []
+    for r in rows[1:]:
+        if r and r[0].startswith("#END"):  # an episode log's trailer: the rows after it are not the episode's
+            break
+        if r:
+            body.append(r)
     out_cols = {h: np.empty(len(body)) for h in header}
     for i, r in enumerate(body, start=2):
         if len(r) != len(header):

@@ -70,7 +70,8 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("ticks", "uint16", "1/512 s", "episode length"),
         MsgField("z_end", "float", "m", "height at the end"),
         MsgField("policy_seq", "uint16", "", "sequence number of the policy flown"),
-        MsgField("log_index", "uint16", "", "log file number: episode log is ep<log_index>.csv"),
+        MsgField("log_index", "uint16", "", "log file number: episode log is ep<log_index>.csv; "
+                 "0 (codegen.protocol.LOG_INDEX_NONE): the log could not be written"),
     )),
     Message("RL_STATUS", 182, "telemetry", "module status, periodic", (
         MsgField("phase", "uint8", "", "episode state machine phase",
@@ -82,6 +83,8 @@ MESSAGES: tuple[Message, ...] = (
         MsgField("log_errors", "uint16", "", "failed or short log writes"),
         MsgField("log_dropped", "uint32", "", "log rows lost to a full ring buffer"),
         MsgField("uplink_rejected", "uint16", "", "rejected RL_POLICY messages"),
+        MsgField("flags", "uint8", "", "sensor checks (codegen.protocol.StatusFlag): bit 0 profile k/m kept, "
+                 "bit 1 height rejected, bit 2 height frozen"),
     )),
     Message("RL_POLICY_ACK", 183, "telemetry", "answer to an RL_POLICY", (
         MsgField("seq", "uint16", "", "sequence number of the RL_POLICY answered"),

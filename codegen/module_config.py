@@ -107,12 +107,43 @@ def core_defines(params) -> tuple[Define, ...]:
                "1: eps-greedy draws only when the state differs from the one of the previous decision", "",
                "learning.eps_draw", "AOA_EPS_ON_CHANGE"),
     ]
+    out += safety_defines(params)
     for i, (sec, q) in enumerate(zip(d["lp4"], Q_BUTTER4), 1):
         for c in ("a0", "a1", "b0", "b1"):
             out.append(_real(f"LP4_{i}_{c.upper()}", sec[c], "",
                              f"Butterworth4 section {i} (Q {q}) {c} at {fl.imu_cutoff:g} Hz, {ep.freq} Hz",
                              "filters.imu_cutoff"))
     return tuple(out)
+
+
+def safety_defines(params) -> list[Define]:
+    """The sensor checks (docs/contracts.md "Sensor checks", [safety]) and the rewards of the log trailer."""
+    sf, ep, rw, fr = params.safety, params.episode, params.rewards, params.episode.freq
+    return [
+        _real("K_OVER_M_TOL", sf.k_over_m_tol, "", "Eq 10 result kept only within K_OVER_M * (1 +- this)",
+              "safety.k_over_m_tol"),
+        _real("HEIGHT_MIN", sf.height_min, "m", "range check: a lower height is not trusted", "safety.height_min"),
+        _real("HEIGHT_MAX", sf.height_max, "m", "range check: a higher height is not trusted", "safety.height_max"),
+        _real("HEIGHT_RATE_TICK", sf.height_rate_max / fr, "m/tick",
+              "rate check: allowed change per tick since the last trusted height", "safety.height_rate_max"),
+        _real("HEIGHT_JUMP", sf.height_jump, "m", "rate check: allowed step on top of the rate", "safety.height_jump"),
+        _ticks("FROZEN_TICKS", max(1, round(sf.frozen_time * fr)),
+               "a height unchanged this long under a climb/descent command is frozen", "safety.frozen_time"),
+        _real("FROZEN_TOL", sf.frozen_tol, "m", "frozen height: a change below this is no change",
+              "safety.frozen_tol"),
+        _real("FROZEN_MIN_SPEED", params.guidance.descent_speed / 2.0, "m/s",
+              "commanded climb/descent speed from which a height must change", "guidance.descent_speed"),
+        _ticks("FROZEN_CLIMB_TICKS", max(1, round(ep.start_height / ep.return_speed * fr)),
+               "frozen height: blind climb at RETURN_SPEED this long, then zero vertical speed",
+               "episode.start_height, episode.return_speed"),
+        _real("REWARD_CRASH", rw.crash, "", "crash penalty (Eq 19), log trailer", "rewards.crash"),
+        _real("REWARD_SAVE_HIGH", rw.save_high, "", "save above z_ge (Eq 20)", "rewards.save_high"),
+        _real("REWARD_SAVE_LOW", rw.save_low, "", "save at z_term, linear to 0 at z_ge (Eq 20)", "rewards.save_low"),
+        _real("REWARD_SAVE_SCALE", 1.0 / (ep.z_ge - ep.z_term), "1/m", "1 / (z_ge - z_term) (Eq 20)",
+              "episode.z_ge, episode.z_term"),
+        _real("REWARD_HOVER_HIGH", rw.hover_high, "", "hover above z_ge (Eq 20)", "rewards.hover_high"),
+        _real("REWARD_HOVER_LOW", rw.hover_low, "", "hover at or below z_ge (Eq 20)", "rewards.hover_low"),
+    ]
 
 
 def glue_defines() -> tuple[Define, ...]:
@@ -128,6 +159,9 @@ def glue_defines() -> tuple[Define, ...]:
                "ENU height of the obstacle surface above the local origin; z = ENU z - this", "m"),
         Define(PREFIX + "IMU_ID", "ABI_BROADCAST", "ABI sender id of the IMU_ACCEL messages to use"),
         Define(PREFIX + "LOG_CHUNK", "65536", "bytes per log write (two buffers of this size)", "B"),
+        Define(PREFIX + "FIX_STALE_TICKS", "128u",
+               "position fix not renewed (gps.last_3dfix_*) for this many ticks: height not valid (frozen source)",
+               "ticks"),
     )
 
 

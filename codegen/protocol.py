@@ -54,6 +54,17 @@ class Outcome(enum.IntEnum):
     ABORTED = 5       # invalid or lost height: the safety controller stopped the episode
 
 
+class StatusFlag(enum.IntFlag):
+    """RL_STATUS.flags: what the on-board sensor checks found (docs/contracts.md "Sensor checks")."""
+    K_OVER_M_DEFAULT = 1  # the Eq 10 result was refused (too few good samples or outside the band): profile k/m
+    HEIGHT_REJECTED = 2   # this tick's height failed the range or rate check
+    HEIGHT_FROZEN = 4     # the height has not changed while a climb or descent was commanded
+
+
+#: RL_EPISODE.log_index of an episode whose log could not be written (a failed or short write, or
+#: rows lost to a full ring buffer): there is no log to learn from; episodes are numbered from 1
+LOG_INDEX_NONE = 0
+
 #: a state signal F_ext,z/m that is not a number strictly inside +-SIGNAL_MAX N/kg (NaN, +-inf,
 #: absurd) is unknown and falls in bin 0, the strongest upward push: an agent that cannot see
 #: the obstacle acts as if it were close (docs/contracts.md "State bins"; sim.actor, C aoa_bin)

@@ -59,8 +59,8 @@ def state_bin(f: np.ndarray | float, params) -> np.ndarray:
         t = (f32 - e0) * inv_w
         known = (t >= 0) & (f32 < _SMAX)  # t >= 0 already excludes NaN, -inf and f < e0
     # clamp before the cast so huge t cannot overflow (the C mirror clamps as well)
-    tc = np.minimum(t, np.float32(nb))
-    b = np.where(known, np.minimum(np.nan_to_num(tc, nan=-1.0).astype(np.int64) + 1, nb - 1), 0)
+    tc = np.clip(np.nan_to_num(t, nan=-1.0), -1.0, np.float32(nb))
+    b = np.where(known, np.minimum(tc.astype(np.int64) + 1, nb - 1), 0)
     return b.astype(np.int64)
 
 

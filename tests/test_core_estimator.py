@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from codegen.protocol import StatusFlag
 from codegen.schema import load_params
 from harness.module import Core
 from sim.filters import filter_signal
@@ -118,11 +119,16 @@ def test_matches_sim_estimator(runs):
 
 
 def test_injected_state_signal_paper_mode():
+    """Paper mode passes the signal through as it is; an unknown one (NaN, inf, >= 1e6) is not
+    held but falls in bin 0 (docs/contracts.md "State bins"), exactly as sim.actor bins it."""
+    from sim.actor import state_bin
     core = Core(1, P, inject=True, log=False)
     rng = np.random.default_rng(3)
     x = rng.normal(-0.4, 0.2, 200).astype(np.float32)
     x[50] = np.nan
     x[60] = np.inf
+    x[70] = 3e38
+    x[80] = -np.inf
     got = []
     for v in x:
         core.sensors["f_ext_inject"][0] = v
@@ -130,11 +136,89 @@ def test_injected_state_signal_paper_mode():
         core.sensors["acc_z"][0] = np.nan  # the estimator is not used in paper mode
         core.step()
         got.append(core.out["f_ext_z"][0])
-    want = x.copy()
-    want[50] = want[49]
-    want[60] = want[59]
-    np.testing.assert_array_equal(np.array(got, dtype=np.float32), want)
+        assert core.lib.aoa_bin(core.out["f_ext_z"][0]) == int(state_bin(v, P))
+    np.testing.assert_array_equal(np.array(got, dtype=np.float32), x)
+    assert all(core.lib.aoa_bin(float(v)) == 0 for v in x[[50, 60, 70, 80]])
     assert core.out["phase"][0] != 1  # no rotor-gain initialisation in paper mode
+    core.sensors["f_ext_inject"][0] = np.nan
+    core.step()
+    assert core.status(0)["f_ext_z"] == 0.0  # RL_STATUS stays a finite number on the wire
+
+
+KM_TRUE = 3.70e-6  # the rotor gain of trace()
+
+
+def _first_ticks_bad(tr: dict[str, np.ndarray], kind: str, n: int = 1) -> dict[str, np.ndarray]:
+    tr = {k: v.copy() for k, v in tr.items()}
+    if kind == "nan":
+        tr["acc_z"][:n] = np.nan
+        tr["rpm"][:n] = np.nan
+    elif kind == "zero_rpm":
+        tr["rpm"][:n] = 0.0
+    elif kind == "inf_acc":
+        tr["acc_z"][:n] = np.inf
+    return tr
+
+
+def _sim_estimator_km(tr: dict[str, np.ndarray]) -> tuple[float, bool]:
+    from sim.estimator import RAW, Estimator
+    est = Estimator(1, P)
+    for t in range(INIT):
+        raw = {k: tr[k][t:t + 1].astype(np.float32).astype(np.float64) for k in SIG}
+        for i in range(4):
+            raw[f"rpm_{i + 1}"] = tr["rpm"][t:t + 1, i].astype(np.float32).astype(np.float64)
+        est.step({k: raw[k] for k in RAW})
+    return float(est.k[0, 0]), bool(est.k_default[0])
+
+
+@pytest.mark.parametrize("kind", ["nan", "zero_rpm", "inf_acc"])
+def test_bad_first_tick_does_not_poison_the_rotor_gain(kind):
+    """A NaN, 0 rpm or infinite-accel first tick (and a burst of 20): the filters start at the
+    first good sample and Eq 10 averages the good ticks only, so k/m is the true gain to 1 %
+    (not 15.2 or 3.3e5), in C and in the Python reference alike."""
+    base = trace(INIT + 50, seed=11)
+    _, km_clean, _ = reference(base)  # float64 Eq 10 of the same flight without the bad ticks
+    assert km_clean == pytest.approx(KM_TRUE, rel=0.02)
+    for n in (1, 20):
+        tr = _first_ticks_bad(base, kind, n)
+        f_c, km_c, _ = run_c(tr)
+        assert km_c == pytest.approx(km_clean, rel=0.01), (kind, n, km_c)
+        tol = P.safety.k_over_m_tol
+        assert (1 - tol) * P.vehicle.k_over_m <= km_c <= (1 + tol) * P.vehicle.k_over_m
+        assert np.all(np.isfinite(f_c))
+        km_py, default_py = _sim_estimator_km(tr)
+        assert km_py == pytest.approx(km_c, rel=1e-4) and not default_py
+    core = Core(1, P, inject=False, log=False)  # the flag is clear after a good init
+    for t in range(INIT + 2):
+        for k in SIG:
+            core.sensors[k][0] = tr[k][t]
+        core.sensors["rpm"][0] = tr["rpm"][t]
+        core.sensors["z"][0] = tr["z"][t]
+        core.step()
+    assert core.status(0)["flags"] & int(StatusFlag.K_OVER_M_DEFAULT) == 0
+
+
+@pytest.mark.parametrize("case", ["rotor_gain_off", "all_bad"])
+def test_implausible_rotor_gain_keeps_the_profile_value_and_says_so(case):
+    """An Eq 10 mean outside k/m (1 +- safety.k_over_m_tol), or too few good samples: the profile's
+    k/m stays and RL_STATUS.flags says so (C and the Python reference)."""
+    tr = trace(INIT + 50, seed=12)
+    if case == "rotor_gain_off":
+        tr["rpm"] = tr["rpm"] * np.sqrt(KM_TRUE / (2.0 * P.vehicle.k_over_m))  # looks like k/m = 2x profile
+    else:
+        tr["rpm"][: INIT // 2 + 10] = np.nan  # more than half the window bad
+    core = Core(1, P, inject=False, log=False)
+    for t in range(INIT + 2):
+        for k in SIG:
+            core.sensors[k][0] = tr[k][t]
+        core.sensors["rpm"][0] = tr["rpm"][t]
+        core.sensors["z"][0] = tr["z"][t]
+        core.step()
+    st = core.status(0)
+    assert st["k_over_m"] == np.float32(P.vehicle.k_over_m)
+    assert st["flags"] & int(StatusFlag.K_OVER_M_DEFAULT)
+    km_py, default_py = _sim_estimator_km(tr)
+    assert km_py == P.vehicle.k_over_m and default_py
 
 
 def test_nan_input_does_not_poison_the_filters():

@@ -51,10 +51,14 @@ static void test_bins(void)
   CHECK(aoa_bin(-0.95f) == 1);
   CHECK(aoa_bin(-0.26f) == AOA_N_BINS - 2);
   CHECK(aoa_bin(-0.25f) == AOA_N_BINS - 1);
-  CHECK(aoa_bin(1e30f) == AOA_N_BINS - 1);
+  CHECK(aoa_bin(999999.9f) == AOA_N_BINS - 1);
+  /* unknown signals (>= SIGNAL_MAX, inf, NaN) fall in bin 0 (docs/contracts.md "State bins") */
+  CHECK(aoa_bin(1e6f) == 0);
+  CHECK(aoa_bin(1e30f) == 0);
   CHECK(aoa_bin(-1e30f) == 0);
   CHECK(aoa_bin(NAN) == 0);
-  CHECK(aoa_bin(INFINITY) == AOA_N_BINS - 1);
+  CHECK(aoa_bin(INFINITY) == 0);
+  CHECK(aoa_bin(-INFINITY) == 0);
 }
 
 static uint32_t good_policy(uint8_t *b, uint8_t ac, uint16_t seq)
