@@ -27,8 +27,10 @@ TIMEOUT = int(round(EP.timeout * EP.freq))
 CLIMB, THROTTLE = 1, 3
 
 
-@pytest.mark.parametrize("eps_draw", ["tick", "state_change"])
-def test_actor_tick_for_tick_over_120_episodes(eps_draw):
+@pytest.mark.parametrize("eps_draw, faults", [("tick", False), ("state_change", False), ("tick", True)])
+def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
+    """faults: 3 % of the state signals are NaN, +-inf or 3e38 (the paper-mode NaN contract:
+    unknown -> bin 0 in C as in sim.actor; docs/contracts.md "State bins")."""
     n, episodes_each = 8, 15
     seeds = agent_seeds(2024, n)
     params = P.replace(learning__eps_draw=eps_draw)
@@ -50,7 +52,8 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw):
     cur = np.zeros(n, dtype=np.int64)  # current action index (command)
     sent = np.zeros(n, dtype=bool)
     evaluation = np.zeros(n, dtype=bool)
-    n_checked = {"decisions": 0, "eps": 0, "episode": 0, "hover": 0, "save": 0, "ticks": 0}
+    n_checked = {"decisions": 0, "eps": 0, "episode": 0, "hover": 0, "save": 0, "ticks": 0, "faults": 0,
+                 "unknown_decisions": 0}
     outcomes = []
     ticks = 0
     while done.min() < episodes_each:
@@ -76,6 +79,10 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw):
         noise = 0.9 * noise + 0.05 * rng.standard_normal(n)
         zf = z.astype(np.float32)
         f = (f_ext_eq18(np.maximum(z, 0.02)) + noise).astype(np.float32)
+        if faults:
+            bad = rng.random(n) < 0.03
+            f[bad] = rng.choice(np.array([np.nan, np.inf, -np.inf, 3e38], dtype=np.float32), bad.sum())
+            n_checked["faults"] += int(bad.sum())
         core.sensors["z"] = zf
         core.sensors["f_ext_inject"] = f
         phase_before = core.out["phase"].copy()
@@ -115,6 +122,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw):
                 assert (out["state"][i], out["action"][i], out["explore"][i]) == (s, INDEX_TO_CODE[a], flag), \
                     (i, t, out["state"][i], out["action"][i], out["explore"][i], s, a, flag)
                 n_checked["decisions"] += 1
+                n_checked["unknown_decisions"] += not (abs(f[i]) < 1e6)
                 n_checked["eps"] += flag == 2
                 n_checked["episode"] += flag == 1
                 gate[i] = np.inf
@@ -142,6 +150,8 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw):
         vz = np.where(cmd["mode"] == CLIMB, cmd["vz_sp"], np.where(cmd["mode"] == THROTTLE, 1.0, 0.0))
         z = z + vz * DT + 1e-6 * rng.standard_normal(n)
     assert done.sum() >= 100
+    assert not faults or n_checked["unknown_decisions"] > 50
     # the run exercised every path
     assert n_checked["eps"] > 0 and n_checked["episode"] > 0 and n_checked["hover"] > 0 and n_checked["save"] > 0
-    assert {int(Outcome.CRASH), int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE)} <= set(outcomes)
+    want = {int(Outcome.CRASH), int(Outcome.FALSE_SAVE)} | (set() if faults else {int(Outcome.CORRECT_SAVE)})
+    assert want <= set(outcomes)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import Action, Outcome, Phase
+from codegen.protocol import Action, Outcome, Phase, StatusFlag
 from codegen.schema import load_params
 from harness.module import Core, policy_payload
 
@@ -176,3 +176,155 @@ def test_nan_sensors_never_give_nan_commands():
                 for i in range(4):
                     core.drain(i)
         assert np.all(core.out["tick"] == 6000)
+
+
+# ---- sensor checks (docs/contracts.md "Sensor checks") ---------------------------------------
+
+SF = P.safety
+
+
+def _no_descent_command(cmd, z_true):
+    """Climb mode never downwards, a held height never below the vehicle."""
+    if cmd["mode"] == CLIMB:
+        return cmd["vz_sp"] >= 0.0
+    if cmd["mode"] == HOVER:
+        return cmd["z_sp"] >= z_true - 0.01
+    return True
+
+
+def _crashed_and_returning():
+    fl = Flight(seed=5)
+    fl.until(Phase.WAIT_POLICY)
+    fl.send([1] * 27)  # never intervene: a crash, then the return to the start point
+    fl.until(Phase.DESCEND)
+    fl.until(Phase.RETURN)
+    assert fl.core.episode(0)["outcome"] == Outcome.CRASH
+    return fl
+
+
+def test_huge_height_during_return_never_commands_a_descent():
+    """1e6 m marked valid during the return (issue 11: a 1 m/s descent into the ground for 7.7 s):
+    outside [height_min, height_max] it is not trusted, the last trusted height is held."""
+    fl = _crashed_and_returning()
+    for _ in range(40):
+        fl.tick()
+    z0 = fl.z
+    for _ in range(8 * EP.freq):
+        z_before = fl.z
+        cmd = fl.tick(z=1e6)
+        assert _no_descent_command(cmd, z_before), cmd
+        assert fl.core.status(0)["flags"] & int(StatusFlag.HEIGHT_REJECTED)
+    assert fl.z >= z0 - 0.01
+    for bad in (-50.0, SF.height_max + 1.0, np.inf):
+        for _ in range(300):
+            z_before = fl.z
+            assert _no_descent_command(fl.tick(z=bad), z_before)
+    fl.until(Phase.WAIT_POLICY)  # a good height again: the return completes
+    assert abs(fl.z - EP.start_height) < 0.06
+
+
+def test_huge_height_above_the_start_point_never_descends():
+    """After a save the vehicle is above the start point and the return descends; a 1e6 height
+    must stop that descent (hold the last trusted height), not prolong it."""
+    fl = Flight(seed=6)
+    fl.until(Phase.WAIT_POLICY)
+    fl.send([2] * 27)  # save at once: full thrust for 1 s, far above the start point
+    fl.until(Phase.RETURN)
+    assert fl.z > EP.start_height + 0.3
+    cmd = fl.tick()
+    assert cmd["mode"] == CLIMB and cmd["vz_sp"] < 0  # the return descends
+    z0 = fl.z
+    for _ in range(4 * EP.freq):
+        z_before = fl.z
+        assert _no_descent_command(fl.tick(z=1e6), z_before)
+    assert fl.z >= z0 - 0.01
+
+
+def test_height_jump_is_rejected_and_aborts_the_episode():
+    """A jump beyond height_jump + height_rate_max * dt is not trusted: the episode is aborted
+    (never a decision on a wrong height); heights are trusted again once they are consistent."""
+    fl = Flight(seed=7)
+    fl.until(Phase.WAIT_POLICY)
+    fl.send([1] * 27)
+    fl.until(Phase.DESCEND)
+    for _ in range(300):
+        fl.tick()
+    cmd = fl.tick(z=fl.z - 3 * SF.height_jump)  # 15 cm down in one tick
+    assert fl.core.out["phase"][0] == Phase.RETURN and fl.core.episode(0)["outcome"] == Outcome.ABORTED
+    assert cmd["mode"] == HOVER and fl.core.status(0)["flags"] & int(StatusFlag.HEIGHT_REJECTED)
+    cmd = fl.tick()
+    assert fl.core.status(0)["flags"] == 0 and cmd["mode"] == CLIMB  # trusted again, climbing back
+    fl.until(Phase.WAIT_POLICY)
+
+
+def test_fast_but_physical_motion_is_trusted():
+    """A vehicle at 0.95 height_rate_max with a positioning update every 8 ticks (64 Hz) passes
+    (0.5 m down in 0.1 s)."""
+    fl = Flight(seed=8)
+    fl.until(Phase.WAIT_POLICY)
+    v = 0.95 * SF.height_rate_max
+    z = fl.z
+    for t in range(EP.freq // 10):
+        if t % 8 == 0:
+            z_meas = z
+        z -= v * DT
+        fl.tick(z=z_meas)
+        assert fl.core.status(0)["flags"] & int(StatusFlag.HEIGHT_REJECTED) == 0, t
+
+
+def test_frozen_height_under_descent_climbs_before_z_term():
+    """The height freezes (valid, unchanged) while the vehicle descends at 0.3 m/s from 0.2 m
+    (issue 11: 3.5 s on the ground under a descent command): detected within frozen_time,
+    the episode is aborted and the vehicle climbs blind before the true height reaches z_term."""
+    fl = Flight(seed=9)
+    fl.until(Phase.WAIT_POLICY)
+    fl.send([1] * 27)
+    fl.until(Phase.DESCEND)
+    while fl.z > 0.2:
+        fl.tick()
+    frozen = np.float32(fl.z)
+    z_min, climbed = fl.z, None
+    for t in range(3 * EP.freq):
+        cmd = fl.tick(z=frozen)
+        z_min = min(z_min, fl.z)
+        if climbed is None and cmd["mode"] == CLIMB and cmd["vz_sp"] > 0:
+            climbed = t
+    assert climbed is not None and climbed <= int(SF.frozen_time * EP.freq) + 1
+    assert z_min > EP.z_term + 0.02, z_min
+    assert fl.core.episode(0)["outcome"] == Outcome.ABORTED
+    assert fl.core.status(0)["flags"] & int(StatusFlag.HEIGHT_FROZEN)
+    # the blind climb is bounded, then zero vertical speed until the height moves again
+    assert cmd["mode"] == CLIMB and cmd["vz_sp"] == 0.0
+    assert fl.z < z_min + EP.start_height + 0.05
+    fl.until(Phase.WAIT_POLICY)  # the height moves again: trusted, back to the start point
+
+
+def test_still_height_in_a_hover_action_is_not_frozen():
+    """No motion commanded (hover action = climb at 0 m/s): an unchanged height is fine."""
+    fl = Flight(seed=10)
+    fl.until(Phase.WAIT_POLICY)
+    fl.send([3] * 27)  # hover whenever active
+    fl.until(Phase.HOVERING)
+    z = np.float32(fl.z)
+    for _ in range(2 * EP.hover_ticks):
+        fl.tick(z=z)
+        assert fl.core.out["phase"][0] in (Phase.HOVERING, Phase.ACTIVE)
+    assert fl.core.status(0)["flags"] == 0
+
+
+def test_crash_height_climbs_in_every_phase():
+    """z <= z_term commands a climb in WAIT_POLICY (and sends it back through RETURN), INIT and RETURN."""
+    fl = Flight(seed=11)
+    fl.until(Phase.WAIT_POLICY)
+    fl.z = EP.z_term - 0.01
+    for _ in range(200):  # slowly down into it (the rate check trusts it)
+        cmd = fl.tick(z=np.float32(EP.z_term - 0.01))
+    assert cmd["mode"] == CLIMB and cmd["vz_sp"] > 0
+    assert fl.core.out["phase"][0] == Phase.RETURN
+    fl.until(Phase.WAIT_POLICY)
+    full = Flight(inject=False, seed=12)  # INIT started on the ground
+    full.core.sensors["acc_z"] = -9.81
+    full.core.sensors["rpm"] = 7740.0
+    full.z = 0.02
+    cmd = full.tick()
+    assert full.core.out["phase"][0] == Phase.INIT and cmd["mode"] == CLIMB and cmd["vz_sp"] > 0
