@@ -151,8 +151,11 @@ class Drone:
         """Write ep<N>.csv (the episode's ticks only) atomically, then announce it."""
         self._collect_log()
         t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
-        rows = [r for r in self._rows if t0 <= int(r.split(",", 1)[0]) <= t1]
-        self._rows = [r for r in self._rows if int(r.split(",", 1)[0]) > t1]
+
+        def tick(r: str) -> int:  # the trailer line (#END, after the episode's last row) goes with it
+            return t1 if r.startswith("#") else int(r.split(",", 1)[0])
+        rows = [r for r in self._rows if t0 <= tick(r) <= t1]
+        self._rows = [r for r in self._rows if tick(r) > t1]
         self._write_log(log_file_name(summary["log_index"]), self.header + "\n".join(rows) + "\n")
         self.last_episode = summary
         self.episodes_flown += 1
