@@ -16,6 +16,7 @@ from __future__ import annotations
 import shutil
 import struct
 import subprocess
+import zlib
 from pathlib import Path
 
 import pytest
@@ -85,11 +86,12 @@ static struct FloatRates rates;
 static int set_kind = 0;  /* 1 z, 2 vz, 3 th */
 static float set_val = 0.0f;
 static unsigned long tick = 0;
+static unsigned long fix_stop = (unsigned long)-1;  /* AOA_FIX_STOP: the fix is not renewed from then on */
 static abi_callbackIMU_ACCEL accel_cb = NULL;
 static telemetry_cb status_cb = NULL;
 
 bool stateIsLocalCoordinateValid(void) { return true; }
-struct GpsState gps = {GPS_FIX_3D};
+struct GpsState gps = {GPS_FIX_3D, 0, 0};
 struct EnuCoor_f *stateGetPositionEnu_f(void) { return &pos; }
 struct EnuCoor_f *stateGetSpeedEnu_f(void) { return &speed_enu; }
 struct NedCoor_f *stateGetSpeedNed_f(void) { return &speed_ned; }
@@ -168,12 +170,13 @@ void pprz_msg_send_RL_EPISODE(struct transport_tx *t, struct link_device *d, uin
 }
 void pprz_msg_send_RL_STATUS(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint8_t *phase,
                              uint16_t *episode, float *f_ext_z, int8_t *state, float *k_over_m,
-                             uint16_t *log_errors, uint32_t *log_dropped, uint16_t *uplink_rejected)
+                             uint16_t *log_errors, uint32_t *log_dropped, uint16_t *uplink_rejected,
+                             uint8_t *flags)
 {
   (void)t; (void)d;
-  printf("RL_STATUS %lu %u %u %u %.4f %d %.4g %u %u %u\n", tick, (unsigned)ac_id, (unsigned)*phase,
+  printf("RL_STATUS %lu %u %u %u %.4f %d %.4g %u %u %u %u\n", tick, (unsigned)ac_id, (unsigned)*phase,
          (unsigned)*episode, (double)*f_ext_z, (int)*state, (double)*k_over_m, (unsigned)*log_errors,
-         (unsigned)*log_dropped, (unsigned)*uplink_rejected);
+         (unsigned)*log_dropped, (unsigned)*uplink_rejected, (unsigned)*flags);
 }
 void pprz_msg_send_RL_POLICY_ACK(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint16_t *seq,
                                  uint8_t *reason)
@@ -206,6 +209,9 @@ static void step(void)
   speed_ned.z = -vz;
   /* positioning noise: a real height is never bit-identical from tick to tick */
   pos.z += ((float)(tick % 7) - 3.0f) * 1e-6f;
+  if (tick % 4 == 0 && tick < fix_stop) {  /* a 128 Hz positioning fix (a fix not renewed is stale) */
+    gps.last_3dfix_ticks = (uint32_t)tick;
+  }
   if (accel_cb) {
     accel_cb(1, (uint32_t)tick, &acc);
   }
@@ -264,6 +270,9 @@ int main(int argc, char **argv)
   airflow_oa_episodes_start();
   printf("PHASE episodes_start %lu\n", tick);
   uplink(argv[1]);
+  if (getenv("AOA_FIX_STOP")) {  /* the positioning source freezes 300 ticks into the episode */
+    fix_stop = tick + 300u;
+  }
   while (!episode_sent && tick < 40000) {
     step();
   }
@@ -422,6 +431,16 @@ def flight(overlay, tmp_path_factory, request):
     work = tmp_path_factory.mktemp("flight")
     logs = work / "logs"
     logs.mkdir()
+    exe = _build_fake(overlay, protocol, work, logs)
+    run = subprocess.run([str(exe), _policy_payload(protocol=protocol).hex()], capture_output=True, text=True,
+                         timeout=60, env={"AOA_LOG_DIR": str(logs)})
+    assert run.returncode == 0, run.stderr
+    events = [line.split() for line in run.stdout.splitlines()]
+    return events, logs
+
+
+def _build_fake(overlay, protocol, work, logs):
+    """The glue + core + fake Paparazzi as one program (logs written under `logs`)."""
     exe = work / "fake"
     fake = work / "fake_paparazzi.c"
     fake.write_text(FAKE_PAPARAZZI_C)
@@ -434,11 +453,27 @@ def flight(overlay, tmp_path_factory, request):
         objs.append(str(obj))
     r = subprocess.run(["gcc", *objs, "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    run = subprocess.run([str(exe), _policy_payload(protocol=protocol).hex()], capture_output=True, text=True,
-                         timeout=60, env={"AOA_LOG_DIR": str(logs)})
+    return exe
+
+
+def test_glue_stale_fix_aborts_the_episode(overlay, tmp_path):
+    """The glue's own frozen-source check: a position fix no longer renewed (gps.last_3dfix_*
+    unchanged for AIRFLOW_OA_FIX_STALE_TICKS) while GpsFixValid() still holds makes the height
+    invalid, and the core aborts the episode and holds the last height (never a descent)."""
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    exe = _build_fake(overlay, "2.0", tmp_path, logs)
+    run = subprocess.run([str(exe), _policy_payload().hex()], capture_output=True, text=True, timeout=60,
+                         env={"AOA_LOG_DIR": str(logs), "AOA_FIX_STOP": "1"})
     assert run.returncode == 0, run.stderr
     events = [line.split() for line in run.stdout.splitlines()]
-    return events, logs
+    eps = _ev(events, "RL_EPISODE")
+    assert len(eps) == 1
+    outcome, ticks = int(eps[0][4]), int(eps[0][5])
+    assert outcome == Outcome.ABORTED
+    assert 300 <= ticks <= 300 + 128 + 8  # the fix stopped 300 ticks in, stale 128 ticks later
 
 
 def _ev(events, kind):
@@ -495,11 +530,21 @@ def test_episode_reported_after_its_log_is_written(flight):
     path = logs / f"ep{int(log_index)}.csv"
     lines = path.read_text().splitlines()
     assert lines[0] == ",".join(NAMES)
-    rows = [dict(zip(NAMES, ln.split(","))) for ln in lines[1:]]
+    # one trailer line after the episode's rows (docs/contracts.md "Episode-log trailer"), checked
+    # here independently: row count, zlib.crc32 of the rows as written, the RL_EPISODE fields
+    trailers = [i for i, ln in enumerate(lines) if ln.startswith("#")]
+    assert len(trailers) == 1
+    k = trailers[0]
+    tag, t_ep, t_seq, t_rows, t_outcome, _reward, t_crc = lines[k].split(",")
+    assert (tag, t_ep, t_seq, t_outcome) == ("#END", episode, seq, outcome)
+    assert int(t_rows) == k - 1 == int(ticks) + 1
+    assert int(t_crc, 16) == zlib.crc32(("\n".join(lines[1:k]) + "\n").encode())
+    rows = [dict(zip(NAMES, ln.split(","))) for ln in lines[1:k] + lines[k + 1:]]
     assert rows and all(r["episode"] == str(int(log_index)) for r in rows)
-    # what the critic would have fetched on RL_EPISODE already holds the whole episode
+    # what the critic would have fetched on RL_EPISODE already holds the whole episode and its trailer
     n_at_send = int(_ev(events, "LOG_LINES_AT_EPISODE")[0][0])
-    seen = [int(r["phase"]) for r in rows[: n_at_send - 1]]
+    assert n_at_send >= k + 1
+    seen = [int(r["phase"]) for r in rows[: k - 1]]
     assert int(Phase.ACTIVE) in seen and seen[-1] == int(Phase.RETURN)
     # rows are consecutive ticks: nothing lost, nothing doubled
     ticks_col = [int(r["tick"]) for r in rows]

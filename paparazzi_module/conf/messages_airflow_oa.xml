@@ -14,7 +14,7 @@
       <field name="ticks" type="uint16" unit="1/512 s">episode length</field>
       <field name="z_end" type="float" unit="m">height at the end</field>
       <field name="policy_seq" type="uint16">sequence number of the policy flown</field>
-      <field name="log_index" type="uint16">log file number: episode log is ep&lt;log_index&gt;.csv</field>
+      <field name="log_index" type="uint16">log file number: episode log is ep&lt;log_index&gt;.csv; 0 (codegen.protocol.LOG_INDEX_NONE): the log could not be written</field>
     </message>
     <message name="RL_STATUS" id="194">
       <description>module status, periodic</description>
@@ -26,6 +26,7 @@
       <field name="log_errors" type="uint16">failed or short log writes</field>
       <field name="log_dropped" type="uint32">log rows lost to a full ring buffer</field>
       <field name="uplink_rejected" type="uint16">rejected RL_POLICY messages</field>
+      <field name="flags" type="uint8">sensor checks (codegen.protocol.StatusFlag): bit 0 profile k/m kept, bit 1 height rejected, bit 2 height frozen</field>
     </message>
     <message name="RL_POLICY_ACK" id="195">
       <description>answer to an RL_POLICY</description>

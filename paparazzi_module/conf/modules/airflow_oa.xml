@@ -38,6 +38,21 @@
     <define name="AIRFLOW_OA_SAVE_THROTTLE" value="1.0" description="throttle of a save (AOA_CMD_THROTTLE)"/>
     <define name="AIRFLOW_OA_SAVE_CLIMB_SPEED" value="0.0" unit="m/s" description="climb speed of a save (AOA_CMD_CLIMB)"/>
     <define name="AIRFLOW_OA_EPS_ON_CHANGE" value="0" description="1: eps-greedy draws only when the state differs from the one of the previous decision"/>
+    <define name="AIRFLOW_OA_K_OVER_M_TOL" value="0.3" description="Eq 10 result kept only within K_OVER_M * (1 +- this)"/>
+    <define name="AIRFLOW_OA_HEIGHT_MIN" value="-1.0" unit="m" description="range check: a lower height is not trusted"/>
+    <define name="AIRFLOW_OA_HEIGHT_MAX" value="10.0" unit="m" description="range check: a higher height is not trusted"/>
+    <define name="AIRFLOW_OA_HEIGHT_RATE_TICK" value="0.009765625" unit="m/tick" description="rate check: allowed change per tick since the last trusted height"/>
+    <define name="AIRFLOW_OA_HEIGHT_JUMP" value="0.05" unit="m" description="rate check: allowed step on top of the rate"/>
+    <define name="AIRFLOW_OA_FROZEN_TICKS" value="128" unit="ticks" description="a height unchanged this long under a climb/descent command is frozen"/>
+    <define name="AIRFLOW_OA_FROZEN_TOL" value="0.001" unit="m" description="frozen height: a change below this is no change"/>
+    <define name="AIRFLOW_OA_FROZEN_MIN_SPEED" value="0.15" unit="m/s" description="commanded climb/descent speed from which a height must change"/>
+    <define name="AIRFLOW_OA_FROZEN_CLIMB_TICKS" value="512" unit="ticks" description="frozen height: blind climb at RETURN_SPEED this long, then zero vertical speed"/>
+    <define name="AIRFLOW_OA_REWARD_CRASH" value="-2000.0" description="crash penalty (Eq 19), log trailer"/>
+    <define name="AIRFLOW_OA_REWARD_SAVE_HIGH" value="-500.0" description="save above z_ge (Eq 20)"/>
+    <define name="AIRFLOW_OA_REWARD_SAVE_LOW" value="-50.0" description="save at z_term, linear to 0 at z_ge (Eq 20)"/>
+    <define name="AIRFLOW_OA_REWARD_SAVE_SCALE" value="5.0" unit="1/m" description="1 / (z_ge - z_term) (Eq 20)"/>
+    <define name="AIRFLOW_OA_REWARD_HOVER_HIGH" value="-100.0" description="hover above z_ge (Eq 20)"/>
+    <define name="AIRFLOW_OA_REWARD_HOVER_LOW" value="-25.0" description="hover at or below z_ge (Eq 20)"/>
     <define name="AIRFLOW_OA_LP4_1_A0" value="-1.9708828" description="Butterworth4 section 1 (Q 1.30651) a0 at 3 Hz, 512 Hz"/>
     <define name="AIRFLOW_OA_LP4_1_A1" value="0.97221917" description="Butterworth4 section 1 (Q 1.30651) a1 at 3 Hz, 512 Hz"/>
     <define name="AIRFLOW_OA_LP4_1_B0" value="0.00033410153" description="Butterworth4 section 1 (Q 1.30651) b0 at 3 Hz, 512 Hz"/>
@@ -54,6 +69,7 @@
     <define name="AIRFLOW_OA_OBSTACLE_HEIGHT" value="0.0" unit="m" description="ENU height of the obstacle surface above the local origin; z = ENU z - this"/>
     <define name="AIRFLOW_OA_IMU_ID" value="ABI_BROADCAST" description="ABI sender id of the IMU_ACCEL messages to use"/>
     <define name="AIRFLOW_OA_LOG_CHUNK" value="65536" unit="B" description="bytes per log write (two buffers of this size)"/>
+    <define name="AIRFLOW_OA_FIX_STALE_TICKS" value="128" unit="ticks" description="position fix not renewed (gps.last_3dfix_*) for this many ticks: height not valid (frozen source)"/>
   </doc>
   <settings>
     <dl_settings>

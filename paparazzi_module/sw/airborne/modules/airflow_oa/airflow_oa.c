@@ -138,6 +138,21 @@ static void accel_cb(uint8_t sender_id UNUSED, uint32_t stamp UNUSED, struct Int
   accel_valid = true;
 }
 
+/* the position fix renewed within AIRFLOW_OA_FIX_STALE_TICKS module ticks (gps.last_3dfix_*);
+   the core detects in addition a height that does not change while it commands a motion */
+static bool airflow_oa_fix_fresh(void)
+{
+  static uint32_t fix_time = 0, fix_ticks = 0, same = 0;
+  if (gps.last_3dfix_time != fix_time || gps.last_3dfix_ticks != fix_ticks) {
+    fix_time = gps.last_3dfix_time;
+    fix_ticks = gps.last_3dfix_ticks;
+    same = 0;
+  } else if (same <= (uint32_t)(AIRFLOW_OA_FIX_STALE_TICKS)) {
+    same++;
+  }
+  return same <= (uint32_t)(AIRFLOW_OA_FIX_STALE_TICKS);
+}
+
 static void airflow_oa_read_sensors(aoa_sensors_t *in)
 {
   struct EnuCoor_f *pos = stateGetPositionEnu_f();
@@ -151,8 +166,9 @@ static void airflow_oa_read_sensors(aoa_sensors_t *in)
   /* height above the obstacle and vertical speed, both up positive (ENU z) */
   in->z = (aoa_real)(pos->z - airflow_oa_obstacle_height);
   /* valid and fresh: the motion-capture position reaches Paparazzi as a GPS
-   * fix, which the GPS module drops when updates stop (GPS timeout) */
-  in->z_valid = (stateIsLocalCoordinateValid() && GpsFixValid()) ? 1u : 0u;
+   * fix, which the GPS module drops when updates stop (GPS timeout); a fix
+   * not renewed for AIRFLOW_OA_FIX_STALE_TICKS is stale already (frozen source) */
+  in->z_valid = (stateIsLocalCoordinateValid() && GpsFixValid() && airflow_oa_fix_fresh()) ? 1u : 0u;
   in->vz = (aoa_real)speed_enu->z;
 
   /* body speed u, v, w (w down positive) = R_ned->body * v_ned */
@@ -258,7 +274,8 @@ static inline void airflow_oa_send_RL_STATUS(struct transport_tx *trans, struct 
   uint16_t f_log_errors = (uint16_t)c->log_errors;
   uint32_t f_log_dropped = (uint32_t)c->log_dropped;
   uint16_t f_uplink_rejected = (uint16_t)c->uplink_rejected;
-  pprz_msg_send_RL_STATUS(trans, dev, AC_ID, &f_phase, &f_episode, &f_f_ext_z, &f_state, &f_k_over_m, &f_log_errors, &f_log_dropped, &f_uplink_rejected);
+  uint8_t f_flags = (uint8_t)c->flags;
+  pprz_msg_send_RL_STATUS(trans, dev, AC_ID, &f_phase, &f_episode, &f_f_ext_z, &f_state, &f_k_over_m, &f_log_errors, &f_log_dropped, &f_uplink_rejected, &f_flags);
 }
 
 static inline void airflow_oa_send_RL_POLICY_ACK(struct transport_tx *trans, struct link_device *dev, const aoa_ack_t *c)
@@ -353,7 +370,8 @@ static uint32_t airflow_oa_write_chunk(const char *buf, uint32_t len, int *fd, u
   while (p < end) {
     const char *eol = memchr(p, '\n', (size_t)(end - p));
     const char *next = eol ? eol + 1 : end;
-    uint32_t ep = airflow_oa_row_episode(p, next);
+    /* a trailer line ("#END,...") closes the episode of the rows before it: same file */
+    uint32_t ep = (*p == '#' && *fd >= 0) ? *index : airflow_oa_row_episode(p, next);
     if (*fd < 0 || ep != *index) {
       if (p > run && *fd >= 0 && airflow_oa_write_all(*fd, run, (uint32_t)(p - run)) != 0) {
         errors++;
@@ -512,6 +530,9 @@ void airflow_oa_log_periodic(void)
       episode_flush_seq = log_seq;  /* every row up to now is handed over */
     }
     if (!logging || (episode_flush_seq != 0u && done_seq >= episode_flush_seq)) {
+      if (!logging) {
+        ep.log_index = (uint16_t)AOA_LOG_INDEX_NONE;  /* no log written: announced as such */
+      }
       AIRFLOW_OA_SEND(RL_EPISODE, &ep);
       aoa_episode_consume(&aoa);
       episode_waiting = false;

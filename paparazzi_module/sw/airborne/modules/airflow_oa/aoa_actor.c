@@ -14,11 +14,12 @@ static inline int32_t aoa_action_index(int32_t code)
   return code == AOA_ACTION_SAVE ? 1 : (code == AOA_ACTION_HOVER ? 2 : 0);
 }
 
-/* bin of F_ext,z/m: t = (f - e0) * inv_w; 0 if t < 0 (or NaN), else min((int)t + 1, n_bins - 1) */
+/* bin of F_ext,z/m: t = (f - e0) * inv_w; 0 if t < 0, else min((int)t + 1, n_bins - 1);
+   0 as well for an unknown signal (NaN, +-inf, |f| >= SIGNAL_MAX): the near-ground side */
 int32_t aoa_bin(aoa_real f)
 {
   aoa_real t = (f - AOA_BIN_E0) * AOA_BIN_INV_W;
-  if (!(t >= 0.0f)) {
+  if (!(t >= 0.0f) || !(f < AOA_SIGNAL_MAX)) {  /* t >= 0 also excludes NaN, -inf, f < e0 */
     return 0;
   }
   if (t >= (aoa_real)(AOA_N_BINS - 2)) {  /* also keeps the cast in range */

@@ -81,6 +81,51 @@
 #ifndef AIRFLOW_OA_EPS_ON_CHANGE
 #define AIRFLOW_OA_EPS_ON_CHANGE 0  /* 1: eps-greedy draws only when the state differs from the one of the previous decision (learning.eps_draw) */
 #endif
+#ifndef AIRFLOW_OA_K_OVER_M_TOL
+#define AIRFLOW_OA_K_OVER_M_TOL 0.300000012f  /* Eq 10 result kept only within K_OVER_M * (1 +- this) (safety.k_over_m_tol) */
+#endif
+#ifndef AIRFLOW_OA_HEIGHT_MIN
+#define AIRFLOW_OA_HEIGHT_MIN -1.0f  /* m: range check: a lower height is not trusted (safety.height_min) */
+#endif
+#ifndef AIRFLOW_OA_HEIGHT_MAX
+#define AIRFLOW_OA_HEIGHT_MAX 10.0f  /* m: range check: a higher height is not trusted (safety.height_max) */
+#endif
+#ifndef AIRFLOW_OA_HEIGHT_RATE_TICK
+#define AIRFLOW_OA_HEIGHT_RATE_TICK 0.009765625f  /* m/tick: rate check: allowed change per tick since the last trusted height (safety.height_rate_max) */
+#endif
+#ifndef AIRFLOW_OA_HEIGHT_JUMP
+#define AIRFLOW_OA_HEIGHT_JUMP 0.0500000007f  /* m: rate check: allowed step on top of the rate (safety.height_jump) */
+#endif
+#ifndef AIRFLOW_OA_FROZEN_TICKS
+#define AIRFLOW_OA_FROZEN_TICKS 128u  /* ticks: a height unchanged this long under a climb/descent command is frozen (safety.frozen_time) */
+#endif
+#ifndef AIRFLOW_OA_FROZEN_TOL
+#define AIRFLOW_OA_FROZEN_TOL 0.00100000005f  /* m: frozen height: a change below this is no change (safety.frozen_tol) */
+#endif
+#ifndef AIRFLOW_OA_FROZEN_MIN_SPEED
+#define AIRFLOW_OA_FROZEN_MIN_SPEED 0.150000006f  /* m/s: commanded climb/descent speed from which a height must change (guidance.descent_speed) */
+#endif
+#ifndef AIRFLOW_OA_FROZEN_CLIMB_TICKS
+#define AIRFLOW_OA_FROZEN_CLIMB_TICKS 512u  /* ticks: frozen height: blind climb at RETURN_SPEED this long, then zero vertical speed (episode.start_height, episode.return_speed) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_CRASH
+#define AIRFLOW_OA_REWARD_CRASH -2000.0f  /* crash penalty (Eq 19), log trailer (rewards.crash) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_SAVE_HIGH
+#define AIRFLOW_OA_REWARD_SAVE_HIGH -500.0f  /* save above z_ge (Eq 20) (rewards.save_high) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_SAVE_LOW
+#define AIRFLOW_OA_REWARD_SAVE_LOW -50.0f  /* save at z_term, linear to 0 at z_ge (Eq 20) (rewards.save_low) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_SAVE_SCALE
+#define AIRFLOW_OA_REWARD_SAVE_SCALE 5.0f  /* 1/m: 1 / (z_ge - z_term) (Eq 20) (episode.z_ge, episode.z_term) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_HOVER_HIGH
+#define AIRFLOW_OA_REWARD_HOVER_HIGH -100.0f  /* hover above z_ge (Eq 20) (rewards.hover_high) */
+#endif
+#ifndef AIRFLOW_OA_REWARD_HOVER_LOW
+#define AIRFLOW_OA_REWARD_HOVER_LOW -25.0f  /* hover at or below z_ge (Eq 20) (rewards.hover_low) */
+#endif
 #ifndef AIRFLOW_OA_LP4_1_A0
 #define AIRFLOW_OA_LP4_1_A0 -1.97088277f  /* Butterworth4 section 1 (Q 1.30651) a0 at 3 Hz, 512 Hz (filters.imu_cutoff) */
 #endif
@@ -131,6 +176,9 @@
 #ifndef AIRFLOW_OA_LOG_CHUNK
 #define AIRFLOW_OA_LOG_CHUNK 65536  /* B: bytes per log write (two buffers of this size) */
 #endif
+#ifndef AIRFLOW_OA_FIX_STALE_TICKS
+#define AIRFLOW_OA_FIX_STALE_TICKS 128u  /* ticks: position fix not renewed (gps.last_3dfix_*) for this many ticks: height not valid (frozen source) */
+#endif
 
 /* ---- the core's typed names ---- */
 #define AOA_HOVER_TICKS ((uint32_t)(AIRFLOW_OA_HOVER_TICKS))
@@ -155,6 +203,21 @@
 #define AOA_SAVE_THROTTLE ((aoa_real)(AIRFLOW_OA_SAVE_THROTTLE))
 #define AOA_SAVE_CLIMB_SPEED ((aoa_real)(AIRFLOW_OA_SAVE_CLIMB_SPEED))
 #define AOA_EPS_ON_CHANGE (AIRFLOW_OA_EPS_ON_CHANGE)
+#define AOA_K_OVER_M_TOL ((aoa_real)(AIRFLOW_OA_K_OVER_M_TOL))
+#define AOA_HEIGHT_MIN ((aoa_real)(AIRFLOW_OA_HEIGHT_MIN))
+#define AOA_HEIGHT_MAX ((aoa_real)(AIRFLOW_OA_HEIGHT_MAX))
+#define AOA_HEIGHT_RATE_TICK ((aoa_real)(AIRFLOW_OA_HEIGHT_RATE_TICK))
+#define AOA_HEIGHT_JUMP ((aoa_real)(AIRFLOW_OA_HEIGHT_JUMP))
+#define AOA_FROZEN_TICKS ((uint32_t)(AIRFLOW_OA_FROZEN_TICKS))
+#define AOA_FROZEN_TOL ((aoa_real)(AIRFLOW_OA_FROZEN_TOL))
+#define AOA_FROZEN_MIN_SPEED ((aoa_real)(AIRFLOW_OA_FROZEN_MIN_SPEED))
+#define AOA_FROZEN_CLIMB_TICKS ((uint32_t)(AIRFLOW_OA_FROZEN_CLIMB_TICKS))
+#define AOA_REWARD_CRASH ((aoa_real)(AIRFLOW_OA_REWARD_CRASH))
+#define AOA_REWARD_SAVE_HIGH ((aoa_real)(AIRFLOW_OA_REWARD_SAVE_HIGH))
+#define AOA_REWARD_SAVE_LOW ((aoa_real)(AIRFLOW_OA_REWARD_SAVE_LOW))
+#define AOA_REWARD_SAVE_SCALE ((aoa_real)(AIRFLOW_OA_REWARD_SAVE_SCALE))
+#define AOA_REWARD_HOVER_HIGH ((aoa_real)(AIRFLOW_OA_REWARD_HOVER_HIGH))
+#define AOA_REWARD_HOVER_LOW ((aoa_real)(AIRFLOW_OA_REWARD_HOVER_LOW))
 #define AOA_LP4_1_A0 ((aoa_real)(AIRFLOW_OA_LP4_1_A0))
 #define AOA_LP4_1_A1 ((aoa_real)(AIRFLOW_OA_LP4_1_A1))
 #define AOA_LP4_1_B0 ((aoa_real)(AIRFLOW_OA_LP4_1_B0))

@@ -22,7 +22,8 @@
  *                                     pending RL_POLICY_ACK.
  *   aoa_log_header(out, cap)          the CSV header row; returns bytes (0: cap too small).
  *   aoa_log_format(m, out, cap)       drain whole records from the ring buffer as
- *                                     CSV rows; returns bytes written (< cap).
+ *                                     CSV rows, each episode's rows followed by its
+ *                                     trailer line; returns bytes written (< cap).
  *   aoa_log_write_error(m)            the glue reports a failed or short write.
  *   aoa_episode_pending / _consume    RL_EPISODE summary of the last finished episode.
  *   aoa_ack_pending / _consume        RL_POLICY_ACK answer to the last RL_POLICY.
@@ -54,6 +55,8 @@
 #define AOA_LOG_RING 1024  /* records in the ring buffer (override with -D) */
 #endif
 #define AOA_LOG_ROW_MAX 540  /* bound on one CSV row in bytes */
+#define AOA_LOG_TRAILER_MAX 96  /* bound on the trailer line "#END,..." in bytes */
+#define AOA_LOG_INDEX_NONE 0u  /* RL_EPISODE.log_index: the log could not be written */
 #define AOA_POLICY_MSG_ID 240
 #define AOA_POLICY_BYTES 46  /* RL_POLICY payload incl. 4 header bytes */
 
@@ -103,6 +106,16 @@ enum {
   AOA_ACK_MALFORMED = 9,
   AOA_ACK_DUPLICATE = 255  /* internal: a retransmission, answered OK */
 };
+
+/* RL_STATUS.flags (codegen.protocol.StatusFlag) */
+enum {
+  AOA_STATUS_K_OVER_M_DEFAULT = 1,
+  AOA_STATUS_HEIGHT_REJECTED = 2,
+  AOA_STATUS_HEIGHT_FROZEN = 4,
+};
+
+/* log record marks (not a column): the first and the last row of an episode */
+enum { AOA_MARK_FIRST = 1, AOA_MARK_LAST = 2 };
 
 /* explore column of the log */
 enum { AOA_EXPLORE_GREEDY = 0, AOA_EXPLORE_EPISODE = 1, AOA_EXPLORE_EPS = 2 };
@@ -173,7 +186,18 @@ typedef struct {
   int32_t explore;  /* -: 0 greedy, 1 episode-long exploratory, 2 eps-greedy */
   aoa_real vz_cmd;  /* m/s: vertical speed command to guidance, up positive */
   aoa_real throttle_cmd;  /* -: direct throttle command in [0, 1] (save), else -1 */
+  uint8_t mark;  /* AOA_MARK_* (the trailer goes after the LAST row) */
 } aoa_record_t;
+
+/* the episode-log trailer, "#END,<episode>,<policy_seq>,<rows>,<outcome>,<reward>,<crc32>"
+   (docs/contracts.md); rows and crc32 are counted by the formatter */
+typedef struct {
+  uint32_t episode;
+  uint16_t policy_seq;
+  uint8_t outcome;
+  uint8_t pending;      /* 1: to be written after the episode's LAST row */
+  aoa_real reward;      /* Eq 19/20 summed over the episode's decisions */
+} aoa_trailer_t;
 
 /* RL_EPISODE */
 typedef struct {
@@ -182,7 +206,7 @@ typedef struct {
   uint16_t ticks;       /* tick index (from tick 0) on which the episode ended */
   aoa_real z_end;
   uint16_t policy_seq;
-  uint16_t log_index;   /* = episode */
+  uint16_t log_index;   /* = episode, AOA_LOG_INDEX_NONE when its log could not be written */
 } aoa_episode_t;
 
 /* RL_STATUS */
@@ -195,6 +219,7 @@ typedef struct {
   uint16_t log_errors;
   uint32_t log_dropped;
   uint16_t uplink_rejected;
+  uint8_t flags;        /* AOA_STATUS_* */
 } aoa_status_t;
 
 /* RL_POLICY_ACK */
@@ -229,15 +254,15 @@ typedef struct aoa_s {
   uint32_t tick;           /* ticks since aoa_init */
   int32_t phase;
   /* estimator (Eq 10, 12) */
-  uint8_t est_primed;
+  uint32_t sig_primed;        /* bit i: signal i had a good sample, its filter runs */
   aoa_lp4_t filt[AOA_N_SIG];  /* Butterworth4 per raw signal */
-  aoa_real sig_x0[AOA_N_SIG]; /* first sample: the filters run on x - x0 */
-  aoa_real sig_prev[AOA_N_SIG];  /* last clean input (held on NaN / absurd input) */
+  aoa_real sig_x0[AOA_N_SIG]; /* first good sample: the filters run on x - x0 */
+  aoa_real sig_prev[AOA_N_SIG];  /* last good input (held on a bad sample) */
   aoa_real sig_f[AOA_N_SIG];  /* filtered signals of this tick */
   aoa_real k_over_m;
   aoa_real km_sum, km_comp;   /* Eq 10 mean: compensated sum */
-  uint32_t km_count, init_ticks;
-  aoa_real f_inject_hold;
+  uint32_t km_count, init_ticks;  /* good Eq 10 samples, ticks of the window */
+  uint8_t km_default;         /* 1: the Eq 10 result was refused, the profile's k/m is used */
   aoa_real f_ext_z;           /* state signal of this tick */
   /* actor */
   uint32_t rng;
@@ -255,7 +280,15 @@ typedef struct aoa_s {
   uint32_t frozen_until;      /* ep_tick of the next decision after hover/save */
   aoa_real z_expl;
   aoa_real z_save;            /* height at the save decision */
-  aoa_real z_good;            /* last valid, fresh height */
+  aoa_real z_good;            /* last trusted height */
+  uint8_t z_have;             /* a trusted height was seen */
+  uint32_t z_age;             /* ticks since the trusted height last changed (rate check), <= FROZEN_TICKS */
+  uint8_t z_flags;            /* AOA_STATUS_HEIGHT_* of this tick */
+  aoa_real frz_ref;           /* frozen-height check: height at the start of the window */
+  uint32_t frz_count;         /* ticks within FROZEN_TOL of frz_ref under a moving command */
+  uint8_t frozen;             /* 1: frozen height, not trusted until it changes */
+  uint32_t frz_climb;         /* ticks of blind climb done while frozen */
+  aoa_real ep_reward;         /* Eq 19/20 total of the episode so far (log trailer) */
   aoa_real z_hold;            /* hover height during INIT */
   uint32_t settle;
   aoa_command_t cmd;          /* command of this tick */
@@ -274,6 +307,13 @@ typedef struct aoa_s {
   uint32_t log_count;         /* records in the ring */
   uint32_t log_dropped;
   uint16_t log_errors;
+  uint32_t log_faults;        /* write errors + dropped rows, never saturates (wraps) */
+  uint32_t ep_log_faults;     /* log_faults when the episode started */
+  uint8_t log_mark;           /* AOA_MARK_* of this tick's record */
+  aoa_trailer_t trailer;
+  uint32_t fmt_crc;           /* running CRC-32 register of the episode's formatted rows */
+  uint32_t fmt_rows;          /* rows of the episode formatted so far */
+  uint8_t fmt_in_ep;          /* 1: between the FIRST row and the trailer */
 } aoa_t;
 
 void aoa_init(aoa_t *m, uint8_t ac_id, uint32_t seed, uint8_t inject);
@@ -299,7 +339,9 @@ void aoa_status(const aoa_t *m, aoa_status_t *out);
 /* parts of the tick (called by aoa_step; exposed for tests) */
 void aoa_est_init(aoa_t *m);
 aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in);  /* Eq 12 (or injected), Eq 10 during INIT */
-int32_t aoa_bin(aoa_real f);                                 /* F_ext,z/m bin, docs/contracts.md */
+int32_t aoa_bin(aoa_real f);                                 /* F_ext,z/m bin, docs/contracts.md; unknown -> 0 */
+uint8_t aoa_height_check(aoa_t *m, const aoa_sensors_t *in);  /* 1: the height is trusted (range, rate, frozen) */
+uint32_t aoa_crc32_update(uint32_t crc, const char *p, uint32_t n);  /* CRC-32/ISO-HDLC register (no final xor) */
 int32_t aoa_actor_decide(aoa_t *m);                          /* action code; sets state, explore */
 aoa_real aoa_actor_z_expl(aoa_t *m);                         /* exploring-start draw */
 

@@ -4,19 +4,30 @@
  * coefficients in aoa_config.h), then Eq 12; Eq 10 rotor-gain initialisation during INIT; or the injected
  * state signal (paper mode). Copied by codegen; do not edit.
  *
- * Each filter runs on the signal minus its first sample x0 and x0 is added
- * back: the same output as Paparazzi's filter started at x0 (its DC gain is 1),
- * but the float rounding scales with the deviation, not with e.g. 7700 rpm.
+ * Each filter runs on the signal minus its first good sample x0 and x0 is
+ * added back: the same output as Paparazzi's filter started at x0 (its DC
+ * gain is 1), but the float rounding scales with the deviation, not with e.g.
+ * 7700 rpm. A bad sample (not a number inside +-AOA_SIGNAL_MAX, or a rotor
+ * speed <= 0 rpm) is replaced by the last good one of its signal, and a filter
+ * starts only at its signal's first good sample (reading 0 until then), so a
+ * NaN or a 0 rpm first tick causes no start transient (docs/contracts.md
+ * "Sensor checks"; Python reference sim/estimator.py).
  */
 #include "aoa_core.h"
 #include "aoa_filters.h"
 
-/* a non-finite or absurd input is replaced by the previous input of its filter
-   (NaN fails both comparisons, +-inf one of them) */
-static inline aoa_real aoa_est_clean(aoa_real x, aoa_real prev)
+/* a good sample: a number inside +-AOA_SIGNAL_MAX (NaN fails both comparisons,
+   +-inf one of them), and for a rotor speed > 0 rpm */
+static inline uint8_t aoa_est_good(aoa_real x, uint32_t i)
 {
-  return (x < AOA_SIGNAL_MAX && x > -AOA_SIGNAL_MAX) ? x : prev;
+  aoa_real lo = i >= (uint32_t)AOA_SIG_RPM_1 ? 0.0f : -AOA_SIGNAL_MAX;
+  return (uint8_t)(x < AOA_SIGNAL_MAX && x > lo);
 }
+
+/* the signals of Eq 10: acc_z, p, q, u, v, rpm_1..4 */
+#define AOA_EQ10_SIGS ((1u << AOA_SIG_ACC_Z) | (1u << AOA_SIG_P) | (1u << AOA_SIG_Q) | (1u << AOA_SIG_U) | \
+                       (1u << AOA_SIG_V) | (1u << AOA_SIG_RPM_1) | (1u << AOA_SIG_RPM_2) | \
+                       (1u << AOA_SIG_RPM_3) | (1u << AOA_SIG_RPM_4))
 
 void aoa_est_init(aoa_t *m)
 {
@@ -25,13 +36,13 @@ void aoa_est_init(aoa_t *m)
     aoa_lp4_init(&m->filt[i], 0.0f);
     m->sig_f[i] = 0.0f;
   }
-  m->est_primed = 0;
+  m->sig_primed = 0u;
   m->k_over_m = AOA_K_OVER_M;
+  m->km_default = 0;
   m->km_sum = 0.0f;
   m->km_comp = 0.0f;
   m->km_count = 0;
   m->init_ticks = 0;
-  m->f_inject_hold = 0.0f;
   m->f_ext_z = 0.0f;
 }
 
@@ -40,14 +51,11 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
   aoa_real raw[AOA_N_SIG];
   aoa_real *f = m->sig_f;
   aoa_real om, sum_om2, drag, fz = 0.0f;
-  uint32_t i;
+  uint32_t i, good = 0u;
 
-  if (m->inject) {  /* paper mode: the state signal is given, the filters are not needed */
-    aoa_real x = in->f_ext_inject;
-    if (x < AOA_SIGNAL_MAX && x > -AOA_SIGNAL_MAX) {  /* not NaN, not +-inf */
-      m->f_inject_hold = x;
-    }
-    m->f_ext_z = m->f_inject_hold;
+  if (m->inject) {  /* paper mode: the state signal is given, the filters are not needed;
+                       an unknown one (NaN, inf, absurd) is kept as it is: aoa_bin puts it in bin 0 */
+    m->f_ext_z = in->f_ext_inject;
     return m->f_ext_z;
   }
   raw[AOA_SIG_ACC_X] = in->acc_x;
@@ -63,18 +71,22 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
   raw[AOA_SIG_RPM_2] = in->rpm[1];
   raw[AOA_SIG_RPM_3] = in->rpm[2];
   raw[AOA_SIG_RPM_4] = in->rpm[3];
-  if (!m->est_primed) {  /* filters start at the first sample (no start transient) */
-    for (i = 0; i < AOA_N_SIG; i++) {
-      m->sig_x0[i] = aoa_est_clean(raw[i], 0.0f);
-      m->sig_prev[i] = m->sig_x0[i];
-      aoa_lp4_init(&m->filt[i], 0.0f);
-    }
-    m->est_primed = 1;
-  }
   for (i = 0; i < AOA_N_SIG; i++) {
-    aoa_real x = aoa_est_clean(raw[i], m->sig_prev[i]);
-    m->sig_prev[i] = x;
-    f[i] = aoa_lp4_update(&m->filt[i], x - m->sig_x0[i]) + m->sig_x0[i];
+    uint32_t bit = 1u << i;
+    if (aoa_est_good(raw[i], i)) {
+      good |= bit;
+      if (!(m->sig_primed & bit)) {  /* the filter starts at its first good sample */
+        m->sig_x0[i] = raw[i];
+        aoa_lp4_init(&m->filt[i], 0.0f);
+        m->sig_primed |= bit;
+      }
+      m->sig_prev[i] = raw[i];
+    }
+    if (m->sig_primed & bit) {  /* a bad sample: the last good one is held */
+      f[i] = aoa_lp4_update(&m->filt[i], m->sig_prev[i] - m->sig_x0[i]) + m->sig_x0[i];
+    } else {
+      f[i] = 0.0f;
+    }
   }
 
   /* sum_i omega_i^2, omega = rpm 2 pi / 60 */
@@ -99,20 +111,27 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
          + m->k_over_m * sum_om2 - drag;
   }
   if (m->phase == AOA_PHASE_INIT && m->init_ticks < AOA_INIT_TICKS) {
-    /* Eq 10: k/m = (-wd_hat - p v + q u) / sum_i omega_i^2, mean over the window */
-    if (sum_om2 > 0.0f) {
+    /* Eq 10: k/m = (-wd_hat - p v + q u) / sum_i omega_i^2, mean over the good ticks of
+       the window (every Eq 10 signal good on this tick) */
+    if ((good & AOA_EQ10_SIGS) == AOA_EQ10_SIGS && sum_om2 > 0.0f) {
       aoa_real ratio = (-f[AOA_SIG_ACC_Z] - f[AOA_SIG_P] * f[AOA_SIG_V] + f[AOA_SIG_Q] * f[AOA_SIG_U]) / sum_om2;
-      aoa_real y = ratio - m->km_comp;  /* Kahan summation */
-      aoa_real t = m->km_sum + y;
-      m->km_comp = (t - m->km_sum) - y;
-      m->km_sum = t;
-      m->km_count++;
+      if (AOA_FINITE(ratio)) {
+        aoa_real y = ratio - m->km_comp;  /* Kahan summation */
+        aoa_real t = m->km_sum + y;
+        m->km_comp = (t - m->km_sum) - y;
+        m->km_sum = t;
+        m->km_count++;
+      }
     }
     m->init_ticks++;
-    if (m->init_ticks == AOA_INIT_TICKS && m->km_count > 0u) {  /* used from the next tick */
-      aoa_real km = m->km_sum / (aoa_real)m->km_count;
-      if (AOA_FINITE(km) && km > 0.0f) {
+    if (m->init_ticks == AOA_INIT_TICKS) {  /* used from the next tick */
+      /* kept only from at least half the window, within the profile's band */
+      aoa_real km = m->km_count > 0u ? m->km_sum / (aoa_real)m->km_count : 0.0f;
+      if (2u * m->km_count >= AOA_INIT_TICKS && km >= AOA_K_OVER_M * (1.0f - AOA_K_OVER_M_TOL) &&
+          km <= AOA_K_OVER_M * (1.0f + AOA_K_OVER_M_TOL)) {
         m->k_over_m = km;
+      } else {
+        m->km_default = 1;  /* reported in RL_STATUS.flags */
       }
     }
   }
