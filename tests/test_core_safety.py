@@ -328,3 +328,16 @@ def test_crash_height_climbs_in_every_phase():
     full.z = 0.02
     cmd = full.tick()
     assert full.core.out["phase"][0] == Phase.INIT and cmd["mode"] == CLIMB and cmd["vz_sp"] > 0
+
+
+def test_height_trusted_again_after_a_long_loss_far_away():
+    """After 2 s without a trusted height the vehicle is 3 m higher (blind climb, drift): the
+    rate bound has grown with the time lost, so the true height is trusted again at once."""
+    fl = Flight(seed=13)
+    fl.until(Phase.WAIT_POLICY)
+    for _ in range(2 * EP.freq):
+        fl.tick(valid=0)
+    fl.z = EP.start_height + 3.0
+    cmd = fl.tick()
+    assert fl.core.status(0)["flags"] == 0
+    assert cmd["mode"] == HOVER and cmd["z_sp"] == np.float32(EP.start_height)  # back down to the start point
