@@ -282,7 +282,8 @@ typedef struct aoa_s {
   aoa_real z_save;            /* height at the save decision */
   aoa_real z_good;            /* last trusted height */
   uint8_t z_have;             /* a trusted height was seen */
-  uint32_t z_age;             /* ticks since the trusted height last changed (rate check), <= FROZEN_TICKS */
+  uint32_t z_age;             /* rate check: ticks since the trusted height last changed (a repeated
+                                 value counts up to FROZEN_TICKS, an untrusted tick without bound) */
   uint8_t z_flags;            /* AOA_STATUS_HEIGHT_* of this tick */
   aoa_real frz_ref;           /* frozen-height check: height at the start of the window */
   uint32_t frz_count;         /* ticks within FROZEN_TOL of frz_ref under a moving command */

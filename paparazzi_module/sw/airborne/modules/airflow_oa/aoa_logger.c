@@ -237,11 +237,19 @@ static const uint32_t aoa_crc32_t[256] = {
   0xb40bbe37u, 0xc30c8ea1u, 0x5a05df1bu, 0x2d02ef8du,
 };
 
+#define AOA_CRC_BYTE(crc, b) (aoa_crc32_t[((crc) ^ (b)) & 0xFFu] ^ ((crc) >> 8))
+
 uint32_t aoa_crc32_update(uint32_t crc, const char *p, uint32_t n)
 {
-  uint32_t i;
-  for (i = 0; i < n; i++) {
-    crc = aoa_crc32_t[(crc ^ (uint8_t)p[i]) & 0xFFu] ^ (crc >> 8);
+  const uint8_t *b = (const uint8_t *)p;
+  for (; n >= 4u; n -= 4u, b += 4) {  /* four bytes a round: the row stays within its budget */
+    crc = AOA_CRC_BYTE(crc, b[0]);
+    crc = AOA_CRC_BYTE(crc, b[1]);
+    crc = AOA_CRC_BYTE(crc, b[2]);
+    crc = AOA_CRC_BYTE(crc, b[3]);
+  }
+  for (; n > 0u; n--, b++) {
+    crc = AOA_CRC_BYTE(crc, b[0]);
   }
   return crc;
 }

@@ -115,8 +115,12 @@ uint8_t aoa_height_check(aoa_t *m, const aoa_sensors_t *in)
     m->z_good = z;
     m->z_have = 1;
     m->z_age = 1;
-  } else if (m->z_age < AOA_FROZEN_TICKS) {  /* the same value (a positioning system slower than
-                                                the tick) or none: the allowed change grows */
+  } else if (ok) {  /* the same value again (a positioning system slower than the tick) */
+    if (m->z_age < AOA_FROZEN_TICKS) {
+      m->z_age++;
+    }
+  } else if (m->z_age < 0x40000000u) {  /* none trusted: the allowed change grows without bound,
+                                           so any height in range is trusted again in the end */
     m->z_age++;
   }
   return ok;
