@@ -142,11 +142,12 @@ class ReferenceActor:
     def state_index(self, idx: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         """s = bin(f_ext) * 3 + prev for agents idx (no draw)."""
         f = np.asarray(f_ext, dtype=np.float32)
-        t = (f - self.e0) * self.inv_w
-        known = f < _SMAX               # +inf and absurd signals are unknown: bin 0
-        known &= t >= 0                 # t < 0 (or NaN) -> bin 0
-        np.minimum(t, np.float32(self.n_bins), out=t)
-        b = t.astype(np.int64)          # t in [0, n_bins]: truncation = floor
+        with np.errstate(over="ignore", invalid="ignore"):  # unknown signals (inf, NaN) are expected
+            t = (f - self.e0) * self.inv_w
+            known = f < _SMAX           # +inf and absurd signals are unknown: bin 0
+            known &= t >= 0             # t < 0 (or NaN) -> bin 0
+            np.minimum(t, np.float32(self.n_bins), out=t)
+            b = t.astype(np.int64)      # t in [0, n_bins]: truncation = floor (garbage where unknown)
         b += 1
         np.minimum(b, self.n_bins - 1, out=b)
         b *= known
