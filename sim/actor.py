@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import CODE_TO_INDEX, INDEX_TO_CODE, N_PREV, Explore, n_states
+from codegen.protocol import CODE_TO_INDEX, INDEX_TO_CODE, N_PREV, SIGNAL_MAX, Explore, n_states
 from sim.rng import XorShift32, thr, u24, uniform_action, uniform_real
 
+_SMAX = np.float32(SIGNAL_MAX)
 
 
 def bin_constants(params) -> tuple[np.float32, np.float32, int]:
@@ -44,13 +45,16 @@ def bin_constants(params) -> tuple[np.float32, np.float32, int]:
 
 
 def state_bin(f: np.ndarray | float, params) -> np.ndarray:
-    """Bin of F_ext,z/m: t = (f - e0) * inv_w in float32; 0 if t < 0, else min(int(t) + 1, n_bins - 1)."""
+    """Bin of F_ext,z/m: t = (f - e0) * inv_w in float32; 0 if t < 0, else min(int(t) + 1, n_bins - 1);
+    0 as well for an unknown signal (NaN, +-inf, |f| >= SIGNAL_MAX: codegen.protocol.SIGNAL_MAX)."""
     e0, inv_w, nb = bin_constants(params)
+    f32 = np.asarray(f, dtype=np.float32)
     with np.errstate(over="ignore", invalid="ignore"):
-        t = (np.asarray(f, dtype=np.float32) - e0) * inv_w
-    # clamp before the cast so huge t cannot overflow (the C mirror clamps as well); NaN -> bin 0
-    tc = np.minimum(t, np.float32(nb))
-    b = np.where(t >= 0, np.minimum(np.nan_to_num(tc, nan=-1.0).astype(np.int64) + 1, nb - 1), 0)
+        t = (f32 - e0) * inv_w
+        known = (t >= 0) & (f32 < _SMAX)  # t >= 0 already excludes NaN, -inf and f < e0
+    # clamp before the cast so huge t cannot overflow (the C mirror clamps as well)
+    tc = np.clip(np.nan_to_num(t, nan=-1.0), -1.0, np.float32(nb))
+    b = np.where(known, np.minimum(tc.astype(np.int64) + 1, nb - 1), 0)
     return b.astype(np.int64)
 
 
@@ -131,12 +135,16 @@ class ReferenceActor:
 
     def state_index(self, idx: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         """s = bin(f_ext) * 3 + prev for agents idx (no draw)."""
-        t = (np.asarray(f_ext, dtype=np.float32) - self.e0) * self.inv_w
-        np.minimum(t, np.float32(self.n_bins), out=t)
-        b = t.astype(np.int64)          # t in [0, n_bins]: truncation = floor
+        f = np.asarray(f_ext, dtype=np.float32)
+        with np.errstate(over="ignore", invalid="ignore"):  # unknown signals (inf, NaN) are expected
+            t = (f - self.e0) * self.inv_w
+            known = f < _SMAX           # +inf and absurd signals are unknown: bin 0
+            known &= t >= 0             # t < 0 (or NaN) -> bin 0
+            np.minimum(t, np.float32(self.n_bins), out=t)
+            b = t.astype(np.int64)      # t in [0, n_bins]: truncation = floor (garbage where unknown)
         b += 1
         np.minimum(b, self.n_bins - 1, out=b)
-        b *= t >= 0                     # t < 0 (or NaN) -> bin 0
+        b *= known
         b *= N_PREV
         b += self.prev[idx]
         return b
