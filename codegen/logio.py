@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -21,8 +21,12 @@ class LogError(ValueError):
     """A log file is missing, unreadable, truncated or lacks a needed column."""
 
 
-def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequence[str] = NAMES) -> Path:
-    """Write columns (equal-length arrays; missing ones as 0) as CSV with a header row."""
+def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequence[str] = NAMES,
+              trailer: Callable[[bytes], str] | None = None) -> Path:
+    """Write columns (equal-length arrays; missing ones as 0) as CSV with a header row.
+
+    `trailer`, given the data rows' bytes, returns a last line to append (an episode
+    log's, harness.episode_log.trailer_line)."""
     path = Path(path)
     n = len(next(iter(data.values())))
     for k, v in data.items():
@@ -37,8 +41,11 @@ def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequenc
     fmt = ["%d" if np.issubdtype(c.dtype, np.integer) else "%.9g" for c in cols]
     arr = np.column_stack([c.astype(np.float64) for c in cols]) if n else np.zeros((0, len(cols)))
     np.savetxt(buf, arr, fmt=fmt, delimiter=",")
+    text = buf.getvalue()
+    if trailer is not None:
+        text += trailer(text[text.index("\n") + 1:].encode("ascii"))
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(buf.getvalue())
+    tmp.write_text(text)
     tmp.replace(path)
     return path
 

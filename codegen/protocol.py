@@ -55,6 +55,12 @@ def state_index(bin_: int, prev_index: int) -> int:
     return bin_ * N_PREV + prev_index
 
 
+#: RL_EPISODE.log_index of an episode whose log could not be written (episodes count from 1)
+NO_LOG = 0
+
+
 def log_file_name(index: int) -> str:
     """Name of an episode's log file on the drone's flash (announced in RL_EPISODE.log_index)."""
+    if int(index) == NO_LOG:
+        raise ValueError("log_index 0 (NO_LOG): the drone could not write this episode's log")
     return f"ep{int(index)}.csv"

@@ -473,7 +473,7 @@ class BatchTrainer:
             steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params)
         outcome = self._outcome(slots, codes, zd, n)
         if self.keep_logs is not None:
-            self._write_logs(slots, codes, n, outcome)
+            self._write_logs(slots, codes, n, outcome, total)
         ntr = ag.n_train[j]
         train = k < ntr
         if train.any():
@@ -538,8 +538,9 @@ class BatchTrainer:
         if self.progress is not None:
             self.progress(1)
 
-    def _write_logs(self, slots, codes, n, outcome) -> None:
+    def _write_logs(self, slots, codes, n, outcome, total) -> None:
         from codegen.logio import write_log
+        from harness.episode_log import trailer_line
 
         for idx, s in enumerate(slots.tolist()):
             gid = self._cur[s]["gid"]
@@ -554,10 +555,12 @@ class BatchTrainer:
             action[t_end] = int(Action.ABORTED) if outcome[idx] == int(Outcome.CRASH) else int(Action.NONE)
             d = self.keep_logs / f"agent{gid}"
             d.mkdir(parents=True, exist_ok=True)
-            write_log(d / f"ep{int(self.episode[s])}.csv", {
-                "tick": np.arange(t_end + 1), "episode": np.full(t_end + 1, int(self.episode[s]), np.int64),
+            ep, out, r = int(self.episode[s]), int(outcome[idx]), float(total[idx])
+            write_log(d / f"ep{ep}.csv", {
+                "tick": np.arange(t_end + 1), "episode": np.full(t_end + 1, ep, np.int64),
                 "z": np.append(self.ztick[s, :t_end], self.z_end[s]).astype(np.float64),
-                "state": state, "action": action, "explore": explore})
+                "state": state, "action": action, "explore": explore},
+                trailer=lambda body, ep=ep, out=out, r=r: trailer_line(ep, ep, body, out, r))
 
     # --- the tick -------------------------------------------------------------------
     def tick(self) -> None:

@@ -9,11 +9,19 @@ its episode logs over FTP on loopback as a Bebop does.
 - An RL_POLICY from the bus is applied only through the C uplink parser
   (encoded as Paparazzi's link agent would hand it over: the pprzlink
   payload), and answered with RL_POLICY_ACK (reason 0, or why it was refused).
+  As the C glue does: a line for another aircraft gets no answer; until the
+  flight plan reaches the episodes block (`episodes_after` seconds after
+  start) every policy is answered BUSY. A line that does not even decode
+  (harness.codec's strict reading) is answered MALFORMED (BAD_FLOAT for a
+  NaN/inf) when it names our aircraft, in the Ivy thread: no line stops the drone.
 - The module waits, hovering at the start point, for a valid policy before
   each episode; after `policy_timeout` seconds it says so (stderr and
   RL_STATUS) and keeps hovering.
-- At each episode's end the log (the C logger's CSV, the episode's ticks) is
-  written atomically to `<flash>/ep<N>.csv`, then RL_EPISODE announces it.
+- At each episode's end the log (the C logger's CSV, the episode's ticks, then
+  its trailer: harness.episode_log) is written atomically to
+  `<flash>/ep<N>.csv`, then RL_EPISODE announces it. A log that cannot be
+  written is announced with log_index NO_LOG (0) and any older file of that
+  name removed, so the ground records the episode as lost.
   While waiting for the next policy the last RL_EPISODE is repeated every
   second, so a ground station that restarted learns about it.
 - `realtime` paces the simulation at 512 Hz wall clock.
@@ -29,8 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from codegen.messages import ACK_REASONS
-from codegen.protocol import Phase, log_file_name
-from harness.codec import CodecError, encode_payload
+from codegen.protocol import NO_LOG, Phase, log_file_name
+from harness.codec import CodecError, encode_payload, policy_addressee
+from harness.episode_log import REQUIRED, TRAILER_TAG, EpisodeLogError, episode_steps, trailer_line
 from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
@@ -72,7 +81,8 @@ class FtpServer:
 
 class Drone:
     def __init__(self, params, link: IvyLink, flash: Path, ac_id: int = 1, seed: int = 1,
-                 noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0):
+                 noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0,
+                 episodes_after: float = 0.0):
         self.params, self.link, self.ac_id = params, link, int(ac_id)
         self.flash = Path(flash)
         self.flash.mkdir(parents=True, exist_ok=True)
@@ -90,16 +100,22 @@ class Drone:
         self._vz = np.zeros(1)
         self._th = np.zeros(1)
         self._zsp = np.zeros(1)
-        link.subscribe("RL_POLICY", "ground_dl", self._on_policy)
+        self._episodes_from = time.monotonic() + episodes_after
         self._lock = threading.Lock()
+        link.subscribe("RL_POLICY", "ground_dl", self._on_policy, on_reject=self._on_rejected)
         self._stop = threading.Event()
 
     # -- uplink (Ivy thread) ---------------------------------------------------
     def _on_policy(self, _sender: str, _name: str, fields: dict) -> None:
+        if fields["ac_id"] != self.ac_id:
+            return  # for another aircraft: not ours to answer (the glue's rule)
+        if time.monotonic() < self._episodes_from:
+            self._nack(fields["seq"], "BUSY")  # the flight plan is not in the episodes block yet
+            return
         try:
             payload = encode_payload("RL_POLICY", fields, sender=0, receiver=self.ac_id)
         except CodecError as exc:
-            log.warning("RL_POLICY not encodable: %s", exc)
+            self._on_rejected("", exc, fields["seq"])
             return
         with self._lock:
             self.core.uplink(0, payload)
@@ -107,20 +123,20 @@ class Drone:
         if ack is not None:
             self.link.send("RL_POLICY_ACK", ack, ac_id=self.ac_id)
 
-    def _on_rejected_lines(self) -> None:
-        """Lines that do not even decode (non-numeric, wrong field count, out-of-range
-        numbers) never reach the C parser: NACK them as MALFORMED (BAD_FLOAT for NaN/inf)."""
-        while not self.link.rejected.empty():
-            line, reason = self.link.rejected.get_nowait()
-            parts = line.split(" ")
-            if len(parts) > 2 and parts[2] != str(self.ac_id):
-                continue
-            seq = int(parts[3]) if len(parts) > 3 and parts[3].isdigit() and int(parts[3]) < 65536 else 0
-            log.warning("malformed RL_POLICY refused: %s", reason)
-            with self._lock:
-                self.core.lib.aoa_uplink_count_reject(self.core.instance(0))
-            code = ACK_REASONS.index("BAD_FLOAT" if "finite" in reason else "MALFORMED")
-            self.link.send("RL_POLICY_ACK", {"seq": seq, "reason": code}, ac_id=self.ac_id)
+    def _on_rejected(self, line: str, exc: CodecError, seq: int | None = None) -> None:
+        """A line that does not decode never reaches the C parser: counted, and answered
+        with its reason when it names our aircraft (silence otherwise, as the glue)."""
+        if seq is None:
+            ac_id, seq = policy_addressee(line)
+            if ac_id != self.ac_id:
+                return
+        log.warning("malformed RL_POLICY refused: %s", exc)
+        with self._lock:
+            self.core.lib.aoa_uplink_count_reject(self.core.instance(0))
+        self._nack(seq, exc.reason)
+
+    def _nack(self, seq: int, reason: str) -> None:
+        self.link.send("RL_POLICY_ACK", {"seq": seq, "reason": ACK_REASONS.index(reason)}, ac_id=self.ac_id)
 
     # -- simulation --------------------------------------------------------------
     def _tick(self) -> None:
@@ -148,25 +164,51 @@ class Drone:
             self._rows.extend(text.splitlines())
 
     def _episode_ended(self, summary: dict) -> None:
-        """Write ep<N>.csv (the episode's ticks only) atomically, then announce it."""
+        """Write ep<N>.csv (the episode's ticks and its trailer) atomically, then announce it."""
         self._collect_log()
         t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
-        rows = [r for r in self._rows if t0 <= int(r.split(",", 1)[0]) <= t1]
-        self._rows = [r for r in self._rows if int(r.split(",", 1)[0]) > t1]
-        self._write_log(log_file_name(summary["log_index"]), self.header + "\n".join(rows) + "\n")
+        mine = [r for r in self._rows if r[:1].isdigit() and t0 <= int(r.split(",", 1)[0]) <= t1]
+        tag = f"{TRAILER_TAG.decode()}{summary['episode']},"
+        trailer = next((r + "\n" for r in self._rows if r.startswith(tag)), None)
+        self._rows = [r for r in self._rows if r[:1].isdigit() and int(r.split(",", 1)[0]) > t1]
+        body = "".join(r + "\n" for r in mine)
+        if trailer is None:  # a C logger without its trailer yet: write it here, from the same rows
+            trailer = trailer_line(summary["episode"], summary["policy_seq"], body.encode("ascii"),
+                                   summary["outcome"], self._total_reward(mine))
+        name = log_file_name(summary["log_index"])
+        if not self._write_log(name, self.header + body + trailer):
+            summary = dict(summary, log_index=NO_LOG)
         self.last_episode = summary
         self.episodes_flown += 1
         self.link.send("RL_EPISODE", summary, ac_id=self.ac_id)
 
-    def _write_log(self, name: str, text: str) -> None:
-        """Atomically (temporary file, then rename); a full flash is counted, never fatal."""
+    def _total_reward(self, rows: list[str]) -> float:
+        """Eq 19/20 summed over the episode, as the critic computes it (NaN if it cannot)."""
+        names = self.header.strip().split(",")
+        at = [names.index(c) for c in REQUIRED]
+        table = np.array([[float(x) for x in r.split(",")] for r in rows]).reshape(-1, len(names))
+        try:
+            return episode_steps({c: table[:, k] for c, k in zip(REQUIRED, at)}, self.params, "log").total_reward
+        except EpisodeLogError:
+            return float("nan")
+
+    def _write_log(self, name: str, text: str) -> bool:
+        """Atomically (temporary file, then rename); a full flash is counted, never fatal.
+        On failure no file of that name is left, so no older log can stand for this episode."""
         tmp = self.flash / (name + ".tmp")
         try:
             tmp.write_text(text)
             tmp.replace(self.flash / name)
+            return True
         except OSError as exc:
             log.error("could not write %s: %s", name, exc)
             self.core.lib.aoa_log_write_error(self.core.instance(0))
+            for p in (tmp, self.flash / name):
+                try:
+                    p.unlink(missing_ok=True)
+                except OSError as exc2:
+                    log.error("could not remove %s: %s", p, exc2)
+            return False
 
     def run(self, max_episodes: int | None = None) -> None:
         period = 1.0 / self.params.episode.freq
@@ -175,7 +217,6 @@ class Drone:
         warned = False
         t_wall = time.monotonic()
         while not self._stop.is_set():
-            self._on_rejected_lines()
             with self._lock:
                 phase = int(self.core.out["phase"][0])
                 waiting = phase == Phase.WAIT_POLICY and not self.core.out["has_pending"][0]
@@ -244,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--policy-timeout", type=float, default=60.0,
                     help="seconds without a valid policy before reporting it (keeps hovering)")
     ap.add_argument("--episodes", type=int, default=None, help="stop after this many episodes")
+    ap.add_argument("--episodes-after", type=float, default=0.0,
+                    help="seconds until the flight plan reaches the episodes block (policies answered BUSY)")
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
@@ -260,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
         ftp = FtpServer(flash, u.port or 0).start()
     link = IvyLink(f"airflow_oa_drone_{args.ac_id}", args.bus).start()
     drone = Drone(params, link, flash, args.ac_id, args.seed, args.noise_seed, args.realtime,
-                  args.policy_timeout)
+                  args.policy_timeout, args.episodes_after)
     signal.signal(signal.SIGTERM, lambda *_: drone.stop())
     signal.signal(signal.SIGINT, lambda *_: drone.stop())
     if args.ready_file:

@@ -7,23 +7,43 @@ decision during whose action the height first reached z_term (or the safety
 controller logged an abort). The agent never saw the height: only the
 critic uses it, as in the paper.
 
-A log that is truncated or corrupt (missing columns, gaps in the ticks, more
-than one episode, unknown codes, states whose previous-action part does not
-follow the decisions) is refused with an EpisodeLogError naming the problem.
+A log file is self-validating (docs/contracts.md, "Episode-log trailer"): a
+header row, the episode's data rows, then one trailer line
+`#END,<episode>,<policy_seq>,<rows>,<outcome>,<reward>,<crc32>`. It is read
+streaming, one bounded line at a time, never more rows than the profile's
+longest episode; it is learned from only when the trailer is there and agrees
+with the rows (count, CRC-32 of their bytes, episode, outcome and total
+reward recomputed here) and, on the ground, with the RL_EPISODE announced.
+Numbers are ASCII decimal only; the integer columns are integers (1.9 is not
+an action code). Everything after the trailer is not part of the episode.
+
+A log that is truncated or corrupt (no trailer, missing columns, gaps in the
+ticks, more than one episode, unknown codes, states whose previous-action part
+does not follow the decisions) is refused with an EpisodeLogError naming the problem.
 """
 from __future__ import annotations
 
+import re
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from codegen.logio import LogError, read_log
 from codegen.protocol import ACTION_INDEX, N_PREV, Action, Outcome
 from sim.rewards import action_reward, is_crash, save_outcome
 
 REQUIRED = ("tick", "episode", "z", "state", "action", "explore")
+INT_COLUMNS = ("tick", "episode", "state", "action", "explore")
+MAX_ROW_BYTES = 4096        # one CSV row of the logger is about 300 bytes
+REWARD_RTOL = 1e-5          # trailer reward (the logger's float32 sum, 9 digits) vs the float64 one here
+TRAILER_TAG = b"#END,"
+_U = r"(0|[1-9][0-9]{0,9})"  # ASCII decimal, no sign, no leading zeros
+_REAL = r"(-?[0-9]+(?:\.[0-9]+)?(?:e[-+]?[0-9]+)?|-?inf|nan)"
+TRAILER_RE = re.compile(r"#END," + ",".join([_U] * 4) + "," + _REAL + r",([0-9a-f]{8})\n", re.ASCII)
+_INT_RE = re.compile(rb"-?[0-9]{1,10}")
+_REAL_RE = re.compile(rb"-?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]{1,3})?|-?inf|nan")
 
 
 class EpisodeLogError(ValueError):
@@ -40,18 +60,144 @@ class EpisodeSteps:
     explore: np.ndarray   # flag (K,): 0 greedy, 1 episode-long, 2 eps-greedy
     outcome: Outcome
     total_reward: float
+    trailer: "Trailer | None" = None  # of a log file; None for in-memory columns
+
+
+@dataclass(frozen=True)
+class Trailer:
+    """The last line of an episode log (docs/contracts.md)."""
+    episode: int
+    policy_seq: int
+    rows: int
+    outcome: int
+    reward: float
+    crc32: int
+
+
+def max_episode_rows(params) -> int:
+    """Rows of the longest episode: the timeout (ticks 0..timeout*freq) and one to spare."""
+    return int(round(params.episode.timeout * params.episode.freq)) + 2
+
+
+def trailer_line(episode: int, policy_seq: int, body: bytes, outcome: int, reward: float) -> str:
+    """The trailer a logger writes after `body` (the data rows exactly as written)."""
+    rows = body.count(b"\n")
+    return f"#END,{int(episode)},{int(policy_seq)},{rows},{int(outcome)},{float(reward):.9g},{zlib.crc32(body):08x}\n"
 
 
 def load_episode(source: str | Path | Mapping[str, np.ndarray], params) -> EpisodeSteps:
-    """Read and check an episode log, then build its steps and rewards."""
-    name = str(source) if isinstance(source, (str, Path)) else "<in-memory log>"
+    """Read and check an episode log (a file needs its trailer), then build its steps and rewards."""
+    if isinstance(source, (str, Path)):
+        cols, trailer, crc = read_episode_file(Path(source), params)
+        ep = episode_steps(cols, params, str(source))
+        check_trailer(ep, trailer, str(source), len(cols["tick"]), crc)
+        ep.trailer = trailer
+        return ep
+    return episode_steps(dict(source), params, "<in-memory log>")
+
+
+def read_episode_file(path: Path, params) -> tuple[dict[str, np.ndarray], Trailer, int]:
+    """Stream the rows up to the trailer: bounded lines, at most max_episode_rows, CRC on the way."""
+    n_max = max_episode_rows(params)
     try:
-        cols = read_log(source, REQUIRED) if isinstance(source, (str, Path)) else dict(source)
-    except LogError as exc:
-        raise EpisodeLogError(str(exc)) from None
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise EpisodeLogError(f"{path}: cannot open it ({exc.strerror or exc})") from None
+    with fh:
+        header = fh.readline(MAX_ROW_BYTES + 1)
+        if not header.endswith(b"\n"):
+            raise EpisodeLogError(f"{path}: no header row (empty, cut, or not a CSV log)")
+        try:
+            names = header.decode("ascii").strip().split(",")
+        except UnicodeDecodeError:
+            raise EpisodeLogError(f"{path}: the header is not ASCII; is it an episode log?") from None
+        missing = [c for c in REQUIRED if c not in names]
+        if missing:
+            raise EpisodeLogError(f"{path}: missing column(s) {missing}")
+        where = [names.index(c) for c in REQUIRED]
+        cols = {c: np.empty(n_max) for c in REQUIRED}
+        crc, n, line_no = 0, 0, 1
+        while True:
+            raw = fh.readline(MAX_ROW_BYTES + 1)
+            line_no += 1
+            if raw.startswith(TRAILER_TAG):
+                trailer = _parse_trailer(path, raw)
+                break
+            if not raw:
+                raise EpisodeLogError(f"{path}: no trailer after {n} rows: the log was cut (a failed or "
+                                      "interrupted write) or its logger writes none; not learned")
+            if not raw.endswith(b"\n"):
+                what = "longer than %d bytes" % MAX_ROW_BYTES if len(raw) > MAX_ROW_BYTES else "cut mid-row"
+                raise EpisodeLogError(f"{path}: line {line_no} {what} (truncated or corrupt log)")
+            if n == n_max:
+                raise EpisodeLogError(f"{path}: more than {n_max} rows before a trailer, longer than the "
+                                      "profile's longest episode (timeout * freq)")
+            crc = zlib.crc32(raw, crc)
+            _parse_row(path, line_no, raw, len(names), where, cols, n)
+            n += 1
+    return {c: v[:n] for c, v in cols.items()}, trailer, crc
+
+
+def _parse_row(path, line_no, raw: bytes, width: int, where, cols, n: int) -> None:
+    fields = raw.rstrip(b"\n").split(b",")
+    if len(fields) != width:
+        raise EpisodeLogError(f"{path}: line {line_no} has {len(fields)} fields, the header has {width} "
+                              "(truncated or corrupt log)")
+    if not raw.isascii():
+        raise EpisodeLogError(f"{path}: line {line_no} has non-ASCII bytes (corrupt log)")
+    for c, k in zip(REQUIRED, where):
+        cell = fields[k]
+        ok = (_INT_RE if c in INT_COLUMNS else _REAL_RE).fullmatch(cell)
+        if not ok:
+            kind = "an integer" if c in INT_COLUMNS else "an ASCII decimal number"
+            raise EpisodeLogError(f"{path}: line {line_no}, column {c!r}: {cell[:40]!r} is not {kind}")
+        cols[c][n] = float(cell)
+
+
+def _parse_trailer(path, raw: bytes) -> Trailer:
+    m = TRAILER_RE.fullmatch(raw.decode("ascii", errors="replace"))
+    if not m:
+        raise EpisodeLogError(f"{path}: malformed trailer {raw[:80]!r} (expected "
+                              "#END,episode,policy_seq,rows,outcome,reward,crc32)")
+    e, seq, rows, outc, reward, crc = m.groups()
+    return Trailer(int(e), int(seq), int(rows), int(outc), float(reward), int(crc, 16))
+
+
+def check_trailer(ep: EpisodeSteps, t: Trailer, name: str, n_rows: int, crc: int) -> None:
+    """The trailer must agree with the rows and with what the critic recomputes from them."""
+    problems = []
+    if t.rows != n_rows:
+        problems.append(f"{t.rows} rows in the trailer, {n_rows} in the file")
+    elif t.crc32 != crc:
+        problems.append(f"CRC-32 {t.crc32:08x} in the trailer, {crc:08x} of the rows")
+    if t.episode != ep.episode:
+        problems.append(f"episode {t.episode} in the trailer, {ep.episode} in the rows")
+    if t.outcome != int(ep.outcome):
+        problems.append(f"outcome {t.outcome} in the trailer, the rows give {int(ep.outcome)} ({ep.outcome.name})")
+    if not abs(t.reward - ep.total_reward) <= REWARD_RTOL * max(1.0, abs(ep.total_reward)):
+        problems.append(f"reward {t.reward!r} in the trailer, the rows give {ep.total_reward!r}")
+    if problems:
+        raise EpisodeLogError(f"{name}: trailer disagrees with the rows: {'; '.join(problems)}; not learned")
+
+
+def check_announcement(ep: EpisodeSteps, ann: Mapping[str, int], name: str) -> None:
+    """On the ground: the trailer against the RL_EPISODE received (uint16 fields on the wire)."""
+    t = ep.trailer
+    pairs = (("episode", t.episode & 0xFFFF), ("policy_seq", t.policy_seq & 0xFFFF), ("outcome", t.outcome))
+    bad = [f"{k} {ann[k]} announced, {v} in the trailer" for k, v in pairs if int(ann[k]) != v]
+    if bad:
+        raise EpisodeLogError(f"{name}: the log is not the episode announced: {'; '.join(bad)}; not learned")
+
+
+def episode_steps(cols: Mapping[str, np.ndarray], params, name: str) -> EpisodeSteps:
+    """Check the columns of one episode and build its steps (Eq 19, 20)."""
     missing = [c for c in REQUIRED if c not in cols]
     if missing:
         raise EpisodeLogError(f"{name}: missing column(s) {missing}")
+    for c in INT_COLUMNS:
+        v = np.asarray(cols[c], dtype=np.float64)
+        if not np.all(v == np.round(v)):
+            raise EpisodeLogError(f"{name}: column {c!r} has a non-integer value {v[v != np.round(v)][0]!r}")
     tick = np.asarray(cols["tick"], dtype=np.int64)
     if len(tick) == 0:
         raise EpisodeLogError(f"{name}: no rows")

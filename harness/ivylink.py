@@ -10,6 +10,8 @@
   peer list, callers should bound every wait with a timeout.
 - The Ivy logger is set to WARNING; server threads are daemons; `close` always
   stops the server (also as a context manager).
+- An Ivy DIE from a peer is refused (logged): only its own process ends an
+  agent (SIGTERM, `close`), never a message on the bus.
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import threading
 import time
 from typing import Any, Callable
 
-from ivy.ivy import IvyServer
+from ivy.ivy import IVY_SHOULD_NOT_DIE, IvyServer
 
 from harness.codec import CodecError, decode_ivy, encode_ivy
 
@@ -38,7 +40,7 @@ class IvyLink:
         logging.getLogger("Ivy").setLevel(logging.WARNING)
         self.bus = bus
         self.agent_name = agent_name
-        self._server = IvyServer(agent_name, "", usesDaemons=True)
+        self._server = IvyServer(agent_name, "", die_callback=self._on_die, usesDaemons=True)
         self.inbox: "queue.Queue[tuple[str, str, dict[str, Any]]]" = queue.Queue()
         self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue()  # (line, reason)
         self._lock = threading.Lock()
@@ -57,6 +59,11 @@ class IvyLink:
             except Exception as exc:  # a bus already gone must not hide the caller's error
                 log.warning("IvyStop failed: %s", exc)
 
+    @staticmethod
+    def _on_die(agent, _num_id) -> str:
+        log.warning("Ivy DIE from %s refused", agent)
+        return IVY_SHOULD_NOT_DIE
+
     def __enter__(self) -> "IvyLink":
         return self.start()
 
@@ -65,22 +72,34 @@ class IvyLink:
 
     # -- receiving -----------------------------------------------------------
     def subscribe(self, name: str, sender: str | None = None,
-                  callback: Callable[[str, str, dict[str, Any]], None] | None = None) -> int:
+                  callback: Callable[[str, str, dict[str, Any]], None] | None = None,
+                  on_reject: Callable[[str, CodecError], None] | None = None) -> int:
         """Bind a message; decoded messages go to `callback` or to the inbox.
 
         The binding is deliberately loose (any fields), so that a malformed
-        line reaches the decoder and is reported instead of silently unmatched.
+        line reaches the decoder and is reported (to `on_reject`, else to
+        `rejected` with the line cut to 200 characters) instead of silently
+        unmatched. A callback that raises is logged: no line stops the link.
         """
         who = sender if sender is not None else r"\S+"
         regex = "^(" + who + " " + name + r"(?: .*)?)$"
 
-        def on_msg(_agent, line: str) -> None:
+        def on_msg(_agent, *groups: str) -> None:
+            line = groups[0] if len(groups) == 1 else "\x03".join(groups)  # a peer may send any groups
             try:
-                decoded = decode_ivy(line)
-            except CodecError as exc:
-                self.rejected.put((line, str(exc)))
-                return
-            (callback or (lambda *m: self.inbox.put(m)))(*decoded)
+                try:
+                    if len(groups) != 1:
+                        raise CodecError(f"{len(groups)} Ivy arguments for one {name} line")
+                    decoded = decode_ivy(line)
+                except CodecError as exc:
+                    if on_reject is not None:
+                        on_reject(line, exc)
+                    else:
+                        self.rejected.put((line[:200], str(exc)))
+                    return
+                (callback or (lambda *m: self.inbox.put(m)))(*decoded)
+            except Exception:  # a bug in a handler must not end the Ivy thread
+                log.exception("handling %s failed", name)
 
         return self._server.bind_msg(on_msg, regex)
 
