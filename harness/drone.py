@@ -101,6 +101,7 @@ class Drone:
         self._th = np.zeros(1)
         self._zsp = np.zeros(1)
         self._episodes_from = time.monotonic() + episodes_after
+        self._refused = 0
         self._lock = threading.Lock()
         link.subscribe("RL_POLICY", "ground_dl", self._on_policy, on_reject=self._on_rejected)
         self._stop = threading.Event()
@@ -130,7 +131,9 @@ class Drone:
             ac_id, seq = policy_addressee(line)
             if ac_id != self.ac_id:
                 return
-        log.warning("malformed RL_POLICY refused: %s", exc)
+        self._refused += 1
+        if self._refused <= 10 or self._refused % 1000 == 0:  # a flood must not flood the log too
+            log.warning("malformed RL_POLICY refused (%d so far): %s", self._refused, exc)
         with self._lock:
             self.core.lib.aoa_uplink_count_reject(self.core.instance(0))
         self._nack(seq, exc.reason)

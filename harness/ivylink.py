@@ -12,21 +12,77 @@
   stops the server (also as a context manager).
 - An Ivy DIE from a peer is refused (logged): only its own process ends an
   agent (SIGTERM, `close`), never a message on the bus.
+- Each peer connection is read by `_ByteLineHandler`: ivy-python 4.0 decodes
+  every 1024-byte read on its own, so a UTF-8 character split between two
+  reads (or any invalid UTF-8) ends the connection with a traceback, and a
+  long line is re-concatenated read by read. Ours splits bytes into lines,
+  decodes each line with replacement characters (refused by the strict codec)
+  and drops a line longer than MAX_WIRE_LINE bytes.
 """
 from __future__ import annotations
 
 import logging
 import queue
+import socket
 import threading
 import time
 from typing import Any, Callable
 
-from ivy.ivy import IVY_SHOULD_NOT_DIE, IvyServer
+from ivy.ivy import (ADD_REGEXP, END_INIT, IVY_SHOULD_NOT_DIE, START_INIT, IvyHandler, IvyServer,
+                     encode_message)
 
 from harness.codec import CodecError, decode_ivy, encode_ivy
 
 DEFAULT_BUS = "127.255.255.255:2010"
+MAX_WIRE_LINE = 4 << 20  # bytes of one Ivy protocol line before it is dropped
 log = logging.getLogger("airflow_oa.ivylink")
+
+
+class _ByteLineHandler(IvyHandler):
+    """One peer connection: the Ivy handshake, then protocol lines split as bytes."""
+
+    def handle(self) -> None:
+        srv, sock = self.server, self.request
+        ip, port = self.client_address[0], self.client_address[1]
+        try:
+            client = srv.get_client(ip, port)
+        except ValueError:
+            client = srv.register_client(ip, port, sock)
+        sock.send(encode_message(START_INIT, srv.port, srv.agent_name))
+        for idx, regex in srv.get_subscriptions():
+            sock.send(encode_message(ADD_REGEXP, idx, regex))
+        sock.send(encode_message(END_INIT, 0))
+        buf, dropping = bytearray(), False
+        while srv.isAlive():
+            try:
+                data = sock.recv(65536)
+            except socket.timeout:
+                continue
+            except OSError as exc:
+                log.warning("Ivy peer %s: %s", client, exc)
+                break
+            if not data:
+                break
+            buf += data
+            *lines, rest = bytes(buf).split(b"\n")
+            buf = bytearray(rest)
+            for raw in lines:
+                if dropping:  # the end of an over-long line
+                    dropping = False
+                    continue
+                try:
+                    alive = self.process_ivymessage(raw.decode("utf-8", errors="replace"), client)
+                except Exception as exc:  # a protocol violation ends this peer, never the agent
+                    log.warning("Ivy peer %s broke the protocol (%s): disconnected", client, exc)
+                    alive = False
+                if not alive:
+                    srv.remove_client(ip, port)
+                    return
+            if len(buf) > MAX_WIRE_LINE:
+                log.warning("Ivy peer %s: a line longer than %d bytes dropped", client, MAX_WIRE_LINE)
+                buf.clear()
+                dropping = True
+        srv.remove_client(ip, port)
 
 
 def bus_address(port: int) -> str:
@@ -41,6 +97,7 @@ class IvyLink:
         self.bus = bus
         self.agent_name = agent_name
         self._server = IvyServer(agent_name, "", die_callback=self._on_die, usesDaemons=True)
+        self._server.RequestHandlerClass = _ByteLineHandler
         self.inbox: "queue.Queue[tuple[str, str, dict[str, Any]]]" = queue.Queue()
         self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue()  # (line, reason)
         self._lock = threading.Lock()

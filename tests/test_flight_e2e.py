@@ -110,6 +110,7 @@ def _ask(agent, line, timeout=10.0):
 
 
 def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
+    """(Lines for another aircraft get no answer, as from the C glue: tests/test_hostile_bus.py.)"""
     drone, agent = live_drone
     for _ in range(200):  # wait until the module hovers at the start point, waiting for a policy
         if drone.core.out["phase"][0] == 2:
@@ -118,7 +119,6 @@ def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
     assert _ask(agent, GOOD.format(seq=5)) == ("OK", 5)
     kept = drone.core.policy(0, pending=True)
     cases = [
-        ("ground_dl RL_POLICY 8 6 1 0 0.01 0 " + ",".join(["1"] * 27), "WRONG_AC_ID"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26), "BAD_COUNT"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26 + ["4"]), "BAD_ACTION"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["0"] + ["1"] * 26), "BAD_ACTION"),
