@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     mean = s["eval_mean_reward"]
     print(f"{s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
-          f"{s['rejected']} logs rejected")
+          f"{len(s['rejected'])} logs rejected, {len(s['lost'])} episodes lost")
     if mean is not None:
         print(f"evaluation: mean reward {mean:.1f}, correct saves {s['eval_correct_saves']:.0%} "
               "(paper, in flight: 80% after 50 episodes)")

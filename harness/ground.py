@@ -15,12 +15,29 @@ Per episode i (0-based; on the wire and in the logs episodes count from 1):
 A restarted ground station resumes from its checkpoint: an episode already
 learned is never learned again, and one that finished while the station was
 down is learned from the drone's repeated RL_EPISODE announcement.
+
+It goes on where it can (issue 11):
+- BUSY (the glue answers it until the flight plan reaches the episodes block)
+  is retried with back-off, for as long as the drone keeps answering;
+- a drone that restarted (RL_STATUS: waiting for a policy, another episode)
+  gets the policy again within seconds; a drone already past the checkpoint
+  (STALE_SEQUENCE, e.g. after a rollback) has its episode's log learned as
+  announced by the log's own trailer;
+- an episode without a usable log (announced NO_LOG, FTP 550, a folder
+  without the file, or a log refused by harness.episode_log) is LOST or
+  REJECTED: Q unchanged, listed in the summary, and the next episode flown;
+- a full or read-only disk: one line naming the file and the cause, the last
+  good checkpoint kept, no partial file, and the same write retried until
+  it succeeds (the run resumes by itself);
+- every checkpoint keeps the one before it (ground_checkpoint.prev.json):
+  `--rollback` resumes from it when the latest is corrupt.
 """
 from __future__ import annotations
 
 import ftplib
 import logging
 import shutil
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,11 +46,11 @@ from urllib.parse import urlparse
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, Outcome, log_file_name
-from harness.checkpoint import read_json, write_json
+from codegen.protocol import INDEX_ACTION, NO_LOG, Outcome, Phase, log_file_name
+from harness.checkpoint import DISK_ERRNOS, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
-from harness.episode_log import EpisodeLogError, load_episode
+from harness.episode_log import EpisodeLogError, check_announcement, load_episode
 from harness.ivylink import IvyLink
 
 from sim.actor import build_episode_policy
@@ -47,23 +64,45 @@ class GroundError(RuntimeError):
     """The ground station cannot go on (drone silent, policy refused, ...)."""
 
 
+class LogMissing(Exception):
+    """The drone has no log for this episode (FTP 550, no such file)."""
+
+
 def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0) -> Path:
-    """Copy one episode log from an FTP URL (ftp://host:port/dir) or a folder into dest."""
+    """Copy one episode log from an FTP URL (ftp://host:port/dir) or a folder into dest.
+
+    Written to `<name>.part` then renamed: on any failure no partial file is left.
+    LogMissing if the drone has no such file; OSError / ftplib errors otherwise."""
     dest.mkdir(parents=True, exist_ok=True)
     out = dest / name
-    if source.startswith("ftp://"):
-        u = urlparse(source)
-        with ftplib.FTP() as ftp:
-            ftp.connect(u.hostname or "127.0.0.1", u.port or 21, timeout=timeout)
-            ftp.login(u.username or "anonymous", u.password or "")
-            if u.path.strip("/"):
-                ftp.cwd(u.path)
-            tmp = out.with_name(out.name + ".part")
-            with open(tmp, "wb") as fh:
-                ftp.retrbinary(f"RETR {name}", fh.write)
-            tmp.replace(out)
-    else:
-        shutil.copyfile(Path(source) / name, out)
+    tmp = out.with_name(out.name + ".part")
+    try:
+        if source.startswith("ftp://"):
+            u = urlparse(source)
+            with ftplib.FTP() as ftp:
+                ftp.connect(u.hostname or "127.0.0.1", u.port or 21, timeout=timeout)
+                ftp.login(u.username or "anonymous", u.password or "")
+                if u.path.strip("/"):
+                    ftp.cwd(u.path)
+                with open(tmp, "wb") as fh:
+                    try:
+                        ftp.retrbinary(f"RETR {name}", fh.write)
+                    except ftplib.error_perm as exc:
+                        if str(exc).startswith("550"):
+                            raise LogMissing(f"{source}{name}: {exc}") from None
+                        raise
+        else:
+            src = Path(source) / name
+            if not src.is_file():
+                raise LogMissing(f"{src}: no such file")
+            shutil.copyfile(src, tmp)
+        tmp.replace(out)
+    except BaseException:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise
     return out
 
 
@@ -76,6 +115,11 @@ class GroundConfig:
     policy_timeout: float = 30.0     # s without an ACK -> give up
     episode_timeout: float = 300.0   # s without RL_EPISODE -> give up
     retransmit: float = 0.5          # s between RL_POLICY retransmissions
+    busy_backoff: float = 8.0        # s, the longest wait between retransmissions while BUSY
+    resync_after: float = 2.0        # s of RL_STATUS "waiting for a policy" (not ours) -> send it again
+    fetch_tries: int = 5             # attempts to fetch a log over a failing link before it is LOST
+    disk_retry: float = 5.0          # s between retries of a write refused by a full / read-only disk
+    rollback: bool = False           # start from the previous checkpoint (the latest is corrupt)
     critic: dict[str, Any] = field(default_factory=dict)  # CriticConfig overrides
 
 
@@ -85,11 +129,20 @@ class GroundStation:
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.ckpt_path = self.run_dir / "ground_checkpoint.json"
+        self._pending_episode: dict[str, Any] | None = None
+        self._status: tuple[float, dict[str, Any]] | None = None  # (since, RL_STATUS) while it stays the same
+        self._disk_trouble: str | None = None
         link.subscribe("RL_POLICY_ACK", str(cfg.ac_id))
         link.subscribe("RL_EPISODE", str(cfg.ac_id))
+        link.subscribe("RL_STATUS", str(cfg.ac_id))
         crit_cfg = CriticConfig.from_params(params, cfg.n_train, **cfg.critic)
-        if self.ckpt_path.exists():
-            self._load(read_json(self.ckpt_path))
+        start = previous_path(self.ckpt_path) if cfg.rollback else self.ckpt_path
+        if start.exists():
+            self._load(start)
+            if cfg.rollback:
+                self._checkpoint()
+        elif cfg.rollback:
+            raise GroundError(f"--rollback: no previous checkpoint {start}")
         else:
             self.critic = QLambdaCritic(1, crit_cfg, params.state.n_bins * 3)
             self.stream = XorShift32([agent_seed(cfg.seed, 0x6C)])
@@ -101,19 +154,45 @@ class GroundStation:
 
     # -- state ----------------------------------------------------------------
     def _checkpoint(self) -> None:
-        write_json(self.ckpt_path, {"critic": self.critic.state_dict(), "stream": self.stream.state,
-                                    "done": self.done, "results": self.results, "policy": self.policy,
-                                    "history": self.history})
+        state = {"critic": self.critic.state_dict(), "stream": self.stream.state, "done": self.done,
+                 "results": self.results, "policy": self.policy, "history": self.history}
+        self.durably(lambda: write_json(self.ckpt_path, state, keep_previous=True))
 
-    def _load(self, st: dict[str, Any]) -> None:
-        c = st["critic"]
-        c["q"] = np.asarray(c["q"], dtype=np.float64)
-        c["episode"] = np.asarray(c["episode"], dtype=np.int64)
-        self.critic = QLambdaCritic.from_state(c)
-        self.stream = XorShift32(np.asarray(st["stream"], dtype=np.uint64))
-        self.done, self.results, self.policy = int(st["done"]), st["results"], st["policy"]
-        self.history = st["history"]
-        log.info("resumed from %s at episode %d", self.ckpt_path, self.done)
+    def durably(self, write):
+        """Run a write; while the disk is full or read-only say so once, keep the last good
+        files, and retry every disk_retry seconds until it succeeds."""
+        while True:
+            try:
+                out = write()
+            except OSError as exc:
+                if exc.errno not in DISK_ERRNOS:
+                    raise
+                if self._disk_trouble != str(exc):
+                    self._disk_trouble = str(exc)
+                    print(f"ground: {exc}; retrying every {self.cfg.disk_retry:g} s", file=sys.stderr, flush=True)
+                time.sleep(self.cfg.disk_retry)
+                continue
+            if self._disk_trouble is not None:
+                print("ground: the disk takes writes again; resuming", file=sys.stderr, flush=True)
+                self._disk_trouble = None
+            return out
+
+    def _load(self, path: Path) -> None:
+        try:
+            st = read_json(path)
+            c = st["critic"]
+            c["q"] = np.asarray(c["q"], dtype=np.float64)
+            c["episode"] = np.asarray(c["episode"], dtype=np.int64)
+            self.critic = QLambdaCritic.from_state(c)
+            self.stream = XorShift32(np.asarray(st["stream"], dtype=np.uint64))
+            self.done, self.results, self.policy = int(st["done"]), list(st["results"]), dict(st["policy"])
+            self.history = list(st["history"])
+        except (ValueError, KeyError, TypeError) as exc:
+            prev = previous_path(self.ckpt_path)
+            hint = (f"; restart with --rollback to resume from {prev}" if path != prev and prev.exists()
+                    else "; remove it to start afresh")
+            raise GroundError(f"{path} is corrupt ({exc}){hint}") from None
+        log.info("resumed from %s at episode %d", path, self.done)
 
     def _build_policy(self, i: int) -> dict[str, Any]:
         """RL_POLICY fields for episode i."""
@@ -132,62 +211,139 @@ class GroundStation:
                 "explore": mask, "policy": [int(x) for x in pol]}
 
     # -- one episode ------------------------------------------------------------
-    def _send_policy(self) -> None:
-        seq = self.policy["seq"]
+    def _note(self, m) -> None:
+        """Keep what the drone tells besides the answer awaited: announcements and its status."""
+        _, name, f = m
+        if name == "RL_EPISODE":
+            self._pending_episode = f
+        elif name == "RL_STATUS":
+            same = self._status is not None and self._status[1]["phase"] == f["phase"] \
+                and self._status[1]["episode"] == f["episode"]
+            if not same:
+                self._status = (time.monotonic(), f)
+
+    def _drone_waits_elsewhere(self, episode: int) -> bool:
+        """RL_STATUS says, for resync_after seconds, that the drone waits for a policy and has
+        not flown this episode: it restarted (or lost the policy)."""
+        if self._status is None:
+            return False
+        since, st = self._status
+        return (st["phase"] == Phase.WAIT_POLICY and st["episode"] != episode
+                and time.monotonic() - since >= self.cfg.resync_after)
+
+    def _announced(self, episode: int) -> dict[str, Any] | None:
+        ann, self._pending_episode = self._pending_episode, None
+        return ann if ann is not None and ann["episode"] == episode else None
+
+    def _send_policy(self) -> str:
+        """Until the drone takes the policy: "ok", "flown" (its RL_EPISODE came first) or "stale"."""
+        seq, episode = self.policy["seq"], self.policy["episode"]
         pol_dir = self.run_dir / "policies"
-        pol_dir.mkdir(exist_ok=True)
-        write_json(pol_dir / f"ep{self.policy['episode']}.json", self.policy)
+        self.durably(lambda: (pol_dir.mkdir(exist_ok=True), write_json(pol_dir / f"ep{episode}.json", self.policy)))
         deadline = time.monotonic() + self.cfg.policy_timeout
+        wait, busy_since = self.cfg.retransmit, None
         while time.monotonic() < deadline:
             self.link.send("RL_POLICY", self.policy)
-            end = time.monotonic() + self.cfg.retransmit
+            end = time.monotonic() + wait
             while time.monotonic() < end:
                 m = self.link.receive(max(end - time.monotonic(), 0.01))
                 if m is None:
                     continue
+                self._note(m)
+                if self._pending_episode is not None and self._pending_episode["episode"] == episode:
+                    return "flown"
                 _, name, f = m
-                if name == "RL_POLICY_ACK" and f["seq"] == seq:
-                    if f["reason"] == 0:
-                        return
-                    raise GroundError(f"drone refused policy seq {seq}: {ack_reason_name(f['reason'])}")
-                if name == "RL_EPISODE":
-                    self._pending_episode = f
+                if name != "RL_POLICY_ACK" or f["seq"] != seq:
+                    continue
+                reason = ack_reason_name(f["reason"])
+                if reason == "OK":
+                    return "ok"
+                if reason == "STALE_SEQUENCE":
+                    return "stale"
+                if reason != "BUSY":
+                    raise GroundError(f"drone refused policy seq {seq}: {reason}")
+                if busy_since is None:
+                    busy_since = time.monotonic()
+                    print(f"ground: drone {self.cfg.ac_id} is BUSY (not in the episodes block yet); "
+                          "retrying with back-off", file=sys.stderr, flush=True)
+                wait = min(wait * 2, self.cfg.busy_backoff)  # a drone that answers is there: wait on
+                deadline = time.monotonic() + self.cfg.policy_timeout
+                break
         raise GroundError(f"no RL_POLICY_ACK for seq {seq} within {self.cfg.policy_timeout} s: "
                           f"is the drone (ac_id {self.cfg.ac_id}) on bus {self.link.bus}?")
 
-    def _wait_episode(self, i: int) -> dict[str, Any]:
-        pending = getattr(self, "_pending_episode", None)
-        self._pending_episode = None
-        if pending is not None and pending["episode"] == ((i + 1) & 0xFFFF):
-            return pending
+    def _wait_episode(self, episode: int) -> dict[str, Any] | None:
+        """RL_EPISODE of this episode, or None when the drone has to be sent the policy again."""
+        ann = self._announced(episode)
+        if ann is not None:
+            return ann
         deadline = time.monotonic() + self.cfg.episode_timeout
+        self._status = None
         while time.monotonic() < deadline:
             m = self.link.receive(0.2)
-            if m and m[1] == "RL_EPISODE" and m[2]["episode"] == ((i + 1) & 0xFFFF):
-                return m[2]
-        raise GroundError(f"no RL_EPISODE {i} within {self.cfg.episode_timeout} s")
+            if m is None:
+                continue
+            self._note(m)
+            ann = self._announced(episode)
+            if ann is not None:
+                return ann
+            if self._drone_waits_elsewhere(episode):
+                log.warning("drone %d waits for a policy without having flown episode %d "
+                            "(restarted?): sending it again", self.cfg.ac_id, episode)
+                return None
+        raise GroundError(f"no RL_EPISODE {episode} within {self.cfg.episode_timeout} s")
+
+    def _fetch(self, name: str) -> Path | str:
+        """The log's local copy, or why there is none (the episode is then lost)."""
+        for attempt in range(self.cfg.fetch_tries):
+            try:
+                return self.durably(lambda: fetch_log(self.logs, name, self.run_dir / "logs"))
+            except LogMissing as exc:
+                return f"no log on the drone ({exc})"
+            except (OSError, EOFError, ftplib.Error) as exc:
+                why = f"cannot fetch {name} from {self.logs}: {exc}"
+                log.warning("%s (attempt %d of %d)", why, attempt + 1, self.cfg.fetch_tries)
+                time.sleep(min(0.5 * 2 ** attempt, 5.0))
+        return why
 
     def step(self) -> dict[str, Any]:
         i = self.done
-        self._send_policy()
-        ann = self._wait_episode(i)
-        path = fetch_log(self.logs, log_file_name(ann["log_index"]), self.run_dir / "logs")
+        episode = (i + 1) & 0xFFFF
+        while True:
+            how = self._send_policy()
+            if how == "stale":  # the drone is past this policy (a rollback): learn what it flew
+                ann = None
+                break
+            ann = self._wait_episode(episode)
+            if ann is not None:
+                break
         training = i < self.cfg.n_train
-        res: dict[str, Any] = {"episode": i, "training": training, "log": str(path)}
-        try:
-            ep = load_episode(path, self.params)
-        except EpisodeLogError as exc:
-            log.error("episode %d: %s — Q unchanged", i, exc)
-            res.update(outcome="REJECTED", reason=str(exc), total_reward=None)
+        res: dict[str, Any] = {"episode": i, "training": training}
+        index = episode if ann is None else ann["log_index"]
+        got = self._fetch(log_file_name(index)) if index != NO_LOG else \
+            "the drone could not write its log (RL_EPISODE log_index 0, NO_LOG)"
+        if isinstance(got, str):
+            log.error("episode %d lost: %s — Q unchanged", i, got)
+            res.update(outcome="LOST", reason=got, total_reward=None, log=None)
         else:
-            if training:
-                old = self.critic.greedy()[0].copy()
-                self.critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards)]))
-                changed = int(np.count_nonzero(old != self.critic.greedy()[0]))
+            res["log"] = str(got)
+            try:
+                ep = load_episode(got, self.params)
+                check_announcement(ep, ann if ann is not None else
+                                   {"episode": episode, "policy_seq": self.policy["seq"],
+                                    "outcome": ep.trailer.outcome}, str(got))
+            except EpisodeLogError as exc:
+                log.error("episode %d: %s — Q unchanged", i, exc)
+                res.update(outcome="REJECTED", reason=str(exc), total_reward=None)
             else:
-                changed = 0
-            res.update(outcome=ep.outcome.name, total_reward=ep.total_reward, policy_changes=changed)
-            self.history.append({"episode": i, "mean_q": float(self.critic.q.mean()), "changes": changed})
+                if training:
+                    old = self.critic.greedy()[0].copy()
+                    self.critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards)]))
+                    changed = int(np.count_nonzero(old != self.critic.greedy()[0]))
+                else:
+                    changed = 0
+                res.update(outcome=ep.outcome.name, total_reward=ep.total_reward, policy_changes=changed)
+                self.history.append({"episode": i, "mean_q": float(self.critic.q.mean()), "changes": changed})
         self.results.append(res)
         self.done += 1
         self.policy = self._build_policy(self.done)
@@ -208,14 +364,14 @@ class GroundStation:
         return {"episodes": len(self.results), "train": self.cfg.n_train, "eval": self.cfg.n_eval,
                 "eval_mean_reward": float(np.mean([r["total_reward"] for r in ev])) if ev else None,
                 "eval_correct_saves": len(saves) / len(ev) if ev else None,
-                "rejected": sum(r["outcome"] == "REJECTED" for r in self.results),
+                "rejected": [r["episode"] for r in self.results if r["outcome"] == "REJECTED"],
+                "lost": [r["episode"] for r in self.results if r["outcome"] == "LOST"],
                 "greedy_policy": [int(x) for x in INDEX_TO_CODE[self.critic.greedy()[0]]]}
 
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
     import json
-    import sys
 
     from codegen.schema import load_params_or_exit
     from harness.ivylink import DEFAULT_BUS
@@ -233,18 +389,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--alpha-k", choices=("n_episodes", "half"), default=None,
                     help="K of Eq 21: N (paper) or N/2 (authors' critic); default from the profile")
     ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
+    ap.add_argument("--rollback", action="store_true",
+                    help="resume from the previous checkpoint (ground_checkpoint.prev.json): the latest is corrupt")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
     params = load_params_or_exit(args.params)
     critic = {"alpha_k": args.alpha_k} if args.alpha_k else {}
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
-                       episode_timeout=args.episode_timeout, critic=critic)
+                       episode_timeout=args.episode_timeout, rollback=args.rollback, critic=critic)
     with IvyLink(f"airflow_oa_ground_{args.ac_id}", args.bus) as link:
-        station = GroundStation(link, args.ftp, Path(args.run_dir), params, cfg)
+        try:
+            station = GroundStation(link, args.ftp, Path(args.run_dir), params, cfg)
+        except GroundError as exc:  # a corrupt checkpoint, nothing to roll back to
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         try:
             station.run(progress=lambda r: print(json.dumps(r), flush=True))
+            station.durably(lambda: write_json(Path(args.run_dir) / "ground_summary.json", station.summary()))
         except GroundError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        write_json(Path(args.run_dir) / "ground_summary.json", station.summary())
     return 0

@@ -23,7 +23,7 @@ P = load_params("bebop1")
 
 def test_twenty_episodes_over_ivy_and_ftp_equal_the_offline_critic(tmp_path):
     s = run(tmp_path / "run", n_train=16, n_eval=4, seed=5, progress=False)
-    assert s["episodes"] == 20 and s["rejected"] == 0
+    assert s["episodes"] == 20 and s["rejected"] == [] and s["lost"] == []
     ck = read_json(tmp_path / "run" / "ground" / "ground_checkpoint.json")
     # every episode's log came over FTP (the ground's copy equals the drone's flash)
     for r in ck["results"]:
@@ -139,8 +139,8 @@ def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
 
     def corrupting(self, name, text):
         if name == "ep3.csv":  # cut the log mid-row, as a full flash would
-            text = text[:-7]
-        original(self, name, text)
+            text = text[:len(text) // 2 + 7]
+        return original(self, name, text)
 
     monkeypatch.setattr(Drone, "_write_log", corrupting)
     bus = bus_address(free_port())
@@ -158,7 +158,7 @@ def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
                 res = st.step()
                 if i == 2:
                     assert res["outcome"] == "REJECTED"
-                    assert "line" in res["reason"] and "fields" in res["reason"]
+                    assert "line" in res["reason"] and "cut mid-row" in res["reason"]
                     np.testing.assert_array_equal(st.critic.q, q_before)
         finally:
             drone.stop()
