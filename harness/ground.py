@@ -47,7 +47,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from codegen.protocol import INDEX_ACTION, NO_LOG, Outcome, Phase, log_file_name
-from harness.checkpoint import DISK_ERRNOS, previous_path, read_json, write_json
+from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import EpisodeLogError, check_announcement, load_episode
@@ -97,11 +97,14 @@ def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0) -> Path
                 raise LogMissing(f"{src}: no such file")
             shutil.copyfile(src, tmp)
         tmp.replace(out)
-    except BaseException:
+    except BaseException as exc:
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
             pass
+        if isinstance(exc, OSError) and exc.errno in DISK_ERRNOS:
+            raise DiskWriteError(exc.errno, f"could not write {out}: {exc.strerror}; no partial file kept "
+                                            "(free disk space or make it writable)") from exc
         raise
     return out
 

@@ -8,6 +8,9 @@
   (send returns 0): `send_until` retries until a peer takes it or a timeout.
 - A peer can vanish without a disconnect callback: `wait_peer` checks the
   peer list, callers should bound every wait with a timeout.
+- Two agents started at the same moment can miss each other's one UDP
+  announcement (each sent before the other listens): a send that nobody
+  takes re-announces this agent (at most once a second), as a new agent would.
 - The Ivy logger is set to WARNING; server threads are daemons; `close` always
   stops the server (also as a context manager).
 - An Ivy DIE from a peer is refused (logged): only its own process ends an
@@ -28,7 +31,7 @@ import threading
 import time
 from typing import Any, Callable
 
-from ivy.ivy import (ADD_REGEXP, END_INIT, IVY_SHOULD_NOT_DIE, START_INIT, IvyHandler, IvyServer,
+from ivy.ivy import (ADD_REGEXP, END_INIT, IVY_SHOULD_NOT_DIE, PROTOCOL_VERSION, START_INIT, IvyHandler, IvyServer,
                      encode_message)
 
 from harness.codec import CodecError, decode_ivy, encode_ivy
@@ -102,6 +105,7 @@ class IvyLink:
         self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue()  # (line, reason)
         self._lock = threading.Lock()
         self._started = False
+        self._announced = time.monotonic()
 
     def start(self) -> "IvyLink":
         self._server.start(self.bus)
@@ -169,7 +173,22 @@ class IvyLink:
     # -- sending -------------------------------------------------------------
     def send_line(self, line: str) -> int:
         with self._lock:
-            return self._server.send_msg(line)
+            n = self._server.send_msg(line)
+        if n == 0 and time.monotonic() - self._announced > 1.0:
+            self.announce()
+        return n
+
+    def announce(self) -> None:
+        """The UDP broadcast an Ivy agent sends when it starts: peers that hear it connect."""
+        addr, port = self.bus.rsplit(":", 1)
+        msg = f"{PROTOCOL_VERSION} {self._server.port} {self._server.agent_id} {self.agent_name}\n"
+        self._announced = time.monotonic()
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
+            try:
+                s.sendto(msg.encode(), (addr, int(port)))
+            except OSError as exc:
+                log.warning("Ivy announcement on %s failed: %s", self.bus, exc)
 
     def send(self, name: str, values: dict[str, Any], ac_id: int | None = None) -> int:
         """Send once; returns how many subscriptions took it (0: nobody listening yet)."""

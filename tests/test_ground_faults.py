@@ -1,0 +1,293 @@
+"""The ground station goes on through every fault of issue 11, and learns exactly the valid episodes.
+
+Real parts throughout: the simulated drone (C core) on a real Ivy bus on loopback, its
+logs served by pyftpdlib as on a Bebop, real files. A full disk is a real one: a small
+tmpfs mounted for the test (needs root; skipped otherwise), filled with a file until
+ENOSPC; a read-only disk is the same tmpfs remounted read-only (EROFS, which root
+cannot bypass). In every case the final Q equals an offline replay
+(harness.replay, `critic replay`) of exactly the episodes that were valid, and the
+lost / rejected ones are listed in the summary.
+"""
+import errno
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+import zlib
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.protocol import Phase
+from codegen.schema import load_params
+from harness.checkpoint import DiskWriteError, previous_path, read_json, write_json
+from harness.drone import Drone, FtpServer
+from harness.ground import GroundConfig, GroundError, GroundStation
+from harness.ivylink import IvyLink, bus_address, free_port
+from harness.replay import replay
+
+P = load_params("bebop1")
+N = 6  # training episodes per test
+
+
+# -- real disks ----------------------------------------------------------------------
+@contextmanager
+def tmpfs(path: Path, size: str = "16m"):
+    path.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                       capture_output=True, text=True)
+    if r.returncode:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip()}); the disk-full tests need root")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], check=False)
+
+
+def fill(disk: Path, leave: int = 0) -> Path:
+    """Fill the disk with one file until ENOSPC, then give `leave` bytes back."""
+    filler = disk / "filler"
+    chunk = b"\0" * 65536
+    with open(filler, "wb", buffering=0) as fh:
+        try:
+            while True:
+                fh.write(chunk)
+        except OSError as exc:
+            assert exc.errno == errno.ENOSPC
+    if leave:
+        os.truncate(filler, max(filler.stat().st_size - leave, 0))
+    return filler
+
+
+def remount(disk: Path, mode: str) -> None:
+    subprocess.run(["mount", "-o", f"remount,{mode}", str(disk)], check=True)
+
+
+# -- a drone and a ground station ------------------------------------------------------
+class Flight:
+    def __init__(self, tmp_path: Path, flash: Path | None = None, run_dir: Path | None = None, **drone_kw):
+        self.bus = bus_address(free_port())
+        self.flash = flash or tmp_path / "flash"
+        self.run_dir = run_dir or tmp_path / "ground"
+        self.flash.mkdir(parents=True, exist_ok=True)
+        self.ftp = FtpServer(self.flash).start()
+        self.links: list[IvyLink] = []
+        self.drone = self.start_drone(**drone_kw)
+
+    def start_drone(self, **kw) -> Drone:
+        link = IvyLink(f"fault_drone_{len(self.links)}", self.bus).start()
+        self.links.append(link)
+        drone = Drone(P, link, self.flash, ac_id=1, seed=3, policy_timeout=600, **kw)
+        drone.thread = threading.Thread(target=drone.run, daemon=True)
+        drone.thread.start()
+        return drone
+
+    def stop_drone(self, drone: Drone) -> None:
+        drone.stop()
+        drone.thread.join(10)
+        self.links[self.links.index(drone.link)].close()
+
+    def ground(self, **cfg) -> GroundStation:
+        link = IvyLink(f"fault_ground_{len(self.links)}", self.bus).start()
+        self.links.append(link)
+        kw = dict(ac_id=1, n_train=N, n_eval=0, seed=3, disk_retry=0.2, policy_timeout=30, episode_timeout=60)
+        kw.update(cfg)
+        return GroundStation(link, self.ftp.url, self.run_dir, P, GroundConfig(**kw))
+
+    def close(self) -> None:
+        self.drone.stop()
+        for link in self.links:
+            link.close()
+        self.ftp.close()
+
+
+@pytest.fixture
+def flights(tmp_path):
+    made = []
+
+    def make(**kw) -> Flight:
+        made.append(Flight(tmp_path, **kw))
+        return made[-1]
+
+    yield make
+    for f in made:
+        f.close()
+
+
+def assert_q_is_the_replay_of_the_valid_episodes(st: GroundStation, lost=(), rejected=()):
+    s = st.summary()
+    assert s["lost"] == list(lost) and s["rejected"] == list(rejected)
+    assert [r["episode"] for r in st.results] == list(range(len(st.results)))  # none twice, none skipped
+    valid = [r["log"] for r in st.results if r["outcome"] not in ("LOST", "REJECTED")]
+    assert len(valid) == len(st.results) - len(lost) - len(rejected)
+    critic, problems = replay(valid, P, n_episodes=N)
+    assert problems == []
+    assert int(st.critic.episode[0]) == len(valid)
+    np.testing.assert_array_equal(critic.q, st.critic.q)
+
+
+def independent_log(rows: list[str], header: str, episode: int, seq: int, outcome: int, reward: str) -> str:
+    """A log with its trailer written here, from the contract alone (zlib's CRC-32)."""
+    body = "".join(r + "\n" for r in rows)
+    return f"{header}{body}#END,{episode},{seq},{len(rows)},{outcome},{reward},{zlib.crc32(body.encode()):08x}\n"
+
+
+# -- the cases -------------------------------------------------------------------------
+def test_a_failed_log_write_on_the_drone_is_a_lost_episode_not_a_stale_file(flights, tmp_path):
+    with tmpfs(tmp_path / "flash", "4m") as flash:
+        f = flights(flash=flash)
+        st = f.ground()
+        for _ in range(2):
+            st.step()
+        # a stale ep3.csv of an earlier flight, valid in itself (episode 3, seq 3: its trailer agrees)
+        src = (flash / "ep2.csv").read_text().splitlines()
+        rows = [r.replace(",2,", ",3,", 1) for r in src[1:-1]]
+        t = src[-1].split(",")
+        (flash / "ep3.csv").write_text(independent_log(rows, src[0] + "\n", 3, 3, int(t[4]), t[5]))
+        filler = fill(flash)
+        res = st.step()  # the drone cannot write ep3.csv: announced as NO_LOG
+        assert res["outcome"] == "LOST" and "NO_LOG" in res["reason"]
+        assert not (flash / "ep3.csv").exists() and not list(flash.glob("*.tmp"))
+        filler.unlink()
+        while st.done < N:
+            st.step()
+    assert f.drone.core.status(0)["log_errors"] == 1
+    assert_q_is_the_replay_of_the_valid_episodes(st, lost=[2])
+
+
+def test_a_log_missing_on_the_drone_ftp_550_is_lost_also_after_a_restart(flights):
+    f = flights()
+    st = f.ground()
+    for _ in range(3):
+        st.step()
+    # the ground dies after its policy for episode 4 was taken; the log vanishes meanwhile
+    assert st._send_policy() == "ok"
+    while f.drone.episodes_flown < 4:
+        time.sleep(0.01)
+    (f.flash / "ep4.csv").unlink()
+    st.link.close()
+    st = f.ground()                       # restarted from its checkpoint (3 done)
+    res = st.step()                       # the drone's repeated RL_EPISODE 4; RETR ep4.csv -> 550
+    assert res["outcome"] == "LOST" and "550" in res["reason"]
+    st.link.close()
+    st = f.ground()                       # and again: the lost episode is not fetched again
+    assert st.results[-1]["outcome"] == "LOST"
+    while st.done < N:
+        st.step()
+    assert_q_is_the_replay_of_the_valid_episodes(st, lost=[3])
+
+
+def test_busy_is_retried_with_back_off(flights, capfd):
+    f = flights(episodes_after=3.0)       # the flight plan reaches the episodes block after 3 s
+    st = f.ground(policy_timeout=2.0)     # shorter than the BUSY spell: only back-off gets through
+    st.run()
+    err = capfd.readouterr().err
+    assert err.count("is BUSY") == 1
+    assert_q_is_the_replay_of_the_valid_episodes(st)
+
+
+def test_a_restarted_drone_is_resynchronised_from_its_status(flights):
+    f = flights(realtime=True)            # wall-clock pace: the drone can be stopped mid-episode
+    st = f.ground(episode_timeout=30)     # waiting for the episode the first drone never ends would fail
+    done = threading.Event()
+    th = threading.Thread(target=lambda: (st.run(), done.set()), daemon=True)
+    th.start()
+    d = f.drone
+    while not (int(d.core.out["phase"][0]) in (Phase.DESCEND, Phase.ACTIVE)
+               and d.core.policy(0)["episode"] == 2):
+        assert th.is_alive()
+        time.sleep(0.01)
+    f.stop_drone(d)                       # the first drone dies in episode 2
+    assert d.episodes_flown == 1
+    f.drone = f.start_drone()             # a new one (fresh core, same flash) comes up
+    th.join(120)
+    assert done.is_set()
+    assert f.drone.episodes_flown == N - 1
+    assert_q_is_the_replay_of_the_valid_episodes(st)
+
+
+@pytest.mark.parametrize("fault", ["full", "read-only"])
+def test_a_full_or_read_only_ground_disk_waits_keeps_the_checkpoint_and_resumes(flights, tmp_path, capfd, fault):
+    with tmpfs(tmp_path / "ground", "8m") as disk:
+        f = flights(run_dir=disk)
+        st = f.ground()
+        for _ in range(2):
+            st.step()
+        good = (disk / "ground_checkpoint.json").read_bytes()
+        if fault == "full":
+            filler = fill(disk, leave=32 * 1024)    # room for a policy file, not for a log (200-500 kB)
+        else:
+            remount(disk, "ro")
+        th = threading.Thread(target=st.step, daemon=True)
+        th.start()
+        deadline = time.monotonic() + 30
+        while "retrying every" not in (err := capfd.readouterr().err) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)  # several retries
+        assert th.is_alive()
+        assert (disk / "ground_checkpoint.json").read_bytes() == good
+        assert not [p.name for p in disk.rglob("*") if p.suffix in (".part", ".tmp")]
+        if fault == "full":
+            filler.unlink()
+        else:
+            remount(disk, "rw")
+        th.join(60)
+        assert not th.is_alive()
+        err += capfd.readouterr().err
+        lines = [ln for ln in err.splitlines() if ln.startswith("ground: could not write")]
+        assert len(lines) == 1, err       # one line, naming the file and the cause
+        why = "No space left on device" if fault == "full" else "Read-only file system"
+        assert why in lines[0] and str(disk) in lines[0]
+        assert "resuming" in err
+        while st.done < N:
+            st.step()
+        assert not [p.name for p in disk.rglob("*") if p.suffix in (".part", ".tmp")]
+        assert_q_is_the_replay_of_the_valid_episodes(st)
+
+
+def test_write_json_on_a_full_disk_keeps_the_old_file_and_leaves_nothing(tmp_path):
+    with tmpfs(tmp_path / "d", "1m") as disk:
+        path = disk / "c.json"
+        write_json(path, {"v": 1})
+        write_json(path, {"v": 2}, keep_previous=True)
+        assert read_json(previous_path(path)) == {"v": 1}
+        fill(disk)
+        with pytest.raises(DiskWriteError) as e:
+            write_json(path, {"v": list(range(100_000))}, keep_previous=True)
+        assert e.value.errno == errno.ENOSPC
+        assert str(e.value).startswith(f"could not write {path}: No space left on device")
+        assert read_json(path) == {"v": 2} and read_json(previous_path(path)) == {"v": 1}
+        assert sorted(p.name for p in disk.iterdir()) == ["c.json", "c.prev.json", "filler"]
+
+
+def test_a_corrupt_checkpoint_is_rolled_back_with_the_flag(flights, tmp_path):
+    f = flights()
+    st = f.ground()
+    for _ in range(2):
+        st.step()
+    older = (f.run_dir / "ground_checkpoint.json").read_bytes()  # 2 episodes done
+    for _ in range(2):
+        st.step()
+    st.link.close()
+    # the latest checkpoint corrupt, and the one kept before it older than the drone
+    # (as restored from a backup): the drone has flown 4 episodes and accepted seq 4
+    path = f.run_dir / "ground_checkpoint.json"
+    path.write_bytes(path.read_bytes()[:1000])
+    previous_path(path).write_bytes(older)
+    with pytest.raises(GroundError, match="corrupt .*--rollback"):
+        f.ground()
+    rc = subprocess.run([sys.executable, "-m", "harness", "ground", "--bus", f.bus, "--ftp", f.ftp.url,
+                         "--run-dir", str(f.run_dir), "--train", str(N), "--eval", "0"],
+                        capture_output=True, text=True, timeout=120)
+    assert rc.returncode == 2 and rc.stderr.count("\n") == 1 and "--rollback" in rc.stderr
+    assert "Traceback" not in rc.stderr
+    st = f.ground(rollback=True)
+    assert st.done == 2
+    while st.done < N:  # episode 3: STALE_SEQUENCE -> learned from its log; 4: the drone's repeated RL_EPISODE
+        st.step()
+    assert_q_is_the_replay_of_the_valid_episodes(st)
+    assert f.drone.episodes_flown == N
