@@ -186,7 +186,7 @@ def policy_addressee(line: str) -> tuple[int | None, int]:
     head = line[:80].split(" ")
     if len(head) < 4 or head[1] != "RL_POLICY" or not _INT[False].fullmatch(head[2]) or len(head[2]) > 3:
         return None, 0
-    seq = head[3] if len(head) > 4 else ""
+    seq = head[3] if len(head) > 4 or len(line) <= 80 else ""  # not a token cut at 80 characters
     return int(head[2]), int(seq) if _INT[False].fullmatch(seq) and len(seq) <= 5 and int(seq) < 65536 else 0
 
 

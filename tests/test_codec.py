@@ -81,3 +81,43 @@ def test_truncated_payload():
         decode_payload("RL_POLICY", p[:-3])
     with pytest.raises(CodecError, match="left over"):
         decode_payload("RL_POLICY", p + b"\0")
+
+
+GOOD_LINE = "ground_dl RL_POLICY 7 3 12 0 0.01 5 " + ",".join(["1"] * 27)
+
+
+@pytest.mark.parametrize("old,new,reason", [
+    (" 3 ", " ² ", "MALFORMED"),                 # '²'.isdigit() is True, int('²') raises
+    (" 12 ", " ١٢ ", "MALFORMED"),               # Arabic-Indic digits: int() would accept them
+    (" 12 ", " 1_2 ", "MALFORMED"),              # int('1_2') == 12
+    (" 12 ", " +12 ", "MALFORMED"),              # no sign on an unsigned field
+    (" 12 ", " " + "1" * 5000 + " ", "MALFORMED"),
+    (" 0.01 ", " 0.0_1 ", "MALFORMED"),
+    (" 0.01 ", " 0x1p-3 ", "MALFORMED"),
+    (" 0.01 ", " inf ", "BAD_FLOAT"),
+    (" 0.01 ", " -NaN ", "BAD_FLOAT"),
+    (" 0.01 ", " 1e39 ", "BAD_FLOAT"),           # not a float32
+    (" 5 ", " 5\t", "MALFORMED"),
+])
+def test_strict_ascii_decimal(old, new, reason):
+    with pytest.raises(CodecError) as e:
+        decode_ivy(GOOD_LINE.replace(old, new, 1))
+    assert e.value.reason == reason
+
+
+def test_bounded_lines_and_arrays():
+    assert decode_ivy(GOOD_LINE.rsplit(" ", 1)[0] + " " + ",".join(["1"] * 255))[2]["policy"] == [1] * 255
+    for line, words in [(GOOD_LINE.rsplit(" ", 1)[0] + " " + ",".join(["1"] * 256), "256 entries"),
+                        (GOOD_LINE + "1," * 600_000, "character line")]:
+        with pytest.raises(CodecError, match=words):
+            decode_ivy(line)
+
+
+@pytest.mark.parametrize("line,who", [
+    (GOOD_LINE, (7, 3)), ("ground_dl RL_POLICY 7 ² 1", (7, 0)), ("ground_dl RL_POLICY ٧ 3 1", (None, 0)),
+    ("ground_dl RL_POLICY 7 70000 1", (7, 0)), ("ground_dl RL_POLICY 7777 3 1", (None, 0)),
+    ("ground_dl RL_POLICY 7 3", (7, 3)), ("x", (None, 0)), ("ground_dl RL_POLICY 7 " + "9" * 10**6, (7, 0)),
+])
+def test_who_a_refused_line_names(line, who):
+    from harness.codec import policy_addressee
+    assert policy_addressee(line) == who
