@@ -63,12 +63,13 @@ def state_index(bin_: int, prev_index: int) -> int:
     return bin_ * N_PREV + prev_index
 
 
-#: RL_EPISODE.log_index of an episode whose log could not be written (episodes count from 1)
-NO_LOG = 0
+#: RL_EPISODE.log_index of an episode whose log could not be written (a failed or short write, or
+#: rows lost to a full ring buffer): there is no log to learn from; episodes are numbered from 1
+LOG_INDEX_NONE = 0
 
 
 def log_file_name(index: int) -> str:
     """Name of an episode's log file on the drone's flash (announced in RL_EPISODE.log_index)."""
-    if int(index) == NO_LOG:
-        raise ValueError("log_index 0 (NO_LOG): the drone could not write this episode's log")
+    if int(index) == LOG_INDEX_NONE:
+        raise ValueError("log_index 0 (LOG_INDEX_NONE): the drone could not write this episode's log")
     return f"ep{int(index)}.csv"

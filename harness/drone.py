@@ -20,7 +20,7 @@ its episode logs over FTP on loopback as a Bebop does.
 - At each episode's end the log (the C logger's CSV, the episode's ticks, then
   its trailer: harness.episode_log) is written atomically to
   `<flash>/ep<N>.csv`, then RL_EPISODE announces it. A log that cannot be
-  written is announced with log_index NO_LOG (0) and any older file of that
+  written is announced with log_index LOG_INDEX_NONE (0) and any older file of that
   name removed, so the ground records the episode as lost.
   While waiting for the next policy the last RL_EPISODE is repeated every
   second, so a ground station that restarted learns about it.
@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.messages import ACK_REASONS
-from codegen.protocol import NO_LOG, Phase, log_file_name
+from codegen.protocol import LOG_INDEX_NONE, Phase, log_file_name
 from harness.codec import CodecError, encode_payload, policy_addressee
 from harness.episode_log import REQUIRED, TRAILER_TAG, EpisodeLogError, episode_steps, trailer_line
 from harness.ivylink import IvyLink
@@ -167,20 +167,26 @@ class Drone:
             self._rows.extend(text.splitlines())
 
     def _episode_ended(self, summary: dict) -> None:
-        """Write ep<N>.csv (the episode's ticks and its trailer) atomically, then announce it."""
+        """Write ep<N>.csv (the episode's rows and its trailer) atomically, then announce it."""
         self._collect_log()
-        t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
-        mine = [r for r in self._rows if r[:1].isdigit() and t0 <= int(r.split(",", 1)[0]) <= t1]
         tag = f"{TRAILER_TAG.decode()}{summary['episode']},"
-        trailer = next((r + "\n" for r in self._rows if r.startswith(tag)), None)
-        self._rows = [r for r in self._rows if r[:1].isdigit() and int(r.split(",", 1)[0]) > t1]
+        at = next((k for k, r in enumerate(self._rows) if r.startswith(tag)), None)
+        if at is not None:  # the C logger's trailer: its rows are the ones of this episode before it
+            col = self.header.split(",").index("episode")
+            mine = [r for r in self._rows[:at] if r[:1].isdigit() and int(r.split(",")[col]) == summary["episode"]]
+            trailer, self._rows = self._rows[at] + "\n", self._rows[at + 1:]
+        else:  # a C logger without trailers: the episode's ticks, and the trailer written here
+            t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
+            mine = [r for r in self._rows if r[:1].isdigit() and t0 <= int(r.split(",", 1)[0]) <= t1]
+            self._rows = [r for r in self._rows if r[:1].isdigit() and int(r.split(",", 1)[0]) > t1]
+            trailer = None
         body = "".join(r + "\n" for r in mine)
-        if trailer is None:  # a C logger without its trailer yet: write it here, from the same rows
+        if trailer is None:
             trailer = trailer_line(summary["episode"], summary["policy_seq"], body.encode("ascii"),
                                    summary["outcome"], self._total_reward(mine))
-        name = log_file_name(summary["log_index"])
-        if not self._write_log(name, self.header + body + trailer):
-            summary = dict(summary, log_index=NO_LOG)
+        name = log_file_name(summary["log_index"]) if summary["log_index"] != LOG_INDEX_NONE else None
+        if name is None or not self._write_log(name, self.header + body + trailer):
+            summary = dict(summary, log_index=LOG_INDEX_NONE)
         self.last_episode = summary
         self.episodes_flown += 1
         self.link.send("RL_EPISODE", summary, ac_id=self.ac_id)

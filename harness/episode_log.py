@@ -37,7 +37,7 @@ from sim.rewards import action_reward, is_crash, save_outcome
 REQUIRED = ("tick", "episode", "z", "state", "action", "explore")
 INT_COLUMNS = ("tick", "episode", "state", "action", "explore")
 MAX_ROW_BYTES = 4096        # one CSV row of the logger is about 300 bytes
-REWARD_RTOL = 1e-5          # trailer reward (the logger's float32 sum, 9 digits) vs the float64 one here
+REWARD_ATOL, REWARD_RTOL = 1e-3, 1e-6  # trailer reward (the logger's float32 sum, 9 digits) vs float64 here
 TRAILER_TAG = b"#END,"
 _U = r"(0|[1-9][0-9]{0,9})"  # ASCII decimal, no sign, no leading zeros
 _REAL = r"(-?[0-9]+(?:\.[0-9]+)?(?:e[-+]?[0-9]+)?|-?inf|nan)"
@@ -174,7 +174,7 @@ def check_trailer(ep: EpisodeSteps, t: Trailer, name: str, n_rows: int, crc: int
         problems.append(f"episode {t.episode} in the trailer, {ep.episode} in the rows")
     if t.outcome != int(ep.outcome):
         problems.append(f"outcome {t.outcome} in the trailer, the rows give {int(ep.outcome)} ({ep.outcome.name})")
-    if not abs(t.reward - ep.total_reward) <= REWARD_RTOL * max(1.0, abs(ep.total_reward)):
+    if not abs(t.reward - ep.total_reward) <= REWARD_ATOL + REWARD_RTOL * abs(ep.total_reward):
         problems.append(f"reward {t.reward!r} in the trailer, the rows give {ep.total_reward!r}")
     if problems:
         raise EpisodeLogError(f"{name}: trailer disagrees with the rows: {'; '.join(problems)}; not learned")

@@ -23,7 +23,7 @@ It goes on where it can (issue 11):
   gets the policy again within seconds; a drone already past the checkpoint
   (STALE_SEQUENCE, e.g. after a rollback) has its episode's log learned as
   announced by the log's own trailer;
-- an episode without a usable log (announced NO_LOG, FTP 550, a folder
+- an episode without a usable log (announced with log_index LOG_INDEX_NONE, FTP 550, a folder
   without the file, or a log refused by harness.episode_log) is LOST or
   REJECTED: Q unchanged, listed in the summary, and the next episode flown;
 - a full or read-only disk: one line naming the file and the cause, the last
@@ -46,7 +46,7 @@ from urllib.parse import urlparse
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, NO_LOG, Outcome, Phase, log_file_name
+from codegen.protocol import INDEX_ACTION, LOG_INDEX_NONE, Outcome, Phase, log_file_name
 from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
@@ -323,8 +323,8 @@ class GroundStation:
         training = i < self.cfg.n_train
         res: dict[str, Any] = {"episode": i, "training": training}
         index = episode if ann is None else ann["log_index"]
-        got = self._fetch(log_file_name(index)) if index != NO_LOG else \
-            "the drone could not write its log (RL_EPISODE log_index 0, NO_LOG)"
+        got = self._fetch(log_file_name(index)) if index != LOG_INDEX_NONE else \
+            "the drone could not write its log (RL_EPISODE log_index 0, LOG_INDEX_NONE)"
         if isinstance(got, str):
             log.error("episode %d lost: %s — Q unchanged", i, got)
             res.update(outcome="LOST", reason=got, total_reward=None, log=None)

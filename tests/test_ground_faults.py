@@ -149,8 +149,8 @@ def test_a_failed_log_write_on_the_drone_is_a_lost_episode_not_a_stale_file(flig
         t = src[-1].split(",")
         (flash / "ep3.csv").write_text(independent_log(rows, src[0] + "\n", 3, 3, int(t[4]), t[5]))
         filler = fill(flash)
-        res = st.step()  # the drone cannot write ep3.csv: announced as NO_LOG
-        assert res["outcome"] == "LOST" and "NO_LOG" in res["reason"]
+        res = st.step()  # the drone cannot write ep3.csv: announced with log_index 0
+        assert res["outcome"] == "LOST" and "LOG_INDEX_NONE" in res["reason"]
         assert not (flash / "ep3.csv").exists() and not list(flash.glob("*.tmp"))
         filler.unlink()
         while st.done < N:
