@@ -38,6 +38,7 @@ from harness.codec import CodecError, decode_ivy, encode_ivy
 
 DEFAULT_BUS = "127.255.255.255:2010"
 MAX_WIRE_LINE = 4 << 20  # bytes of one Ivy protocol line before it is dropped
+QUEUE_MAX = 10_000       # messages waiting in `inbox` / `rejected`
 log = logging.getLogger("airflow_oa.ivylink")
 
 
@@ -101,8 +102,10 @@ class IvyLink:
         self.agent_name = agent_name
         self._server = IvyServer(agent_name, "", die_callback=self._on_die, usesDaemons=True)
         self._server.RequestHandlerClass = _ByteLineHandler
-        self.inbox: "queue.Queue[tuple[str, str, dict[str, Any]]]" = queue.Queue()
-        self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue()  # (line, reason)
+        # bounded: a flood must not grow memory; what does not fit is dropped and counted
+        self.inbox: "queue.Queue[tuple[str, str, dict[str, Any]]]" = queue.Queue(QUEUE_MAX)
+        self.rejected: "queue.Queue[tuple[str, str]]" = queue.Queue(QUEUE_MAX)  # (line, reason)
+        self.dropped = 0
         self._lock = threading.Lock()
         self._started = False
         self._announced = time.monotonic()
@@ -156,13 +159,21 @@ class IvyLink:
                     if on_reject is not None:
                         on_reject(line, exc)
                     else:
-                        self.rejected.put((line[:200], str(exc)))
+                        self._queue(self.rejected, (line[:200], str(exc)))
                     return
-                (callback or (lambda *m: self.inbox.put(m)))(*decoded)
+                (callback or (lambda *m: self._queue(self.inbox, m)))(*decoded)
             except Exception:  # a bug in a handler must not end the Ivy thread
                 log.exception("handling %s failed", name)
 
         return self._server.bind_msg(on_msg, regex)
+
+    def _queue(self, q: queue.Queue, item) -> None:
+        try:
+            q.put_nowait(item)
+        except queue.Full:
+            self.dropped += 1
+            if self.dropped % 1000 == 1:
+                log.warning("%s: %d messages dropped, nobody reads them fast enough", self.agent_name, self.dropped)
 
     def receive(self, timeout: float) -> tuple[str, str, dict[str, Any]] | None:
         try:

@@ -15,6 +15,7 @@ import socket
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from codegen.messages import ACK_REASONS
@@ -31,42 +32,43 @@ STX, ETX = "\x02", "\x03"
 class RawIvyPeer:
     """One Ivy agent written from the protocol: listens on TCP, announces itself by UDP."""
 
-    def __init__(self, bus_port: int, name: str, bindings: dict[int, str]):
+    def __init__(self, bus_port: int, name: str, bindings: dict[int, str], agent: str):
         self.name, self.bindings = name, {k: re.compile(v) for k, v in bindings.items()}
-        self.theirs: dict[int, re.Pattern] = {}   # the drone's subscriptions, from its ADD_REGEXPs
+        self.theirs: dict[int, re.Pattern] = {}   # the agent's subscriptions, from its ADD_REGEXPs
         self.got: "queue.Queue[tuple[int, list[str]]]" = queue.Queue()
         self._lsn = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._lsn.bind(("127.0.0.1", 0))
-        self._lsn.listen(1)
+        self._lsn.listen(8)
         self._lsn.settimeout(10)
         port = self._lsn.getsockname()[1]
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as u:
             u.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
             u.sendto(f"3 {port} raw{port} {name}\n".encode(), ("127.255.255.255", bus_port))
-        self.sock, _ = self._lsn.accept()   # the agent that heard us connects
+        while True:  # every agent that heard us connects; keep the one named `agent`
+            sock, _ = self._lsn.accept()
+            buf = b""
+            while b"\n" not in buf:
+                buf += sock.recv(4096)
+            first = buf.split(b"\n", 1)[0].decode()  # its START_INIT: "6 <port>\x02<name>"
+            if first.startswith("6 ") and first.split(STX, 1)[1] == agent:
+                break
+            sock.close()
+        self.sock = sock
         self._wlock = threading.Lock()
         self._send(f"6 {port}{STX}{name}\n")
         for i, rx in bindings.items():
             self._send(f"1 {i}{STX}{rx}\n")
         self._send(f"5 0{STX}\n")
         self._ready = threading.Event()
-        threading.Thread(target=self._read, daemon=True).start()
-        assert self._ready.wait(10), "the drone never sent its END_INIT"
+        threading.Thread(target=self._read, args=(buf,), daemon=True).start()
+        assert self._ready.wait(10), f"{agent} never sent its END_INIT"
 
     def _send(self, text: str | bytes) -> None:
         with self._wlock:
             self.sock.sendall(text.encode() if isinstance(text, str) else text)
 
-    def _read(self) -> None:
-        buf = b""
+    def _read(self, buf: bytes) -> None:
         while True:
-            try:
-                data = self.sock.recv(65536)
-            except OSError:
-                return
-            if not data:
-                return
-            buf += data
             *lines, buf = buf.split(b"\n")
             for raw in lines:
                 head, _, args = raw.decode().partition(STX)
@@ -79,6 +81,13 @@ class RawIvyPeer:
                     self.got.put((num, args.rstrip(ETX).split(ETX)))
                 elif kind == 9:
                     self._send(f"10 {num}{STX}\n")
+            try:
+                data = self.sock.recv(65536)
+            except OSError:
+                return
+            if not data:
+                return
+            buf += data
 
     def send_line(self, line: str) -> int:
         """As Ivy does: the sender matches the receiver's regexes and sends the groups."""
@@ -119,7 +128,7 @@ def bus_and_drone(tmp_path):
     peers = []
 
     def peer():
-        p = RawIvyPeer(port, f"hostile{len(peers)}", ACK_RX)
+        p = RawIvyPeer(port, f"hostile{len(peers)}", ACK_RX, agent="hostile_test_drone")
         deadline = time.monotonic() + 10
         while not any("RL_POLICY" in rx.pattern for rx in p.theirs.values()) and time.monotonic() < deadline:
             time.sleep(0.02)
@@ -254,3 +263,43 @@ def test_flood_then_the_next_valid_policy_is_flown(bus_and_drone, tmp_path):
     assert (episode, seq, log_index) == (1, 12, 1)
     ep = load_episode(tmp_path / "flash" / "ep1.csv", P)
     assert ep.episode == 1 and int(ep.outcome) == outcome and ep.trailer.policy_seq == 12
+
+
+def test_a_flood_at_the_ground_station_changes_nothing_it_learns(tmp_path):
+    """10,000 hostile lines aimed at the ground's own subscriptions while it trains: it finishes,
+    and its Q equals the offline replay of its logs."""
+    from harness.drone import FtpServer
+    from harness.ground import GroundConfig, GroundStation
+    from harness.replay import replay
+
+    port = free_port()
+    bus = f"127.255.255.255:{port}"
+    with IvyLink("flood_drone", bus) as dl, IvyLink("flood_ground", bus) as gl:
+        drone = Drone(P, dl, tmp_path / "flash", ac_id=1, seed=5)
+        ftp = FtpServer(tmp_path / "flash").start()
+        th = threading.Thread(target=drone.run, daemon=True)
+        th.start()
+        st = GroundStation(gl, ftp.url, tmp_path / "ground", P, GroundConfig(ac_id=1, n_train=4, n_eval=0, seed=5))
+        p = RawIvyPeer(port, "ground_flooder", {}, agent="flood_ground")
+        deadline = time.monotonic() + 10
+        while len(p.theirs) < 3 and time.monotonic() < deadline:  # the ground's ACK / EPISODE / STATUS bindings
+            time.sleep(0.02)
+        bad = ["1 RL_EPISODE ² 1 1 0.1 1 1", "1 RL_STATUS 2 1 nan 0 0.0 0 0 0", "1 RL_POLICY_ACK 1 ٠",
+               "1 RL_EPISODE " + "9" * 5000 + " 1 1 0.1 1 1", "1 RL_STATUS " + "1," * 300_000]
+        flooder = threading.Thread(target=lambda: [p.send_line(bad[k % len(bad)]) for k in range(10_000)])
+        flooder.start()
+        try:
+            st.run()
+        finally:
+            flooder.join(60)
+            time.sleep(0.5)
+            hit = gl.rejected.qsize() + gl.dropped  # all refused by the ground's decoder, memory bounded
+            p.close()
+            drone.stop()
+            th.join(10)
+            ftp.close()
+    assert hit == 10_000
+    assert [r["outcome"] not in ("LOST", "REJECTED") for r in st.results] == [True] * 4
+    critic, problems = replay([r["log"] for r in st.results], P, n_episodes=4)
+    assert problems == []
+    np.testing.assert_array_equal(critic.q, st.critic.q)
