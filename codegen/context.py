@@ -151,15 +151,17 @@ RECORD_EXPR: dict[str, str] = {
 }
 
 
-def build_context(params) -> dict[str, Any]:
+def build_context(params, messages=MESSAGES, paparazzi: str = "master") -> dict[str, Any]:
+    """messages: codegen.messages.MESSAGES, or with_ids(...) of it; paparazzi: the target tree
+    (codegen.paparazzi_context.TARGETS)."""
     d = derived(params)
-    policy = _message_layout(next(m for m in MESSAGES if m.name == "RL_POLICY"))
+    policy = _message_layout(next(m for m in messages if m.name == "RL_POLICY"))
     policy["total_bytes"] = policy["fixed_bytes"] + d["n_states"]
     ctx: dict[str, Any] = {
         "params": params,
         "columns": COLUMNS,
-        "messages": {m.name: m for m in MESSAGES},
-        "message_list": MESSAGES,
+        "messages": {m.name: m for m in messages},
+        "message_list": messages,
         "policy_layout": policy,
         "ack_reasons": ACK_REASONS,
         "actions": list(Action),
@@ -174,8 +176,6 @@ def build_context(params) -> dict[str, Any]:
         "record_expr": RECORD_EXPR,
         "pow10": pow10_table(), "pow10_min": POW10_MIN,
     }
-    from codegen.module_config import core_defines, glue_defines  # (it imports this module)
-    ctx["config"] = {"core": core_defines(params), "glue": glue_defines()}
     missing = [c.name for c in COLUMNS if c.name not in RECORD_EXPR]
     if missing:
         raise ValueError(f"log column(s) {missing} have no C expression; add them to "
@@ -187,7 +187,7 @@ def build_context(params) -> dict[str, Any]:
             raise
         mod = None
     if mod is not None and hasattr(mod, "extra_context"):
-        extra = mod.extra_context(params)
+        extra = mod.extra_context(params, messages, paparazzi)
         clash = set(extra) & set(ctx)
         if clash:
             raise ValueError(f"codegen.paparazzi_context.extra_context redefines {sorted(clash)}")
