@@ -9,12 +9,17 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from codegen.columns import NAMES
+
+
+#: an episode log's trailer line (docs/contracts.md "Episode-log trailer"), checked for form here only
+_TRAILER = re.compile(r"#END(,(0|[1-9][0-9]*)){4},[-+.0-9a-z]+,[0-9a-f]{8}")
 
 
 class LogError(ValueError):
@@ -68,7 +73,15 @@ def read_log(path: str | Path, required: Iterable[str] = (), min_rows: int = 1,
     if missing:
         raise LogError(f"{path}: missing column(s) {missing}; it has {header[:12]}"
                        f"{'...' if len(header) > 12 else ''} — name the right ones with the column options")
-    body = [r for r in rows[1:] if r]
+    body = []
+    for i, r in enumerate(rows[1:], start=2):
+        if r and r[0].startswith("#"):  # an episode log's trailer: the rows after it are not the episode's
+            if not _TRAILER.fullmatch(",".join(r)):
+                raise LogError(f"{path}: line {i} is a malformed trailer ({len(r)} fields; expected "
+                               "#END,episode,policy_seq,rows,outcome,reward,crc32): truncated or corrupt log")
+            break
+        if r:
+            body.append(r)
     out_cols = {h: np.empty(len(body)) for h in header}
     for i, r in enumerate(body, start=2):
         if len(r) != len(header):
