@@ -189,6 +189,25 @@ def check_announcement(ep: EpisodeSteps, ann: Mapping[str, int], name: str) -> N
         raise EpisodeLogError(f"{name}: the log is not the episode announced: {'; '.join(bad)}; not learned")
 
 
+def check_policy(ep: EpisodeSteps, policy, name: str) -> None:
+    """On the ground: every decision not drawn eps-greedy (explore 0 or 1) took the action of the
+    policy sent (RL_POLICY.policy, action codes per state): the log is of this policy's flight."""
+    lut = np.zeros(max(int(a) for a in Action) + 1, np.int64)
+    for act, col in ACTION_INDEX.items():
+        lut[int(act)] = col
+    codes = np.asarray(policy, dtype=np.int64)
+    if codes.size == 0 or codes.min() < 1 or codes.max() > 3:
+        raise EpisodeLogError(f"{name}: the policy to check against has codes outside 1..3")
+    if ep.states.size and ep.states.max() >= len(codes):
+        raise EpisodeLogError(f"{name}: state {int(ep.states.max())} is not in the {len(codes)}-state policy")
+    bad = np.flatnonzero((ep.explore != 2) & (lut[codes[ep.states]] != ep.actions))
+    if bad.size:
+        k = int(bad[0])
+        raise EpisodeLogError(f"{name}: decision {k} in state {int(ep.states[k])} took action index "
+                              f"{int(ep.actions[k])}, the policy sent says code {int(codes[ep.states[k]])}: "
+                              "the log is of another policy; not learned")
+
+
 def episode_steps(cols: Mapping[str, np.ndarray], params, name: str) -> EpisodeSteps:
     """Check the columns of one episode and build its steps (Eq 19, 20)."""
     missing = [c for c in REQUIRED if c not in cols]

@@ -50,7 +50,7 @@ from codegen.protocol import INDEX_ACTION, LOG_INDEX_NONE, Outcome, Phase, log_f
 from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
-from harness.episode_log import EpisodeLogError, check_announcement, load_episode
+from harness.episode_log import EpisodeLogError, check_announcement, check_policy, load_episode
 from harness.ivylink import IvyLink
 
 from sim.actor import build_episode_policy
@@ -142,8 +142,8 @@ class GroundStation:
         start = previous_path(self.ckpt_path) if cfg.rollback else self.ckpt_path
         if start.exists():
             self._load(start)
-            if cfg.rollback:
-                self._checkpoint()
+            if cfg.rollback:  # the corrupt one is replaced, the good previous one kept as it is
+                self._checkpoint(keep_previous=False)
         elif cfg.rollback:
             raise GroundError(f"--rollback: no previous checkpoint {start}")
         else:
@@ -156,10 +156,10 @@ class GroundStation:
             self._checkpoint()
 
     # -- state ----------------------------------------------------------------
-    def _checkpoint(self) -> None:
+    def _checkpoint(self, keep_previous: bool = True) -> None:
         state = {"critic": self.critic.state_dict(), "stream": self.stream.state, "done": self.done,
                  "results": self.results, "policy": self.policy, "history": self.history}
-        self.durably(lambda: write_json(self.ckpt_path, state, keep_previous=True))
+        self.durably(lambda: write_json(self.ckpt_path, state, keep_previous=keep_previous))
 
     def durably(self, write):
         """Run a write; while the disk is full or read-only say so once, keep the last good
@@ -335,6 +335,7 @@ class GroundStation:
                 check_announcement(ep, ann if ann is not None else
                                    {"episode": episode, "policy_seq": self.policy["seq"],
                                     "outcome": ep.trailer.outcome}, str(got))
+                check_policy(ep, self.policy["policy"], str(got))
             except EpisodeLogError as exc:
                 log.error("episode %d: %s — Q unchanged", i, exc)
                 res.update(outcome="REJECTED", reason=str(exc), total_reward=None)

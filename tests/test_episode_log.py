@@ -229,3 +229,14 @@ def test_the_announcement_must_match_the_trailer(tmp_path):
                        ({"outcome": 4}, "outcome 4 announced, 1")]:
         with pytest.raises(EpisodeLogError, match=words):
             check_announcement(ep, {"episode": 3, "policy_seq": 9, "outcome": 1} | bad, "ep.csv")
+
+
+def test_the_log_must_be_of_the_policy_sent(tmp_path):
+    from harness.episode_log import check_policy
+
+    ep = load_episode(SAVE_LOG, P)           # state 24: no-action, then save (explore 0)
+    policy = [1] * 27
+    with pytest.raises(EpisodeLogError, match="decision 1 in state 24 took action index 1, the policy sent says code 1"):
+        check_policy(ep, policy, "ep.csv")
+    ep.explore[1] = 2                         # an eps-greedy draw may differ from the policy
+    check_policy(ep, policy, "ep.csv")

@@ -286,7 +286,7 @@ def test_a_corrupt_checkpoint_is_rolled_back_with_the_flag(flights, tmp_path):
     assert rc.returncode == 2 and rc.stderr.count("\n") == 1 and "--rollback" in rc.stderr
     assert "Traceback" not in rc.stderr
     st = f.ground(rollback=True)
-    assert st.done == 2
+    assert st.done == 2 and previous_path(path).read_bytes() == older  # the good one is not overwritten
     while st.done < N:  # episode 3: STALE_SEQUENCE -> learned from its log; 4: the drone's repeated RL_EPISODE
         st.step()
     assert_q_is_the_replay_of_the_valid_episodes(st)
