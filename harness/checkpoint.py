@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,12 @@ def write_json(path: str | Path, data: Any, keep_previous: bool = False) -> Path
         if keep_previous and path.exists():
             prev, link = previous_path(path), path.with_name(path.name + ".prev.tmp")
             link.unlink(missing_ok=True)
-            os.link(path, link)       # no copy: the old file itself, under a second name
+            try:
+                os.link(path, link)   # no copy: the old file itself, under a second name
+            except OSError as exc:
+                if exc.errno in DISK_ERRNOS:
+                    raise
+                shutil.copyfile(path, link)  # a file system without hard links
             os.replace(link, prev)
         os.replace(tmp, path)
     except OSError as exc:
