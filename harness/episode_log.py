@@ -31,8 +31,8 @@ from typing import Mapping
 
 import numpy as np
 
-from codegen.protocol import ACTION_INDEX, N_PREV, Action, Outcome
-from sim.rewards import action_reward, is_crash, save_outcome
+from codegen.protocol import CODE_TO_INDEX, INDEX_ACTION, N_PREV, Action, Column, Explore, Outcome, n_states
+from sim.rewards import decision_rewards, is_crash, save_outcome
 
 REQUIRED = ("tick", "episode", "z", "state", "action", "explore")
 INT_COLUMNS = ("tick", "episode", "state", "action", "explore")
@@ -192,15 +192,12 @@ def check_announcement(ep: EpisodeSteps, ann: Mapping[str, int], name: str) -> N
 def check_policy(ep: EpisodeSteps, policy, name: str) -> None:
     """On the ground: every decision not drawn eps-greedy (explore 0 or 1) took the action of the
     policy sent (RL_POLICY.policy, action codes per state): the log is of this policy's flight."""
-    lut = np.zeros(max(int(a) for a in Action) + 1, np.int64)
-    for act, col in ACTION_INDEX.items():
-        lut[int(act)] = col
     codes = np.asarray(policy, dtype=np.int64)
-    if codes.size == 0 or codes.min() < 1 or codes.max() > 3:
-        raise EpisodeLogError(f"{name}: the policy to check against has codes outside 1..3")
+    if codes.size == 0 or codes.min() < 0 or codes.max() >= len(CODE_TO_INDEX) or CODE_TO_INDEX[codes].min() < 0:
+        raise EpisodeLogError(f"{name}: the policy to check against has codes that are no decision")
     if ep.states.size and ep.states.max() >= len(codes):
         raise EpisodeLogError(f"{name}: state {int(ep.states.max())} is not in the {len(codes)}-state policy")
-    bad = np.flatnonzero((ep.explore != 2) & (lut[codes[ep.states]] != ep.actions))
+    bad = np.flatnonzero((ep.explore != Explore.STEP) & (CODE_TO_INDEX[codes[ep.states]] != ep.actions))
     if bad.size:
         k = int(bad[0])
         raise EpisodeLogError(f"{name}: decision {k} in state {int(ep.states[k])} took action index "
@@ -230,23 +227,20 @@ def episode_steps(cols: Mapping[str, np.ndarray], params, name: str) -> EpisodeS
     z = np.asarray(cols["z"], dtype=np.float64)
     code = np.asarray(cols["action"], dtype=np.int64)
     state = np.asarray(cols["state"], dtype=np.int64)
-    n_states = params.state.n_bins * N_PREV
+    ns = n_states(params)
     valid_codes = {int(a) for a in Action}
     bad = ~np.isin(code, list(valid_codes))
     if bad.any():
         raise EpisodeLogError(f"{name}: unknown action code {int(code[bad][0])} at tick {int(tick[bad][0])}")
-    decision = np.isin(code, [int(Action.NO_ACTION), int(Action.SAVE), int(Action.HOVER)])
+    decision = np.isin(code, [int(c) for c in INDEX_ACTION])
     if not decision.any():
         raise EpisodeLogError(f"{name}: no decision of the agent in this episode")
     idx = np.flatnonzero(decision)
     s = state[idx]
-    if np.any((s < 0) | (s >= n_states)):
-        raise EpisodeLogError(f"{name}: state index outside 0..{n_states - 1} at a decision")
-    lut = np.zeros(max(valid_codes) + 1, np.int64)
-    for act, col in ACTION_INDEX.items():
-        lut[int(act)] = col
-    a = lut[code[idx]]
-    prev = np.concatenate([[ACTION_INDEX[Action.NO_ACTION]], a[:-1]])
+    if np.any((s < 0) | (s >= ns)):
+        raise EpisodeLogError(f"{name}: state index outside 0..{ns - 1} at a decision")
+    a = CODE_TO_INDEX[code[idx]]
+    prev = np.concatenate([[int(Column.NO_ACTION)], a[:-1]])
     if np.any(s % N_PREV != prev):
         k = int(np.argmax(s % N_PREV != prev))
         raise EpisodeLogError(f"{name}: decision at tick {int(tick[idx[k]])} has state {int(s[k])} whose "
@@ -259,18 +253,16 @@ def episode_steps(cols: Mapping[str, np.ndarray], params, name: str) -> EpisodeS
                               "(height invalid or lost); an aborted episode is not learned from")
     if not np.all(np.isfinite(z[idx[0]:])):
         raise EpisodeLogError(f"{name}: non-finite height after the agent started; cannot compute rewards")
-    # the step during which the crash happened gets Eq 19's penalty
     crashed_tick = np.flatnonzero(crash)
-    rewards = action_reward(z[idx], a, params).astype(np.float64)
     outcome = Outcome.TIMEOUT
     if len(crashed_tick):
-        k = np.searchsorted(idx, crashed_tick[0], side="right") - 1
-        rewards[k] += params.rewards.crash
         outcome = Outcome.CRASH
-        keep = k + 1  # decisions after a crash cannot exist; refuse them
-        if keep != len(idx):
+        k = np.searchsorted(idx, crashed_tick[0], side="right") - 1
+        if k + 1 != len(idx):   # the crash happens during the last decision's action
             raise EpisodeLogError(f"{name}: decisions after the crash at tick {int(tick[crashed_tick[0]])}")
-    saves = np.flatnonzero(a == ACTION_INDEX[Action.SAVE])
+    # Eq 20 per decision, Eq 19's penalty on the step during which the crash happened
+    rewards = decision_rewards(z[idx][None, :], a[None, :], [len(idx)], [outcome == Outcome.CRASH], params)[0]
+    saves = np.flatnonzero(a == Column.SAVE)
     if len(saves):
         if saves[0] != len(a) - 1:
             raise EpisodeLogError(f"{name}: decisions after a save (a save ends the episode)")

@@ -46,7 +46,7 @@ from urllib.parse import urlparse
 
 import numpy as np
 
-from codegen.protocol import INDEX_ACTION, LOG_INDEX_NONE, Outcome, Phase, log_file_name
+from codegen.protocol import INDEX_TO_CODE, LOG_INDEX_NONE, Outcome, Phase, log_file_name, n_states
 from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, QLambdaCritic, Steps
@@ -57,7 +57,6 @@ from sim.actor import build_episode_policy
 from sim.rng import XorShift32, agent_seed
 
 log = logging.getLogger("airflow_oa.ground")
-INDEX_TO_CODE = np.array([int(a) for a in INDEX_ACTION])
 
 
 class GroundError(RuntimeError):
@@ -147,7 +146,7 @@ class GroundStation:
         elif cfg.rollback:
             raise GroundError(f"--rollback: no previous checkpoint {start}")
         else:
-            self.critic = QLambdaCritic(1, crit_cfg, params.state.n_bins * 3)
+            self.critic = QLambdaCritic(1, crit_cfg, n_states(params))
             self.stream = XorShift32([agent_seed(cfg.seed, 0x6C)])
             self.done = 0
             self.results: list[dict[str, Any]] = []
@@ -374,10 +373,16 @@ class GroundStation:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    from codegen.schema import run_command
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     import argparse
     import json
 
-    from codegen.schema import load_params_or_exit
+    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
@@ -386,21 +391,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
     ap.add_argument("--ftp", required=True, help="where the logs are: ftp://HOST:PORT/DIR or a folder")
     ap.add_argument("--run-dir", default="runs/ground", help="checkpoint, fetched logs, results")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
     ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the exploration stream")
-    ap.add_argument("--alpha-k", choices=("n_episodes", "half"), default=None,
-                    help="K of Eq 21: N (paper) or N/2 (authors' critic); default from the profile")
+    add_seed_argument(ap, "seed of the exploration stream")
     ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
     ap.add_argument("--rollback", action="store_true",
                     help="resume from the previous checkpoint (ground_checkpoint.prev.json): the latest is corrupt")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
-    params = load_params_or_exit(args.params)
-    critic = {"alpha_k": args.alpha_k} if args.alpha_k else {}
+    params = profile_from_args(args)
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,
-                       episode_timeout=args.episode_timeout, rollback=args.rollback, critic=critic)
+                       episode_timeout=args.episode_timeout, rollback=args.rollback)
     with IvyLink(f"airflow_oa_ground_{args.ac_id}", args.bus) as link:
         try:
             station = GroundStation(link, args.ftp, Path(args.run_dir), params, cfg)
