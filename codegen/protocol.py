@@ -121,4 +121,6 @@ def decision_parts(code):
 
 def log_file_name(index: int) -> str:
     """Name of an episode's log file on the drone's flash (announced in RL_EPISODE.log_index)."""
+    if int(index) == LOG_INDEX_NONE:
+        raise ValueError("log_index 0 (LOG_INDEX_NONE): the drone could not write this episode's log")
     return f"ep{int(index)}.csv"

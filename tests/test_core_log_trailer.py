@@ -114,7 +114,8 @@ def test_every_episode_log_ends_with_a_trailer_that_agrees_with_its_rows(flight,
         assert all(int(r.split(",")[2]) in (Phase.RETURN, Phase.WAIT_POLICY) for r in after.splitlines())
         # the critic's reading of the rows (Eq 19/20 from the logged heights) gives the same reward
         path = tmp_path / f"ep{ep}.csv"
-        path.write_text(core.header() + rows)
+        end = files[ep].index("\n", files[ep].index("#END")) + 1  # the rows and their trailer
+        path.write_text(core.header() + files[ep][:end])
         steps = load_episode(path, P)
         assert tr["reward"] == pytest.approx(steps.total_reward, abs=1e-3, rel=1e-6)
         assert int(steps.outcome) == tr["outcome"]

@@ -23,7 +23,7 @@ P = load_params("bebop1")
 
 def test_twenty_episodes_over_ivy_and_ftp_equal_the_offline_critic(tmp_path):
     s = run(tmp_path / "run", n_train=16, n_eval=4, seed=5, progress=False)
-    assert s["episodes"] == 20 and s["rejected"] == 0
+    assert s["episodes"] == 20 and s["rejected"] == [] and s["lost"] == []
     ck = read_json(tmp_path / "run" / "ground" / "ground_checkpoint.json")
     # every episode's log came over FTP (the ground's copy equals the drone's flash)
     for r in ck["results"]:
@@ -110,6 +110,7 @@ def _ask(agent, line, timeout=10.0):
 
 
 def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
+    """(Lines for another aircraft get no answer, as from the C glue: tests/test_hostile_bus.py.)"""
     drone, agent = live_drone
     for _ in range(200):  # wait until the module hovers at the start point, waiting for a policy
         if drone.core.out["phase"][0] == 2:
@@ -118,7 +119,6 @@ def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
     assert _ask(agent, GOOD.format(seq=5)) == ("OK", 5)
     kept = drone.core.policy(0, pending=True)
     cases = [
-        ("ground_dl RL_POLICY 8 6 1 0 0.01 0 " + ",".join(["1"] * 27), "WRONG_AC_ID"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26), "BAD_COUNT"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26 + ["4"]), "BAD_ACTION"),
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["0"] + ["1"] * 26), "BAD_ACTION"),
@@ -139,8 +139,8 @@ def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
 
     def corrupting(self, name, text):
         if name == "ep3.csv":  # cut the log mid-row, as a full flash would
-            text = text[:-7]
-        original(self, name, text)
+            text = text[:len(text) // 2 + 7]
+        return original(self, name, text)
 
     monkeypatch.setattr(Drone, "_write_log", corrupting)
     bus = bus_address(free_port())
@@ -158,7 +158,7 @@ def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
                 res = st.step()
                 if i == 2:
                     assert res["outcome"] == "REJECTED"
-                    assert "line" in res["reason"] and "fields" in res["reason"]
+                    assert "line" in res["reason"] and "cut mid-row" in res["reason"]
                     np.testing.assert_array_equal(st.critic.q, q_before)
         finally:
             drone.stop()
