@@ -1,14 +1,13 @@
 """python -m codegen {check,fit,generate} ... (each with --help)."""
 from __future__ import annotations
 
-import argparse
 import sys
 
 
 def check(argv: list[str]) -> int:
     """Validate each --params (with the --set changes); exit 2 if one is bad."""
-    from codegen.schema import ParamError, UsageError, load_params, parse_changes
-    ap = argparse.ArgumentParser(prog="python -m codegen check", description="Validate vehicle profiles.")
+    from codegen.schema import CommandParser, ParamError, UsageError, load_params, parse_changes
+    ap = CommandParser(prog="python -m codegen check", description="Validate vehicle profiles.")
     ap.add_argument("--params", action="append", required=True, metavar="NAME|PATH",
                     help="a profile: a name in params/ or a TOML path (repeatable)")
     ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",

@@ -15,13 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from codegen.butterworth import Q_BUTTER2, Q_BUTTER4, butter_section
 from codegen.columns import COLUMNS
 from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
-from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase
-
-#: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
-Q_BUTTER2 = 0.7071
-Q_BUTTER4 = (1.30651, 0.51184)
+from codegen.protocol import (ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase,
+                              save_command)
 
 
 def flit(x: float) -> str:
@@ -33,9 +31,6 @@ def flit(x: float) -> str:
     if not any(ch in s for ch in ".en"):
         s += ".0"
     return s + "f"
-
-
-from codegen.butterworth import butter_section  # noqa: E402
 
 
 def f32(x: float) -> float:
@@ -54,8 +49,7 @@ def derived(params) -> dict[str, Any]:
     inv_w = 1.0 / st.bin_width
     lp4 = [butter_section(fl.imu_cutoff, freq, q) for q in Q_BUTTER4]
     lp2 = butter_section(fl.noise_cutoff, freq, Q_BUTTER2)
-    save_form = "AOA_CMD_" + (CommandMode.CLIMB if ep.save_form == "climb" else CommandMode.THROTTLE).name
-    save_throttle = 1.0 if ep.save_form == "full_thrust" else ep.save_throttle
+    save_mode, save_climb_speed, save_throttle = save_command(ep)
     d = {
         "freq": freq,
         "n_bins": st.n_bins,
@@ -74,10 +68,10 @@ def derived(params) -> dict[str, Any]:
         "lp4": lp4, "lp2": lp2,
         "rpm_to_rad": 2.0 * math.pi / 60.0,
         "signal_max": 1.0e6,
-        "save_mode": save_form,
+        "save_mode": "AOA_CMD_" + save_mode.name,
         "eps_on_change": int(params.learning.eps_draw == "state_change"),
         "save_throttle": save_throttle,
-        "save_climb_speed": ep.save_climb_speed if ep.save_form == "climb" else 0.0,
+        "save_climb_speed": save_climb_speed,
         "log_ring": 1024,
         "inv_init_ticks": 1.0 / max(1, int(round(ep.init_hover_time * freq))),
     }

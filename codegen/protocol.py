@@ -80,6 +80,16 @@ class Outcome(enum.IntEnum):
     ABORTED = 5       # invalid or lost height: the safety controller stopped the episode
 
 
+def save_command(episode) -> tuple[CommandMode, float, float]:
+    """The command of a save action, from the profile's [episode] section: (mode, vz_sp [m/s, up],
+    throttle). full_thrust: THROTTLE 1.0; throttle: THROTTLE save_throttle; climb: CLIMB at
+    save_climb_speed (the one owner of save_form; used by codegen.context and sim.plant)."""
+    if episode.save_form == "climb":
+        return CommandMode.CLIMB, float(episode.save_climb_speed), 0.0
+    throttle = 1.0 if episode.save_form == "full_thrust" else float(episode.save_throttle)
+    return CommandMode.THROTTLE, 0.0, throttle
+
+
 def n_states(params_or_bins) -> int:
     """Number of states: n_bins (a profile or the number itself) times the N_PREV previous actions."""
     n_bins = params_or_bins if isinstance(params_or_bins, (int, np.integer)) else params_or_bins.state.n_bins

@@ -8,9 +8,11 @@ profile -> same bytes (no timestamps, sorted traversal, one trailing newline).
 """
 from __future__ import annotations
 
-import argparse
+import errno
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import jinja2
@@ -35,12 +37,28 @@ def static_files() -> list[Path]:
                   if p.is_file() and p.suffix != ".j2" and not p.name.startswith("."))
 
 
-def _write(dest: Path, data: bytes) -> None:
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    if not dest.is_file() or dest.read_bytes() != data:  # keep mtimes for make
-        tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, dest)  # atomic: a parallel build never reads half a file
+def _install(files: dict[Path, bytes], out_dir: Path) -> None:
+    """Write files (relative path -> bytes) under out_dir with no partial overlay: everything is
+    written into a staging folder next to out_dir first (a full disk fails there), then renamed
+    into place; a file whose bytes are unchanged is left alone (its mtime kept for make)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "not a directory", str(out_dir))
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
+    try:
+        for rel, data in files.items():
+            (stage / rel).parent.mkdir(parents=True, exist_ok=True)
+            (stage / rel).write_bytes(data)
+        if not out_dir.exists():
+            os.rename(stage, out_dir)  # a new overlay appears whole
+            return
+        for rel, data in files.items():
+            dest = out_dir / rel
+            if not dest.is_file() or dest.read_bytes() != data:
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(stage / rel, dest)  # atomic: a parallel build never reads half a file
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def render(params, out_dir: str | Path, numeric: str = "float32", only: str | None = None,
@@ -61,46 +79,48 @@ def render(params, out_dir: str | Path, numeric: str = "float32", only: str | No
     ctx["config"] = {"core": core_defines(params), "glue": glue_defines()}
     ctx["numeric"] = numeric
     env = _env()
-    written = []
+    files: dict[Path, bytes] = {}
     for rel in templates():
-        if only is not None and not rel.with_suffix("").match(only):
-            continue
-        text = env.get_template(rel.as_posix()).render(**ctx)
-        dest = out_dir / rel.with_suffix("")
-        _write(dest, (text.rstrip("\n") + "\n").encode("utf-8"))
-        written.append(dest)
+        if only is None or rel.with_suffix("").match(only):
+            text = env.get_template(rel.as_posix()).render(**ctx)
+            files[rel.with_suffix("")] = (text.rstrip("\n") + "\n").encode("utf-8")
     for rel in static_files():
-        if only is not None and not rel.match(only):
-            continue
-        dest = out_dir / rel
-        _write(dest, (TEMPLATE_ROOT / rel).read_bytes())
-        written.append(dest)
-    return sorted(written)
+        if only is None or rel.match(only):
+            files[rel] = (TEMPLATE_ROOT / rel).read_bytes()
+    _install(files, out_dir)
+    return sorted(out_dir / rel for rel in files)
 
 
 def main(argv: list[str] | None = None) -> int:
-    from codegen.schema import load_params_or_exit
-    ap = argparse.ArgumentParser(prog="python -m codegen generate",
+    from codegen.schema import run_command
+    return run_command(_main, sys.argv[1:] if argv is None else argv)
+
+
+def _main(argv: list[str]) -> int:
+    from codegen.messages import parse_id_options, with_ids
+    from codegen.schema import CommandParser, UsageError, add_profile_arguments, profile_from_args
+    ap = CommandParser(prog="python -m codegen generate",
                                  description="Render the Paparazzi module (portable C core, glue, "
                                              "airframe/messages fragments) from a vehicle profile.")
-    ap.add_argument("--params", default="params/bebop1.toml", help="profile TOML or a name in params/")
+    add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (the overlay root)")
-    ap.add_argument("--numeric", default="float32", choices=["float32"],
-                    help="numeric type of the core (fixed point reserved for later)")
     ap.add_argument("--paparazzi", default="master", choices=["master", "v5"],
                     help="the Paparazzi tree: current master, or the 5.x series the paper flew (5.13)")
     ap.add_argument("--msg-id", action="append", metavar="NAME=ID",
                     help="message id other than codegen/messages.py's (repeatable, or comma-separated)")
-    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
-    params = load_params_or_exit(args.params)
-    from codegen.messages import parse_id_options, with_ids
+    args = ap.parse_args(argv)
+    params = profile_from_args(args)
     try:
         ids = parse_id_options(args.msg_id)
         with_ids(ids)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    paths = render(params, args.out, args.numeric, paparazzi=args.paparazzi, msg_ids=ids)
+        raise UsageError(str(exc)) from None
+    try:
+        paths = render(params, args.out, paparazzi=args.paparazzi, msg_ids=ids)
+    except OSError as exc:
+        raise UsageError(f"cannot write the overlay to {args.out}: {exc.strerror or exc} "
+                         f"({exc.filename or args.out}); nothing was changed there, free space or "
+                         f"choose another --out") from None
     for p in paths:
         print(p)
     return 0

@@ -8,6 +8,7 @@ naming the key, the value and what is allowed.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from dataclasses import dataclass
@@ -183,15 +184,21 @@ class Params:
         return Params(data, self.source + " (modified)")
 
 
+def _short(raw: Any) -> str:
+    """repr(raw), cut to 40 characters (a 400-digit number stays one readable line)."""
+    r = repr(raw)
+    return r if len(r) <= 40 else f"{r[:20]}...({len(r)} characters)"
+
+
 def _unit_value(f: Field, raw: Any, where: str) -> Any:
     if isinstance(raw, str) and f.kind in (int, float):
         num, _, unit = raw.strip().partition(" ")
         if unit.strip() != f.unit:
             raise ParamError(f"{where} = {raw!r}: wrong unit {unit.strip()!r}; this key is in {f.unit or 'no unit'!r}")
         try:
-            return float(num) if f.kind is float else int(num)
+            return float(parse_number(num)) if f.kind is float else parse_number(num)
         except ValueError:
-            raise ParamError(f"{where} = {raw!r}: not a number") from None
+            raise ParamError(f"{where} = {_short(raw)}: not a number (ASCII digits, e.g. '512 Hz')") from None
     return raw
 
 
@@ -203,6 +210,8 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
             raise ParamError(f"{source}: unknown section [{sec}]; known: {', '.join(SECTIONS)}")
     known = {(f.section, f.name) for f in FIELDS}
     for sec, vals in data.items():
+        if not isinstance(vals, Mapping):
+            raise ParamError(f"{source}: [{sec}] must be a table of keys, not {_short(vals)}")
         for key in vals:
             if (sec, key) not in known:
                 raise ParamError(f"{source}: unknown key {sec}.{key}; remove it or check the spelling")
@@ -224,14 +233,14 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
             val = raw
         else:
             if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-                raise ParamError(f"{where} = {raw!r}: must be a number in {f.unit or 'no unit'}")
-            if f.kind is int and float(raw) != int(raw):
+                raise ParamError(f"{where} = {_short(raw)}: must be a number in {f.unit or 'no unit'}")
+            if isinstance(raw, float) and not math.isfinite(raw):
+                raise ParamError(f"{where} = {raw!r}: must be finite (allowed {f.lo}..{f.hi} {f.unit})".rstrip())
+            if f.kind is int and isinstance(raw, float) and not raw.is_integer():
                 raise ParamError(f"{where} = {raw!r}: must be an integer")
+            if (f.lo is not None and raw < f.lo) or (f.hi is not None and raw > f.hi):
+                raise ParamError(f"{where} = {_short(raw)} is out of range; allowed {f.lo}..{f.hi} {f.unit}".rstrip())
             val = f.kind(raw)
-            if isinstance(val, float) and not math.isfinite(val):
-                raise ParamError(f"{where} = {raw!r}: must be finite (allowed {f.lo}..{f.hi} {f.unit})")
-            if (f.lo is not None and val < f.lo) or (f.hi is not None and val > f.hi):
-                raise ParamError(f"{where} = {raw!r} is out of range; allowed {f.lo}..{f.hi} {f.unit}".rstrip())
         out.setdefault(f.section, {})[f.name] = val
     ep = out["episode"]
     if not ep["z_term"] < ep["z_ge"] < ep["start_height"]:
@@ -251,9 +260,13 @@ def load_params(path_or_name: str | Path = "bebop1") -> Params:
         raise ParamError(f"no profile {str(path_or_name)!r}: {p} does not exist "
                          f"(profiles here: {', '.join(sorted(x.stem for x in PARAMS_DIR.glob('*.toml')))})")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ParamError(f"{p}: not UTF-8 text (byte {exc.start}); save the profile as UTF-8 TOML") from None
+    except OSError as exc:
+        raise ParamError(f"{p}: cannot read it ({exc.strerror}); check the path and its permissions") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ParamError(f"{p}: not valid TOML: {exc}") from None
+        raise ParamError(f"{p}: not valid TOML: {exc}; fix that line") from None
     return Params(data, str(p))
 
 
@@ -285,8 +298,64 @@ def add_profile_arguments(ap, default: str = DEFAULT_PROFILE) -> None:
                     help="change a profile key, e.g. --set learning__gamma=0.9 (repeatable)")
 
 
+def parse_number(text: str) -> int | float:
+    """A number typed by a person: ASCII only ('²', Arabic-Indic digits and '1_0' are refused,
+    which Python's int() and float() accept or half-accept), at most 64 characters; ValueError else."""
+    t = text.strip()
+    if not t or len(t) > 64 or not t.isascii() or "_" in t:
+        raise ValueError(f"{_short(text)} is not a plain number")
+    try:
+        return int(t)
+    except ValueError:
+        return float(t)
+
+
+def integer(lo: int, hi: int):
+    """argparse type: a whole number lo..hi in ASCII digits (counts, ids, seeds)."""
+    def conv(text: str) -> int:
+        try:
+            v = parse_number(text)
+        except ValueError:
+            v = None
+        if not isinstance(v, int) or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be a whole number {lo}..{hi}, got {_short(text)}")
+        return v
+    return conv
+
+
+def number(lo: float, hi: float):
+    """argparse type: a finite number lo..hi (times, scales)."""
+    def conv(text: str) -> float:
+        try:
+            v = float(parse_number(text))
+        except ValueError:
+            v = math.nan
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be a number {lo:g}..{hi:g}, got {_short(text)}")
+        return v
+    return conv
+
+
+#: argparse type of a count of agents, episodes, vehicles, blocks...: 1 .. a million
+COUNT = integer(1, 10**6)
+#: a Paparazzi aircraft id (uint8 on the wire; 0 is the ground)
+AC_ID = integer(1, 255)
+
+
+#: the largest seed numpy's SeedSequence and the C RNG agree on
+MAX_SEED = 2**32 - 1
+
+
 def add_seed_argument(ap, what: str = "master seed") -> None:
-    ap.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"{what} (default {DEFAULT_SEED})")
+    ap.add_argument("--seed", type=integer(0, MAX_SEED), default=DEFAULT_SEED,
+                    help=f"{what} (default {DEFAULT_SEED})")
+
+
+class CommandParser(argparse.ArgumentParser):
+    """argparse with the convention for bad input: one line on stderr (problem, fix), exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def profile_from_args(args) -> Params:
@@ -335,13 +404,8 @@ def parse_changes(items: list[str] | None) -> dict:
             raise UsageError(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
         if not any(f.section == sec and f.name == key for f in FIELDS):
             raise UsageError(f"--set {it!r}: the profile has no key {sec}.{key} (see codegen/schema.py)")
-        for conv in (int, float):
-            try:
-                v = conv(v)
-                break
-            except ValueError:
-                pass
-        if v in ("true", "false"):
-            v = v == "true"
-        out[k] = v
+        try:
+            out[k] = parse_number(v)
+        except ValueError:
+            out[k] = {"true": True, "false": False}.get(v, v)
     return out

@@ -20,8 +20,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from codegen.schema import (DEFAULT_PROFILE, DEFAULT_SEED, add_profile_arguments, add_seed_argument,
-                            profile_from_args, run_command)
+from codegen.schema import (AC_ID, DEFAULT_PROFILE, DEFAULT_SEED, CommandParser, add_profile_arguments,
+                            add_seed_argument, integer, profile_from_args, run_command)
 from harness.checkpoint import read_json, write_json
 from harness.ivylink import bus_address, free_port
 
@@ -97,13 +97,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m harness episodes", description=__doc__,
+    ap = CommandParser(prog="python -m harness episodes", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
-    ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
+    ap.add_argument("--train", type=integer(0, 10**5), default=50, help="training episodes (default 50)")
+    ap.add_argument("--eval", type=integer(0, 10**5), default=20, help="greedy evaluation episodes (default 20)")
     add_profile_arguments(ap)
     add_seed_argument(ap, "seed (exploration, on-board stream, noise)")
-    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
+    ap.add_argument("--ac-id", type=AC_ID, default=1, help="aircraft id (default 1)")
     ap.add_argument("--bus", default=None,
                     help="Ivy bus, e.g. 127.255.255.255:2010 (default: loopback, a free port)")
     ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from codegen.protocol import n_states
-from codegen.schema import ParamError, UsageError, add_profile_arguments, profile_from_args
+from codegen.schema import COUNT, CommandParser, ParamError, UsageError, add_profile_arguments, profile_from_args
 from harness.checkpoint import write_json
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import EpisodeLogError, load_episode
@@ -37,12 +37,12 @@ def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m harness critic replay", description=__doc__,
+    ap = CommandParser(prog="python -m harness critic replay", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("logs", nargs="+", help="episode logs (CSV), replayed in this order")
     ap.add_argument("--out", required=True, help="Q table JSON to write")
     add_profile_arguments(ap)
-    ap.add_argument("--episodes", type=int, default=None,
+    ap.add_argument("--episodes", type=COUNT, default=None,
                     help="N of the schedules (Eq 21); default: the number of logs")
     ap.add_argument("--strict", action="store_true", help="stop at the first bad log")
     args = ap.parse_args(argv)
@@ -54,7 +54,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for p in problems:
         print(f"skipped: {p}", file=sys.stderr)
-    write_json(args.out, q_to_json(critic.q[0], int(critic.episode[0]), critic.config.to_dict(),
-                                   params.state.n_bins))
+    try:
+        write_json(args.out, q_to_json(critic.q[0], int(critic.episode[0]), critic.config.to_dict(),
+                                       params.state.n_bins))
+    except OSError as exc:
+        print(f"error: cannot write {args.out}: {exc.strerror or exc}; choose another --out or free space",
+              file=sys.stderr)
+        return 2
     print(f"{int(critic.episode[0])} episodes learned, {len(problems)} skipped -> {args.out}")
     return 0 if not problems else 1

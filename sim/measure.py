@@ -38,7 +38,8 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
+from codegen.schema import (CommandParser, add_profile_arguments, add_seed_argument, number, profile_from_args,
+                            run_command)
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -211,13 +212,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim measure",
+    ap = CommandParser(prog="python -m sim measure",
                                  description="Simulated measurement flights (6-DoF model, noisy sensors) "
                                              "written as CSV logs plus truth.json, for the parameter fits.")
     add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
     add_seed_argument(ap, "sensor-noise seed")
-    ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
+    ap.add_argument("--noise-scale", type=number(0, 100), default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
     a = ap.parse_args(argv)
     params = profile_from_args(a)

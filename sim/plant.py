@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.protocol import Column, CommandMode
+from codegen.protocol import Column, CommandMode, save_command
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.quadrotor import VerticalDynamics
 from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
@@ -41,9 +41,8 @@ def decision_commands(params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     save: episode.save_form (full_thrust: THROTTLE 1.0, throttle: THROTTLE save_throttle,
     climb: CLIMB at save_climb_speed), as the C core's AOA_SAVE_MODE.
     """
-    ep = params.episode
-    save = {"full_thrust": (THROTTLE, 0.0, 1.0), "throttle": (THROTTLE, 0.0, ep.save_throttle),
-            "climb": (CLIMB, ep.save_climb_speed, 0.0)}[ep.save_form]
+    save_mode, save_vz, save_thr = save_command(params.episode)
+    save = (int(MODE_OF_COMMAND[save_mode]), save_vz, save_thr)
     cmd = {Column.NO_ACTION: (CLIMB, -params.guidance.descent_speed, 0.0), Column.SAVE: save,
            Column.HOVER: (CLIMB, 0.0, 0.0)}
     mode, vz, thr = zip(*(cmd[c] for c in Column))

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import N_PREV, Action, Column, Outcome, n_states
-from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args, run_command
+from codegen.schema import (COUNT, CommandParser, add_profile_arguments, add_seed_argument, number, profile_from_args,
+                            run_command)
 
 NO, SAVE, HOVER = Action.NO_ACTION, Action.SAVE, Action.HOVER
 THRESHOLD_BIN = 4          # bin centred at -0.6 N/kg: bins 0..4 are F < -0.55 N/kg
@@ -110,16 +111,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim episodes", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--episodes", type=int, default=200, help="greedy episodes per policy (default 200)")
-    ap.add_argument("--vehicles", type=int, default=100, help="vehicles simulated side by side (default 100)")
+    ap = CommandParser(prog="python -m sim episodes", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--episodes", type=COUNT, default=200, help="greedy episodes per policy (default 200)")
+    ap.add_argument("--vehicles", type=COUNT, default=100, help="vehicles simulated side by side (default 100)")
     add_seed_argument(ap, "master seed of actors and noise")
-    ap.add_argument("--sigma", type=float, default=None, help="unfiltered noise std [N/kg] (default: profile, 1.392)")
+    ap.add_argument("--sigma", type=number(0, 1e3), default=None, help="unfiltered noise std [N/kg] (default: profile, 1.392)")
     add_profile_arguments(ap)
     ap.add_argument("--out", default="runs", help="output folder; results go to <out>/<timestamp>/ (default runs)")
     args = ap.parse_args(argv)
-    if args.episodes < 1 or args.vehicles < 1:
-        ap.error("--episodes and --vehicles must be >= 1")
     from tqdm import tqdm
 
     params = profile_from_args(args)

@@ -298,18 +298,18 @@ def test_bad_profile_is_refused(tmp_path, capsys):
     _assert_refused(tmp_path, capsys, ["ground-effect", log, "--params", "no_such_vehicle"], "no profile")
 
 
-# ---------------------------------------------------------------- no fit: exit 1, nothing written
+# ---------------------------------------------------------------- no fit: exit 2 (one line), nothing written
 
 def test_nonconvergence_writes_nothing(tmp_path, capsys):
     z, f = descent(sigma=0.3)
     log = _write(tmp_path / "d.csv", {"z": z, "f_ext_z": f})
-    _assert_refused(tmp_path, capsys, ["ground-effect", log, "--max-nfev", "1"], "did not converge", code=1)
+    _assert_refused(tmp_path, capsys, ["ground-effect", log, "--max-nfev", "1"], "did not converge")
 
 
 def test_singular_drag_writes_nothing(tmp_path, capsys):
     d = updown_log()
     d["w"] = np.zeros_like(d["w"])  # no vertical motion: w|w| carries no information
-    _assert_refused(tmp_path, capsys, ["drag", _write(tmp_path / "u.csv", d)], "singular", code=1)
+    _assert_refused(tmp_path, capsys, ["drag", _write(tmp_path / "u.csv", d)], "singular")
 
 
 def test_singular_inertia_writes_nothing(tmp_path, capsys):
@@ -317,7 +317,7 @@ def test_singular_inertia_writes_nothing(tmp_path, capsys):
     for c in ("rpm_1", "rpm_2", "rpm_3", "rpm_4"):
         h[c] = np.full_like(h[c], 7740.0)
     path = _write(tmp_path / "flat.csv", h)
-    _assert_refused(tmp_path, capsys, ["inertia", path, path], "singular", code=1)
+    _assert_refused(tmp_path, capsys, ["inertia", path, path], "singular")
 
 
 # ---------------------------------------------------------------- rotor gains, drag, inertia, yaw
@@ -363,7 +363,7 @@ def test_inertia_fit(tmp_path):
     v = load_params(out).vehicle
     assert abs(v.ixx_over_m / IXX - 1) < 0.03 and abs(v.iyy_over_m / IYY - 1) < 0.03
     # swapping the logs gives the other axis' rotor pattern: refused as no fit
-    assert _run("inertia", roll, pitch, "--params", params, "--out", tmp_path / "swap.toml") == 1
+    assert _run("inertia", roll, pitch, "--params", params, "--out", tmp_path / "swap.toml") == 2
     assert not (tmp_path / "swap.toml").exists()
 
 
@@ -519,3 +519,30 @@ def test_roundtrip_all_fits_chained(measured, tmp_path, capsys):
     assert abs(ge.R - t["R"]) < 0.025  # seeds 0-3: 0.006..0.019 m
     assert abs(ge.e - truth["e_expected_in_estimate"]) < 0.25
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ---------------------------------------------------------------- degenerate data: exit 2, nothing written
+
+def test_a_1e300_force_column_is_refused(tmp_path, capsys):
+    """finite but absurd samples overflow the least squares (RMS inf): refused before the fit"""
+    z, _ = descent(sigma=0.0)
+    log = _write(tmp_path / "big.csv", {"z": z, "f_ext_z": np.full_like(z, 1e300)})
+    _assert_refused(tmp_path, capsys, ["ground-effect", log], "no measurement is that large")
+
+
+def test_a_constant_height_is_refused(tmp_path, capsys):
+    """Eq 18 cannot be fitted without a height spread: the old code 'converged' and wrote a profile"""
+    z, f = descent(sigma=0.3)
+    log = _write(tmp_path / "flat.csv", {"z": np.full_like(z, 0.1), "f_ext_z": f})
+    _assert_refused(tmp_path, capsys, ["ground-effect", log], "no height spread")
+
+
+def test_a_fit_result_that_is_not_finite_is_refused():
+    """the last guard of every fit: NaN or infinite values, errors or residuals are no fit"""
+    from codegen.fits import FitError, FitResult
+    key = ("vehicle", "kd_z")
+    FitResult("t", {key: 0.3}, {key: 0.01}, 10, 0.1, "m/s^2").check()   # finite: accepted
+    for values, stderr, rms in [({key: np.nan}, {key: 0.01}, 0.1), ({key: 0.3}, {key: np.inf}, 0.1),
+                                ({key: 0.3}, {key: 0.01}, np.inf)]:
+        with pytest.raises(FitError, match="no usable fit"):
+            FitResult("t", values, stderr, 10, rms, "m/s^2").check()

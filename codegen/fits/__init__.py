@@ -44,6 +44,17 @@ class FitResult:
     extra: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
+    def check(self) -> None:
+        """Refuse (FitError) a result that is not finite: values, standard errors or residual RMS
+        that overflowed or are NaN mean the solver did not really converge on this data."""
+        bad = [f"{s}.{k} = {v!r}" for (s, k), v in self.values.items() if not np.isfinite(v)]
+        bad += [f"the standard error of {s}.{k} is {v!r}" for (s, k), v in self.stderr.items() if not np.isfinite(v)]
+        if not np.isfinite(self.rms):
+            bad.append(f"the residual RMS is {self.rms!r}")
+        if bad:
+            raise FitError(f"{self.name}: no usable fit ({'; '.join(bad[:3])}): the data do not determine "
+                           "the parameters; check the log's columns and units — nothing written")
+
     def report(self) -> str:
         lines = [f"{self.name}: {self.n} samples, residual RMS {self.rms:.4g} {self.rms_unit}"]
         names = [f"{s}.{k}" for s, k in self.values] + list(self.extra)

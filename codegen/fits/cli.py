@@ -5,8 +5,8 @@ named with the column options), prints the fitted parameters with standard
 errors and the residual RMS, and with --out writes a copy of the profile
 (--params) with the fitted keys replaced. Exit codes: 0 fitted; 2 a bad log,
 profile or option (missing column, too few rows, NaN rows, heights out of
-range) — nothing written; 1 the fit did not converge or its equations are
-singular — nothing written.
+range or without spread), or a fit that did not converge, whose equations are
+singular or whose result is not finite — one line on stderr, nothing written.
 """
 from __future__ import annotations
 
@@ -19,24 +19,26 @@ import numpy as np
 
 from codegen.fits import FitError, FitResult
 from codegen.logio import LogError, read_log
-from codegen.schema import ParamError, Params, UsageError, add_profile_arguments, profile_from_args
+from codegen.schema import (CommandParser, ParamError, Params, UsageError, add_profile_arguments, integer, number,
+                            profile_from_args)
 
 EXIT_BAD_INPUT = 2
-EXIT_NO_FIT = 1
+#: |value| above this in a log column is no measurement (a 1e300 column overflows every fit)
+MAX_ABS_SAMPLE = 1e9
 
 
 def _common(ap: argparse.ArgumentParser, filtered: bool = True) -> None:
     add_profile_arguments(ap)   # the profile the constants come from, and that --out updates
     ap.add_argument("--out", metavar="PARAMS.toml", help="write the profile with the fitted keys replaced here")
-    ap.add_argument("--freq", type=float, default=None,
+    ap.add_argument("--freq", type=number(1, 1e5), default=None,
                     help="sample rate of the log in Hz (default: the profile's episode.freq, 512)")
-    ap.add_argument("--t0", type=float, default=None, help="use rows from this time on [s from the first row]")
-    ap.add_argument("--t1", type=float, default=None, help="use rows up to this time [s from the first row]")
+    ap.add_argument("--t0", type=number(0, 1e6), default=None, help="use rows from this time on [s from the first row]")
+    ap.add_argument("--t1", type=number(0, 1e6), default=None, help="use rows up to this time [s from the first row]")
     if filtered:
-        ap.add_argument("--cutoff", type=float, default=None,
+        ap.add_argument("--cutoff", type=number(1e-3, 1e4), default=None,
                         help="Butterworth low-pass cut-off in Hz, 4th order, zero-phase "
                              "(default: the profile's filters.imu_cutoff, 3 Hz; 0 = no filter)")
-        ap.add_argument("--trim", type=float, default=0.25,
+        ap.add_argument("--trim", type=number(0, 1e3), default=0.25,
                         help="seconds dropped at each end after filtering (default 0.25)")
         ap.add_argument("--column", action="append", default=[], metavar="NAME=LOGCOLUMN",
                         help="read column NAME of codegen.columns (acc_z, p, rpm_1, ...) from LOGCOLUMN of "
@@ -44,7 +46,7 @@ def _common(ap: argparse.ArgumentParser, filtered: bool = True) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m codegen fit",
+    ap = CommandParser(prog="python -m codegen fit",
                                  description="Fit vehicle parameters from measurement logs (van Dam & van Kampen "
                                              "2020, Eq 10-18). Exit 2: bad input, 1: no fit; nothing is "
                                              "written in either case.")
@@ -61,13 +63,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "module: 'ENU position z')")
     g.add_argument("--force-column", default="f_ext_z",
                    help="column with F_ext,z/m in N/kg (default f_ext_z; the authors' module: F_ext_onboard_est)")
-    g.add_argument("--zmin", type=float, default=0.03, help="lowest height used [m] (default 0.03)")
-    g.add_argument("--zmax", type=float, default=1.5, help="highest height used [m] (default 1.5)")
-    g.add_argument("--delay-samples", type=int, default=0,
+    g.add_argument("--zmin", type=number(0, 50), default=0.03, help="lowest height used [m] (default 0.03)")
+    g.add_argument("--zmax", type=number(0, 50), default=1.5, help="highest height used [m] (default 1.5)")
+    g.add_argument("--delay-samples", type=integer(0, 10**6), default=0,
                    help="pair each force with the height this many rows earlier (the onboard filter delays "
                         "the estimate by about 140 ms = 72 rows at 512 Hz; default 0)")
     g.add_argument("--figure", metavar="FIG4.png", help="draw Fig 4 (data, Eq 18 fit, Eq 1) to this PNG")
-    g.add_argument("--max-nfev", type=int, default=None, help="limit on function evaluations per start")
+    g.add_argument("--max-nfev", type=integer(1, 10**6), default=None, help="limit on function evaluations per start")
     _common(g, filtered=False)
 
     r = sub.add_parser("rotor-gains", help="k_i/m from a hover (Eq 10, Eq 11)",
@@ -80,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Vertical drag kD_z: F_drag,z/m from Eq 12 with F_ext = 0, fitted to "
                                    "-kD_z w|w| by linear least squares.")
     d.add_argument("log", help="up-and-down log (CSV)")
-    d.add_argument("--k-over-m", type=float, default=None,
+    d.add_argument("--k-over-m", type=number(1e-12, 1), default=None,
                    help="rotor gain k/m (default: the profile's vehicle.k_over_m)")
     d.add_argument("--offset", action="store_true", help="fit a constant offset as well")
     _common(d)
@@ -90,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "using k/m and the arm lengths of the profile.")
     i.add_argument("pitch", help="pitch manoeuvre log (CSV)")
     i.add_argument("roll", help="roll manoeuvre log (CSV)")
-    i.add_argument("--k-over-m", type=float, default=None,
+    i.add_argument("--k-over-m", type=number(1e-12, 1), default=None,
                    help="rotor gain k/m (default: the profile's vehicle.k_over_m)")
     _common(i)
 
@@ -128,6 +130,11 @@ def _read(path: str, required: Sequence[str], fs: float, args: argparse.Namespac
     log = read_log(path, required=[ren.get(c, c) for c in required], min_rows=2)
     for name, col in ren.items():
         log[name] = log[col]
+    for c in required:
+        big = np.flatnonzero(np.abs(log[c]) > MAX_ABS_SAMPLE)
+        if big.size:
+            raise LogError(f"{path}: column {c!r} holds {log[c][big[0]]:.3g} at line {big[0] + 2}, no "
+                           f"measurement is that large (|x| <= {MAX_ABS_SAMPLE:g}); check the column and its unit")
     if contiguous and "tick" in log and len(log["tick"]) > 1:
         gaps = np.flatnonzero(np.diff(log["tick"]) != 1)
         if gaps.size:
@@ -178,6 +185,7 @@ def _run(args: argparse.Namespace) -> int:
         from codegen.fits.yaw_gains import REQUIRED, fit_yaw_gains
         log = _read(args.log, REQUIRED, fs, args)
         res, logs = fit_yaw_gains(log, fs, fc, args.trim, args.log), [args.log]
+    res.check()
     print(res.report())
     if args.out:
         from codegen.paramsfile import update_params
@@ -199,12 +207,13 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return _run(args)
-    except (LogError, ParamError, UsageError) as exc:
+    except (LogError, ParamError, UsageError, FitError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except FitError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_NO_FIT
+    except OSError as exc:
+        print(f"error: cannot write {exc.filename or args.out}: {exc.strerror or exc}; nothing was written, "
+              "choose another --out / --figure or free space", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

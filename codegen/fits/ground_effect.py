@@ -67,6 +67,7 @@ LOWER = np.array([0.01, 0.05, 0.05, 0.0, -1.0])
 UPPER = np.array([0.30, 0.60, 0.60, 3.0, 1.0])
 DEN_FLOOR = 1e-2  # keeps the residuals finite beyond the model's pole while the solver explores
 Z_GE_CHECK = 0.2  # m: a log must reach below this height to show the ground effect
+Z_SPREAD_MIN = 0.1  # m: a descent spans at least this much of the window (no spread: no curve)
 Z_MAX_PLAUSIBLE = 50.0  # m: higher "heights" are taken for a unit error (mm, cm)
 
 
@@ -143,6 +144,10 @@ def select(z: np.ndarray, f: np.ndarray, zmin: float, zmax: float, path: str = "
         raise LogError(f"{path}: heights out of range for a ground-effect fit: the lowest height in "
                        f"{zmin}..{zmax} m is {z[keep].min():.3g} m; the descent must come below "
                        f"{Z_GE_CHECK} m (lower --zmin or log a descent closer to the obstacle)")
+    if keep.sum() >= min_points and np.ptp(z[keep]) < Z_SPREAD_MIN:
+        raise LogError(f"{path}: no height spread: the heights in {zmin}..{zmax} m span only "
+                       f"{np.ptp(z[keep]):.3g} m, Eq 18 needs a descent over at least {Z_SPREAD_MIN} m; "
+                       "check --height-column or log a descent")
     if keep.sum() < min_points:
         lo, hi = (f"{z.min():.3g}", f"{z.max():.3g}") if len(z) else ("-", "-")
         raise LogError(f"{path}: heights out of range: only {int(keep.sum())} samples with "

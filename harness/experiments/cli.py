@@ -12,8 +12,8 @@ import os
 import sys
 import time
 
-from codegen.schema import (UsageError, add_profile_arguments, add_seed_argument, parse_changes, profile_from_args,
-                            run_command)
+from codegen.schema import (COUNT, CommandParser, UsageError, add_profile_arguments, add_seed_argument, integer,
+                            parse_changes, profile_from_args, run_command)
 from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
@@ -23,17 +23,19 @@ MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
     g = p.add_argument_group("scale")
-    g.add_argument("--agents", type=int, default=agents, help=f"agents (per level / set / N) (default {agents})")
-    g.add_argument("--episodes", type=int, default=episodes, help=f"training episodes per agent (default {episodes})")
-    g.add_argument("--eval-episodes", type=int, default=eval_episodes,
+    g.add_argument("--agents", type=COUNT, default=agents, help=f"agents (per level / set / N) (default {agents})")
+    g.add_argument("--episodes", type=integer(0, 10**6), default=episodes,
+                   help=f"training episodes per agent (default {episodes})")
+    g.add_argument("--eval-episodes", type=integer(0, 10**6), default=eval_episodes,
                    help=f"greedy evaluation episodes per agent (default {eval_episodes})")
     add_seed_argument(g)
     add_profile_arguments(p.add_argument_group("model"))
     x = p.add_argument_group("execution")
-    x.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    x.add_argument("--workers", type=integer(1, 1024), default=None,
+                   help="local worker processes (default: all cores)")
     x.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786", help="run the tasks on this Dask cluster")
-    x.add_argument("--block", type=int, default=520, help="agents per task (default 520)")
-    x.add_argument("--slots", type=int, default=1000, help="agents stepped at once per task (default 1000)")
+    x.add_argument("--block", type=COUNT, default=520, help="agents per task (default 520)")
+    x.add_argument("--slots", type=COUNT, default=1000, help="agents stepped at once per task (default 1000)")
     x.add_argument("--out", default="results", help="results folder (default results/)")
     x.add_argument("--no-progress", action="store_true", help="no progress bar")
     x.add_argument("--keep-logs", metavar="DIR", default=None,
@@ -42,7 +44,7 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m harness experiments",
+    ap = CommandParser(prog="python -m harness experiments",
                                  description="The paper's simulation study (section V.B) in batch mode.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("train", help="100 agents x 500 episodes, 100 evaluations each (Fig 9, 10, 11)")
@@ -50,30 +52,30 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="one policy over 10,000 greedy episodes (100 blocks of 100)")
     _common(p, 100, 0, 100)
     p.add_argument("--policy", help="JSON file with 'policy': 27 action codes (default results/train/top_policy.json)")
-    p.add_argument("--blocks", type=int, default=100, help="blocks (default 100)")
-    p.add_argument("--per-block", type=int, default=100, help="episodes per block (default 100)")
+    p.add_argument("--blocks", type=COUNT, default=100, help="blocks (default 100)")
+    p.add_argument("--per-block", type=COUNT, default=100, help="episodes per block (default 100)")
     p = sub.add_parser("snr", help="26 noise levels, 100 agents x 500 episodes each (Fig 12, 13)")
     _common(p, 100, 500, 100)
-    p.add_argument("--levels", type=int, default=26, help="how many of the 26 levels (spread; default 26)")
+    p.add_argument("--levels", type=integer(1, 26), default=26, help="how many of the 26 levels (spread; default 26)")
     p = sub.add_parser("episodes", help="N in {25, 50, 100, 500, 1000} training episodes (Fig 14)")
     _common(p, 100, 0, 100)
-    p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"], help="training lengths")
+    p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000], help="training lengths")
     p = sub.add_parser("grid", help="216 hyper-parameter sets x 10 agents, initial and continued training (Table 1)")
     _common(p, 10, 500, 100)
-    p.add_argument("--sets", type=int, default=216, help="how many of the 216 sets (spread; default 216)")
+    p.add_argument("--sets", type=integer(1, 216), default=216, help="how many of the 216 sets (spread; default 216)")
     p = sub.add_parser("paper", help="all of the above into results/paper/REPORT.md")
     _common(p, 100, 500, 100)
-    p.add_argument("--levels", type=int, default=26)
-    p.add_argument("--sets", type=int, default=216)
-    p.add_argument("--grid-agents", type=int, default=10, help="agents per grid set (default 10)")
-    p.add_argument("--blocks", type=int, default=100)
-    p.add_argument("--per-block", type=int, default=100)
-    p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"])
+    p.add_argument("--levels", type=integer(1, 26), default=26)
+    p.add_argument("--sets", type=integer(1, 216), default=216)
+    p.add_argument("--grid-agents", type=COUNT, default=10, help="agents per grid set (default 10)")
+    p.add_argument("--blocks", type=COUNT, default=100)
+    p.add_argument("--per-block", type=COUNT, default=100)
+    p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000])
     p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS),
                    help="modelling variants to train as well (default all)")
     p.add_argument("--snr-variants", nargs="*", default=["eps_tick", "eps_state"], choices=list(VARIANTS),
                    help="modelling variants whose noise study runs too (default eps_tick eps_state)")
-    p.add_argument("--snr-variant-agents", type=int, default=25,
+    p.add_argument("--snr-variant-agents", type=COUNT, default=25,
                    help="agents per noise level in a variant's noise study (default 25)")
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
@@ -89,9 +91,6 @@ def _main(argv: list[str]) -> int:
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     profile_from_args(args)          # a bad profile or value stops here, before any work
-    for k in ("agents", "eval_episodes", "block", "slots"):
-        if getattr(args, k) < (0 if k == "eval_episodes" else 1):
-            raise UsageError(f"--{k.replace('_', '-')} must be positive")
     if args.cmd != "evaluate" and args.eval_episodes < 1:
         raise UsageError("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
     if args.workers is None:
