@@ -118,9 +118,8 @@ def _main(argv: list[str]) -> int:
     try:
         paths = render(params, args.out, paparazzi=args.paparazzi, msg_ids=ids)
     except OSError as exc:
-        raise UsageError(f"cannot write the overlay to {args.out}: {exc.strerror or exc} "
-                         f"({exc.filename or args.out}); nothing was changed there, free space or "
-                         f"choose another --out") from None
+        raise UsageError(f"cannot write the overlay to {args.out}: {exc.strerror or exc}; nothing was "
+                         "changed there, free space or choose another --out") from None
     for p in paths:
         print(p)
     return 0

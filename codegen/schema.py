@@ -193,12 +193,14 @@ def _short(raw: Any) -> str:
 def _unit_value(f: Field, raw: Any, where: str) -> Any:
     if isinstance(raw, str) and f.kind in (int, float):
         num, _, unit = raw.strip().partition(" ")
+        try:
+            value = parse_number(num)
+        except ValueError:
+            raise ParamError(f"{where} = {_short(raw)}: must be a number in ASCII digits, with its unit "
+                             f"{f.unit or '(none)'}") from None
         if unit.strip() != f.unit:
             raise ParamError(f"{where} = {raw!r}: wrong unit {unit.strip()!r}; this key is in {f.unit or 'no unit'!r}")
-        try:
-            return float(parse_number(num)) if f.kind is float else parse_number(num)
-        except ValueError:
-            raise ParamError(f"{where} = {_short(raw)}: not a number (ASCII digits, e.g. '512 Hz')") from None
+        return float(value) if f.kind is float else value
     return raw
 
 
