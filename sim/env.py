@@ -320,11 +320,22 @@ class BatchEnv:
     # --- the tick -----------------------------------------------------------------------
     def step(self) -> None:
         """One 1/512 s tick for every vehicle."""
+        dec = self.begin_tick()
+        if dec.size:
+            f = self.signal(dec)
+            self.apply(dec, f, *self.agent.decide_index(dec, f))
+        self.advance()
+
+    # the tick in its parts, for a caller that decides outside (sim.gym): begin_tick, then for
+    # the vehicles it returns signal and apply, then advance
+    def begin_tick(self) -> np.ndarray:
+        """Protocol steps 1-2 of this tick: close the episodes that end, restart waiting vehicles;
+        return the vehicles that decide on this tick."""
         if self._pending_start:
             self._pending_start = False
             self._start(np.arange(self.n))
-        plant, zf = self.plant, self.zf
-        zf[:] = plant.z
+        zf = self.zf
+        zf[:] = self.plant.z
         b1, b2 = self._b1, self._b2
         np.less_equal(zf, self.z_term32, out=b1)
         np.greater_equal(self.tick, self.end_tick, out=b2)
@@ -339,19 +350,18 @@ class BatchEnv:
         np.less_equal(zf, self.z_gate, out=b1)
         np.greater_equal(self.tick, self.next_dec, out=b2)
         b1 &= b2
-        dec = np.flatnonzero(b1)
-        if dec.size:
-            self._decide(dec)
-        self.noise.advance()
-        plant.step(self.mode, self.vz_sp, self.throttle)
-        self.tick += 1
-        self.ticks_run += 1
+        return np.flatnonzero(b1)
 
-    def _decide(self, dec: np.ndarray) -> None:
+    def signal(self, dec: np.ndarray) -> np.ndarray:
+        """The state signal of vehicles dec on this tick: float32(F_ext,z/m(z_t) + noise_t)."""
         f = self.plant.f_ext[dec]
         f += self.noise.current(dec)
-        f = f.astype(np.float32)
-        s, a, flag = self.agent.decide_index(dec, f)
+        return f.astype(np.float32)
+
+    def apply(self, dec: np.ndarray, f: np.ndarray, s, a, flag) -> None:
+        """Protocol step 3: the decisions (state s, action index a, explore flag) of vehicles dec
+        (their signal f) apply from this tick; Eq 20 rewards, records."""
+        a = np.asarray(a, dtype=np.int64)
         self.z_gate[dec] = np.inf
         t = self.tick[dec]
         self.next_dec[dec] = t + self.DUR[a]
@@ -374,6 +384,13 @@ class BatchEnv:
                 ds = da[sv]
                 self.z_save[ds] = zd[act][sv]
                 self.end_tick[ds] = np.minimum(t[act][sv] + self.save_ticks, self.timeout_ticks)
+
+    def advance(self) -> None:
+        """Protocol step 4: one plant tick (and the noise's)."""
+        self.noise.advance()
+        self.plant.step(self.mode, self.vz_sp, self.throttle)
+        self.tick += 1
+        self.ticks_run += 1
 
     # --- running ------------------------------------------------------------------------
     def run(self, ticks: int) -> None:

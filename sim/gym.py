@@ -9,9 +9,11 @@ its reward is Eq 20 for the action at its decision height plus Eq 19's -2000 on 
 ``terminated`` on a save or crash, ``truncated`` on the timeout; ``info`` holds the outcome
 (codegen.protocol.Outcome), the height and the tick.
 
-The tick loop here is a plain scalar implementation of the episode protocol of ``sim.env``
-(same order of checks, float32 height tests), on ``sim.plant.VerticalPlant(1)`` and the
-noise of ``sim.noise.episode_noise``; the tests check both give the same episodes.
+The ticks are those of the one owner of the episode protocol, ``sim.env.BatchEnv`` (one
+vehicle, restarted at once): the environment runs its tick in parts (``begin_tick``, then
+``signal`` and ``apply`` on a decision tick, then ``advance``) and hands each decision to the
+Gymnasium caller instead of an actor. The noise of an episode is that vehicle's
+``sim.noise`` stream.
 Exploring start: ``z_expl ~ U[z_expl_min, z_expl_max)`` from the env's ``np_random`` unless
 ``reset(options={"z_expl": z})``; ``evaluation=True`` starts deciding at tick 0. The noise
 seed of an episode is drawn from ``np_random`` (or ``options={"noise_seed": s}``).
@@ -30,11 +32,20 @@ from gymnasium import spaces
 from codegen.protocol import Column, Outcome, n_states, state_index
 from codegen.schema import Params, load_params
 from sim.actor import state_bin
-from sim.noise import episode_noise
-from sim.plant import VerticalPlant, decision_commands
-from sim.rewards import action_reward, crash_penalty
+from sim.env import BatchEnv
 
 FORCE_BOUND = 100.0  # N/kg, |F_ext,z/m| bound of the Box observation (the signal is clipped to it)
+
+
+class _Start:
+    """The 'agent' of the one-vehicle BatchEnv: it only names the episode's z_expl (the
+    decisions come from the Gymnasium caller through BatchEnv.apply)."""
+
+    def __init__(self, z_expl: np.float32):
+        self.z_expl = z_expl
+
+    def begin(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
+        return np.full(len(idx), self.z_expl, dtype=np.float32)
 
 
 class AirflowDescentEnv(gym.Env):
@@ -47,52 +58,33 @@ class AirflowDescentEnv(gym.Env):
         if observation not in ("state", "force"):
             raise ValueError(f"observation={observation!r}: use 'state' (Discrete) or 'force' (Box)")
         self.params = load_params(params) if isinstance(params, str) else params
-        p, ep = self.params, self.params.episode
-        self.obs_kind, self.sigma, self.evaluation = observation, sigma, evaluation
-        self.n_states = n_states(p)
+        self.obs_kind, self.sigma, self.evaluation, self.variant = observation, sigma, evaluation, variant
+        self.n_states = n_states(self.params)
         self.action_space = spaces.Discrete(len(Column))
         self.observation_space = (spaces.Discrete(self.n_states) if observation == "state" else
                                   spaces.Box(-FORCE_BOUND, FORCE_BOUND, shape=(1,), dtype=np.float32))
-        self.plant = VerticalPlant(1, p, variant=variant)
-        self.T = int(round(ep.timeout * ep.freq))
-        self.z_term32, self.z_ge32 = np.float32(ep.z_term), np.float32(ep.z_ge)
-        self._cmd = list(zip(*decision_commands(p)))
-        self._dur = {Column.NO_ACTION: 1, Column.SAVE: None, Column.HOVER: ep.hover_ticks}
-        self._mode, self._vz, self._thr = np.zeros(1, np.int64), np.zeros(1), np.zeros(1)
         self._live = False
 
-    # --- the tick loop ----------------------------------------------------------------
-    def _set_cmd(self, a: int) -> None:
-        self._mode[0], self._vz[0], self._thr[0] = self._cmd[a]
-
-    def _tick(self) -> None:
-        self.plant.step(self._mode, self._vz, self._thr)
-        self.tick += 1
-
-    def _run_until_decision(self) -> str:
-        """Tick until the agent must decide ('decide') or the episode ends ('crash'/'save'/'timeout')."""
+    def _run_until_decision(self) -> bool:
+        """Tick until the agent must decide (True, its signal in self.f) or the episode ended (False)."""
+        env = self.env
         while True:
-            z32 = np.float32(self.plant.z[0])
-            if z32 <= self.z_term32:
-                return "crash"
-            if self.save_end is not None and self.tick >= self.save_end:
-                return "save"
-            if self.tick >= self.T:
-                return "save" if self.save_end is not None else "timeout"
-            if not self.active and z32 <= self.z_expl:
-                self.active, self.next_dec = True, self.tick
-            if self.active and self.save_end is None and self.tick >= self.next_dec:
-                return "decide"
-            self._tick()
-
-    def _signal(self) -> np.float32:
-        return np.float32(self.plant.f_ext[0] + self.noise[self.tick])
+            dec = env.begin_tick()
+            if env.n_finished:
+                return False
+            if dec.size:
+                self.f = env.signal(dec)[0]
+                return True
+            env.advance()
 
     def _obs(self):
-        self.f = self._signal()
         if self.obs_kind == "force":
             return np.clip(np.array([self.f], dtype=np.float32), -FORCE_BOUND, FORCE_BOUND)
         return state_index(int(state_bin(self.f, self.params)), self.prev)
+
+    def _info(self, outcome: Outcome) -> dict[str, Any]:
+        return {"outcome": int(outcome), "z": float(self.env.plant.z[0]), "tick": int(self.env.tick[0]),
+                "f_ext": float(self.f)}
 
     # --- gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -100,24 +92,18 @@ class AirflowDescentEnv(gym.Env):
         options = options or {}
         ep = self.params.episode
         z = options.get("z_expl", self.np_random.uniform(ep.z_expl_min, ep.z_expl_max))
-        self.z_expl = np.float32(ep.start_height if self.evaluation else z)
         noise_seed = int(options.get("noise_seed", self.np_random.integers(0, 2 ** 63)))
-        self.noise = episode_noise(noise_seed, int(options.get("vehicle", 0)), int(options.get("episode", 0)),
-                                   self.T + 1, self.params, self.sigma)
-        self.plant.reset(None, ep.start_height)
-        self.tick, self.next_dec, self.save_end = 0, 0, None
-        self.active, self.prev, self.z_save = False, Column.NO_ACTION, None
-        self._set_cmd(Column.NO_ACTION)
-        ev = self._run_until_decision()
-        if ev != "decide":
-            raise RuntimeError(f"the episode ended ({ev}) before the agent became active; check "
+        self.env = BatchEnv(1, self.params, noise_seed=noise_seed, sigma=self.sigma, record=False,
+                            vehicle_ids=np.array([int(options.get("vehicle", 0))]), variant=self.variant,
+                            agent=_Start(np.float32(ep.start_height if self.evaluation else z)),
+                            max_episodes=int(options.get("episode", 0)) + 1, reset_batch=1)
+        self.env.episode[0] = int(options.get("episode", 0))
+        self.prev = Column.NO_ACTION
+        if not self._run_until_decision():
+            raise RuntimeError("the episode ended before the agent became active; check "
                                "episode.z_expl_min > episode.z_term in the profile")
         self._live = True
         return self._obs(), self._info(Outcome.RUNNING)
-
-    def _info(self, outcome: Outcome) -> dict[str, Any]:
-        return {"outcome": int(outcome), "z": float(self.plant.z[0]), "tick": self.tick,
-                "f_ext": float(self._signal())}
 
     def step(self, action):
         if not self._live:
@@ -125,28 +111,19 @@ class AirflowDescentEnv(gym.Env):
         a = int(action)
         if not self.action_space.contains(a):
             raise ValueError(f"action {action!r}: must be 0 (no-action), 1 (save) or 2 (hover)")
-        z32 = np.float32(self.plant.z[0])
-        reward = float(action_reward(float(z32), a, self.params))
-        self._set_cmd(a)
+        env, total = self.env, float(self.env.reward[0])   # the episode's reward so far
+        s = state_index(int(state_bin(self.f, self.params)), self.prev)
+        env.apply(np.array([0]), np.array([self.f]), s, [a], 0)
         self.prev = a
-        if a == Column.SAVE:
-            self.save_end, self.z_save = self.tick + self.params.episode.save_ticks, z32
-        else:
-            self.next_dec = self.tick + self._dur[a]
-        self._tick()
-        ev = self._run_until_decision()
-        if ev == "decide":
+        env.advance()
+        decides = self._run_until_decision()
+        reward = float(env.reward[0]) - total         # Eq 20 of this action (+ Eq 19 on a crash)
+        if decides:
             return self._obs(), reward, False, False, self._info(Outcome.RUNNING)
         self._live = False
-        if ev == "crash":
-            reward += float(crash_penalty(True, self.params))
-            out = Outcome.CRASH
-        elif ev == "save":
-            out = Outcome.CORRECT_SAVE if self.z_save <= self.z_ge32 else Outcome.FALSE_SAVE
-        else:
-            out = Outcome.TIMEOUT
-        obs = self._obs()
-        return obs, reward, out != Outcome.TIMEOUT, out == Outcome.TIMEOUT, self._info(out)
+        out = Outcome(int(env.results()["outcome"][0]))
+        self.f = env.signal(np.array([0]))[0]
+        return self._obs(), reward, out != Outcome.TIMEOUT, out == Outcome.TIMEOUT, self._info(out)
 
 
 ENV_ID = "AirflowDescent-v0"   # bump the version when the task's rules change

@@ -33,12 +33,14 @@ def test_always_no_action_and_always_save():
     assert (r, term, trunc, info["outcome"]) == (-500.0, True, False, Outcome.FALSE_SAVE)
 
 
-def test_same_episode_as_batch_env():
-    """Gym (scalar loop) and BatchEnv (vectorised) implement one protocol: same episode."""
+@pytest.mark.parametrize("z_expl,seed", [(0.7, 99), (0.45, 7), (0.95, 123)])
+def test_same_episode_as_batch_env(z_expl, seed):
+    """The Gym env hands BatchEnv's decisions to its caller: driven by the caller it flies the
+    episode BatchEnv flies with the same table actor inside (decisions, rewards, end)."""
     pol = np.full(27, 1)
     pol[:15] = 2                       # save in bins 0..4 (F <= -0.55)
     pol[15:18] = 3                     # hover once in bin 5
-    z_expl, seed = np.float32(0.7), 99
+    z_expl = np.float32(z_expl)
     g = AirflowDescentEnv(P)
     s, _ = g.reset(seed=0, options={"z_expl": z_expl, "noise_seed": seed})
     g_r, g_a, done = [], [], False
