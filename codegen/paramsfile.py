@@ -72,8 +72,12 @@ def write_params(params: Params, path: str | Path, note: str = "") -> Path:
     text = dumps(params, note)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    except OSError:
+        tmp.unlink(missing_ok=True)   # a full disk or a folder at `path`: no partial file left
+        raise
     return path
 
 

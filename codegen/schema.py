@@ -367,12 +367,30 @@ def profile_from_args(args) -> Params:
     return p.replace(**changes) if changes else p
 
 
+def output_folder(path: str | Path, option: str = "--out") -> Path:
+    """An output folder named on the command line, checked before any work (nothing is created
+    here): it, or the first part of it that exists, must be a folder (UsageError else)."""
+    p = Path(path)
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise UsageError(f"{option} {path}: {q} is a file, not a folder; remove it or choose another {option}")
+            break
+    return p
+
+
 def run_command(main, argv) -> int:
-    """``main(argv)`` with the convention for bad input: one line on stderr, exit code 2."""
+    """``main(argv)`` with the convention for bad input: one line on stderr, exit code 2
+    (also when the disk refuses a write: full, read-only, a file where a folder belongs)."""
     try:
         return main(argv)
     except (UsageError, ParamError) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = exc.filename or "a file"
+        print(f"error: cannot write or read {where}: {exc.strerror or exc}; check the path, its "
+              "permissions and the free space", file=sys.stderr)
         return 2
 
 

@@ -21,7 +21,7 @@ from datetime import datetime
 from pathlib import Path
 
 from codegen.schema import (AC_ID, DEFAULT_PROFILE, DEFAULT_SEED, CommandParser, add_profile_arguments,
-                            add_seed_argument, integer, profile_from_args, run_command)
+                            add_seed_argument, integer, output_folder, profile_from_args, run_command)
 from harness.checkpoint import read_json, write_json
 from harness.ivylink import bus_address, free_port
 
@@ -112,7 +112,7 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     args = ap.parse_args(argv)
     profile_from_args(args)          # a bad profile or --set stops here, before the processes start
-    out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
         s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.bus, args.ftp,
                 args.realtime, changes=args.set_)

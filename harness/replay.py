@@ -52,6 +52,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ParamError, UsageError, EpisodeLogError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if problems and len(problems) == len(args.logs):   # nothing learned: no Q to write
+        print(f"error: none of the {len(args.logs)} logs can be learned from ({problems[0]}); nothing written",
+              file=sys.stderr)
+        return 2
     for p in problems:
         print(f"skipped: {p}", file=sys.stderr)
     try:

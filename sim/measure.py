@@ -38,8 +38,8 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import (CommandParser, add_profile_arguments, add_seed_argument, number, profile_from_args,
-                            run_command)
+from codegen.schema import (CommandParser, add_profile_arguments, add_seed_argument, number, output_folder,
+                            profile_from_args, run_command)
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -226,7 +226,7 @@ def _main(argv: list[str] | None) -> int:
     bad = [f for f in names if f not in FLIGHTS]
     if bad:
         ap.error(f"unknown flight(s) {bad}; choose from {', '.join(FLIGHTS)}")
-    out = Path(a.out)
+    out = output_folder(a.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
         from tqdm import tqdm

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import N_PREV, Action, Column, Outcome, n_states
-from codegen.schema import (COUNT, CommandParser, add_profile_arguments, add_seed_argument, number, profile_from_args,
-                            run_command)
+from codegen.schema import (COUNT, CommandParser, add_profile_arguments, add_seed_argument, number, output_folder,
+                            profile_from_args, run_command)
 
 NO, SAVE, HOVER = Action.NO_ACTION, Action.SAVE, Action.HOVER
 THRESHOLD_BIN = 4          # bin centred at -0.6 N/kg: bins 0..4 are F < -0.55 N/kg
@@ -124,7 +124,7 @@ def _main(argv: list[str] | None) -> int:
     params = profile_from_args(args)
     sigma = params.filters.noise_sigma if args.sigma is None else args.sigma
     pols = reference_policies(params.state.n_bins)
-    out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     summary = {"params": params.source, "episodes": args.episodes, "vehicles": args.vehicles,

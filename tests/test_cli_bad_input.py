@@ -47,6 +47,9 @@ def _inputs(d: Path) -> None:
     (d / "badutf8.csv").write_bytes(b"z,f_ext_z\n0.1,\xff\n")
     (d / "adir.csv").mkdir()
     (d / "afile").write_text("a file where a folder belongs\n")
+    _csv(d / "descent.csv", {"z": z, "f_ext_z": f})
+    (d / "floats.json").write_text('{"policy": [%s]}' % ", ".join(["1.9"] * 27))
+    (d / "short.json").write_text('{"policy": [%s]}' % ", ".join(["1"] * 26))
 
 
 def _csv(path: Path, cols: dict) -> None:
@@ -124,6 +127,11 @@ CASES = {
     "replay --episodes 0": (REPLAY + ["--episodes", "0"], "--episodes"),
     "replay an empty log": (REPLAY + ["--strict"], "empty.csv"),
     "replay --set inf": (REPLAY + ["--set", "learning__gamma=inf"], "gamma"),
+    "replay only bad logs": (REPLAY, "none of the 1 logs can be learned from"),
+    "replay a directory": (["harness", "critic", "replay", "{in}/adir.csv", "--out", "{out}/q.json"],
+                           "none of the 1 logs"),
+    "replay --out is a directory": (["harness", "critic", "replay", "{in}/empty.csv", "--out", "{out}"],
+                                    "none of the 1 logs"),
     # harness experiments
     "experiments --agents -5": (TRAIN + ["--agents", "-5"], "--agents"),
     "experiments --agents 1e9": (TRAIN + ["--agents", "1000000000"], "--agents"),
@@ -138,6 +146,21 @@ CASES = {
     "experiments episodes --ns 0": (["harness", "experiments", "episodes", "--out", "{out}/x", "--ns", "0"],
                                     "--ns"),
     "experiments --params a directory": (TRAIN + ["--params", "{in}/adir.toml"], "does not exist"),
+    "experiments --out is a file": (TRAIN[:3] + ["--out", "{in}/afile", "--no-progress"], "is a file, not a folder"),
+    "experiments --keep-logs in a file": (TRAIN + ["--keep-logs", "{in}/afile/logs"], "is a file, not a folder"),
+    "experiments evaluate: a policy that is no JSON": (
+        ["harness", "experiments", "evaluate", "--out", "{out}/x", "--policy", "{in}/afile"], "not a JSON policy"),
+    "experiments evaluate: a policy of floats": (
+        ["harness", "experiments", "evaluate", "--out", "{out}/x", "--policy", "{in}/floats.json"],
+        "must be a list of 27 action codes"),
+    "experiments evaluate: a policy of 26": (
+        ["harness", "experiments", "evaluate", "--out", "{out}/x", "--policy", "{in}/short.json"],
+        "must be a list of 27 action codes"),
+    "measure --out is a file": (["sim", "measure", "--out", "{in}/afile"], "is a file, not a folder"),
+    "sim episodes --out is a file": (["sim", "episodes", "--out", "{in}/afile"], "is a file, not a folder"),
+    "episodes --out under a file": (["harness", "episodes", "--out", "{in}/afile/r"], "is a file, not a folder"),
+    "fit --out is a directory": (["codegen", "fit", "ground-effect", "{in}/descent.csv", "--out", "{in}/adir.toml"],
+                                 "cannot write"),
 }
 
 

@@ -13,7 +13,7 @@ import sys
 import time
 
 from codegen.schema import (COUNT, CommandParser, UsageError, add_profile_arguments, add_seed_argument, integer,
-                            parse_changes, profile_from_args, run_command)
+                            output_folder, parse_changes, profile_from_args, run_command)
 from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
@@ -91,6 +91,9 @@ def _main(argv: list[str]) -> int:
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     profile_from_args(args)          # a bad profile or value stops here, before any work
+    output_folder(args.out)
+    if args.keep_logs:
+        output_folder(args.keep_logs, "--keep-logs")
     if args.cmd != "evaluate" and args.eval_episodes < 1:
         raise UsageError("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
     if args.workers is None:

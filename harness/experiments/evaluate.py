@@ -40,10 +40,16 @@ def load_policy(args, params) -> tuple[list[int], str]:
     if not p.is_file():
         raise UsageError(f"no policy at {p}: run `python -m harness experiments train` first or pass --policy FILE "
                          f"(JSON with a 'policy' list of {ns} action codes)")
-    data = json.loads(p.read_text())
-    pol = data["policy"] if isinstance(data, dict) else data
-    if len(pol) != ns or not set(pol) <= set(codes):
-        raise UsageError(f"{p}: 'policy' must be {ns} action codes out of {codes}")
+    try:
+        data = json.loads(p.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"{p}: not a JSON policy ({exc}); pass --policy FILE with a 'policy' list of "
+                         f"{ns} action codes") from None
+    pol = data.get("policy") if isinstance(data, dict) else data
+    # whole numbers only: 1.9 is no action code (and True is no 1)
+    if (not isinstance(pol, list) or len(pol) != ns
+            or not all(type(c) is int and c in codes for c in pol)):
+        raise UsageError(f"{p}: 'policy' must be a list of {ns} action codes out of {codes}")
     return pol, str(p)
 
 
