@@ -14,6 +14,7 @@ from sim.__main__ import main as sim_main
 COMMANDS = {
     "codegen check": (codegen_main, ["check"], ["--params", "bebop1"]),
     "codegen fit": (codegen_main, ["fit", "drag", "no_such_log.csv"], []),
+    "codegen generate": (codegen_main, ["generate"], ["--out", "{tmp}/o"]),
     "sim measure": (sim_main, ["measure"], ["--out", "{tmp}/m"]),
     "sim episodes": (sim_main, ["episodes"], ["--out", "{tmp}/e"]),
     "harness episodes": (harness_main, ["episodes"], ["--out", "{tmp}/r"]),
