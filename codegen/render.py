@@ -100,8 +100,8 @@ def _main(argv: list[str]) -> int:
     from codegen.messages import parse_id_options, with_ids
     from codegen.schema import CommandParser, UsageError, add_profile_arguments, profile_from_args
     ap = CommandParser(prog="python -m codegen generate",
-                                 description="Render the Paparazzi module (portable C core, glue, "
-                                             "airframe/messages fragments) from a vehicle profile.")
+                       description="Render the Paparazzi module (portable C core, glue, "
+                                   "airframe/messages fragments) from a vehicle profile.")
     add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (the overlay root)")
     ap.add_argument("--paparazzi", default="master", choices=["master", "v5"],

@@ -344,7 +344,7 @@ COUNT = integer(1, 10**6)
 AC_ID = integer(1, 255)
 
 
-#: the largest seed numpy's SeedSequence and the C RNG agree on
+#: seeds are uint32 (sim.rng.agent_seed, the C core's stream)
 MAX_SEED = 2**32 - 1
 
 
@@ -388,9 +388,9 @@ def run_command(main, argv) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        where = exc.filename or "a file"
-        print(f"error: cannot write or read {where}: {exc.strerror or exc}; check the path, its "
-              "permissions and the free space", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}; check the path, its permissions and the free space",
+              file=sys.stderr)
         return 2
 
 

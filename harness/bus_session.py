@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     ap = CommandParser(prog="python -m harness episodes", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--train", type=integer(0, 10**5), default=50, help="training episodes (default 50)")
     ap.add_argument("--eval", type=integer(0, 10**5), default=20, help="greedy evaluation episodes (default 20)")
     add_profile_arguments(ap)

@@ -38,7 +38,7 @@ def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
 
 def main(argv: list[str] | None = None) -> int:
     ap = CommandParser(prog="python -m harness critic replay", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("logs", nargs="+", help="episode logs (CSV), replayed in this order")
     ap.add_argument("--out", required=True, help="Q table JSON to write")
     add_profile_arguments(ap)

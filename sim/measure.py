@@ -29,10 +29,8 @@ so a constant bias could not appear in the estimate).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -213,8 +211,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     ap = CommandParser(prog="python -m sim measure",
-                                 description="Simulated measurement flights (6-DoF model, noisy sensors) "
-                                             "written as CSV logs plus truth.json, for the parameter fits.")
+                       description="Simulated measurement flights (6-DoF model, noisy sensors) "
+                                   "written as CSV logs plus truth.json, for the parameter fits.")
     add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
     add_seed_argument(ap, "sensor-noise seed")

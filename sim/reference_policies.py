@@ -14,7 +14,6 @@ Policies (tables of 27 action codes, state ``bin * 3 + previous action``):
 """
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import time

@@ -47,9 +47,9 @@ def _common(ap: argparse.ArgumentParser, filtered: bool = True) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = CommandParser(prog="python -m codegen fit",
-                                 description="Fit vehicle parameters from measurement logs (van Dam & van Kampen "
-                                             "2020, Eq 10-18). Exit 2: bad input, 1: no fit; nothing is "
-                                             "written in either case.")
+                       description="Fit vehicle parameters from measurement logs (van Dam & van Kampen "
+                                   "2020, Eq 10-18). Exit 2: bad input or no fit (one line); "
+                                   "nothing is written then.")
     sub = ap.add_subparsers(dest="fit", metavar="{ground-effect,rotor-gains,drag,inertia,yaw-gains}")
     sub.required = True
 

@@ -45,7 +45,7 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
 
 def parser() -> argparse.ArgumentParser:
     ap = CommandParser(prog="python -m harness experiments",
-                                 description="The paper's simulation study (section V.B) in batch mode.")
+                       description="The paper's simulation study (section V.B) in batch mode.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("train", help="100 agents x 500 episodes, 100 evaluations each (Fig 9, 10, 11)")
     _common(p, 100, 500, 100)
