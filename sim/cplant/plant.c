@@ -127,10 +127,9 @@ void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0)
 
 /* guidance_v_adapt.c (VerticalLoop._adapt): 1-D Kalman filter on X = inv_m with the
    previous command; K quantised down to 1/4096 as Paparazzi's integer gain */
-static inline void adapt(cplant_t *pl, long i)
+static inline void adapt(cplant_t *pl, long i, double zdd)
 {
   double thrust = pl->cmd[i];
-  double zdd = pl->wd[i];
   double p = pl->p[i];
   double k, u, x;
   int ok = thrust >= ADAPT_MIN_CMD && thrust <= ADAPT_MAX_CMD && fabs(zdd) <= ADAPT_MAX_ACCEL;
@@ -165,11 +164,12 @@ static inline double sos_step(const cplant_sos_t *c, double in, double *x1, doub
   return y;
 }
 
-/* VerticalPlant.step for vehicle i */
-static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cplant_in_t throttle)
+/* VerticalLoop.run for vehicle i on the measured NED height, speed and acceleration;
+   returns the throttle command (also in pl->cmd[i]) */
+static inline double guidance(cplant_t *pl, long i, int64_t mode, double zd_sp, cplant_in_t throttle,
+                              double z_ned, double w, double zdd_meas)
 {
-  double z_ned = pl->z_ned[i], w = pl->w[i];
-  double z_ref, zd_ref, zdd, ff, t, cmd, om_cmd, om, acc, wd;
+  double z_ref, zd_ref, zdd, ff, t, cmd;
 
   /* mode change (guidance_v_mode_changed, VerticalLoop.enter) */
   if (mode != pl->mode[i]) {
@@ -181,7 +181,7 @@ static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cp
     pl->zdd_ref[i] = 0.0;
   }
   if (pl->adapt) {
-    adapt(pl, i);
+    adapt(pl, i, zdd_meas);
   }
 
   /* reference model (guidance_v_ref.c): integrate, then the new acceleration */
@@ -233,6 +233,14 @@ static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cp
     cmd = clip(throttle_cmd(throttle, i), 0.0, MAX_PPRZ);
   }
   pl->cmd[i] = cmd;
+  return cmd;
+}
+
+/* the true vehicle for one tick at throttle command cmd (VerticalPlant.step after the loop) */
+static inline void dynamics(cplant_t *pl, long i, double cmd)
+{
+  double z_ned = pl->z_ned[i], w = pl->w[i];
+  double om_cmd, om, acc, wd;
 
   /* ThrottleMap.omega: omega = omega_max sqrt(cmd / 9600), capped at rpm_max */
   om_cmd = sqrt(cmd) * pl->map_scale;
@@ -265,6 +273,26 @@ static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cp
   pl->z_ned[i] = z_ned;
   pl->z[i] = -z_ned;
   pl->vz[i] = -w;
+}
+
+/* VerticalPlant.step for vehicle i: the loop on the true state, then the dynamics */
+static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cplant_in_t throttle)
+{
+  dynamics(pl, i, guidance(pl, i, mode, zd_sp, throttle, pl->z_ned[i], pl->w[i], pl->wd[i]));
+}
+
+double cplant_guidance(cplant_t *pl, long i, int64_t mode, double zd_sp, const cplant_in_t *throttle,
+                       double z_ned, double zd_ned, double zdd_ned)
+{
+  return guidance(pl, i, mode, zd_sp, *throttle, z_ned, zd_ned, zdd_ned);
+}
+
+void cplant_dynamics(cplant_t *pl, long i, double cmd)
+{
+  dynamics(pl, i, cmd);
+  if (pl->airflow) {
+    pl->f_ext[i] = eq18(pl, pl->z[i]);
+  }
 }
 
 void cplant_step_one(cplant_t *pl, long i, int64_t mode, double vz_sp, const cplant_in_t *throttle)

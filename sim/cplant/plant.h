@@ -73,4 +73,11 @@ void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, co
 /* the same tick for vehicle i alone (the vehicles never interact: same bits as cplant_step) */
 void cplant_step_one(cplant_t *pl, long i, int64_t mode, double vz_sp, const cplant_in_t *throttle);
 
+/* the two halves of a tick (the full chain runs the loop on the INS, sim/cplant/fullchain.c):
+   Paparazzi's vertical loop for vehicle i on measured NED height, speed and acceleration
+   (zd_sp NED) -> the throttle command; then the true vehicle at that command, Eq 18 after */
+double cplant_guidance(cplant_t *pl, long i, int64_t mode, double zd_sp, const cplant_in_t *throttle,
+                       double z_ned, double zd_ned, double zdd_ned);
+void cplant_dynamics(cplant_t *pl, long i, double cmd);
+
 #endif /* CPLANT_H */

@@ -1,0 +1,131 @@
+"""The generated C core in estimate mode (inject = 0) flying the full chain (sim.fullchain).
+
+    fl = ChainFlight(n, params, truth, seed)      # flight start: hover at the take-off height
+    fl.run_until_waiting()                        # INIT (2 s, Eq 10) -> RETURN -> WAIT_POLICY at 1 m
+    fl.send_policy(i, policy, episode, evaluation=True)
+    fl.tick()                                     # sense -> glue -> aoa_step_many -> loop + vehicle
+
+Nothing of the state signal is given to the module: it sees only the sensor struct the glue
+fills (sim.fullchain.FullChain.glue) and estimates F_ext,z/m itself (Eq 12 on its filtered
+signals, with the rotor gain of its own 2 s initialisation, Eq 10). Any bias in the estimate
+comes from the truth/profile mismatch and from where the initialisation happened.
+
+Noise: vehicle i of a flight with seed s draws its sensor normals from
+SeedSequence([s, i]) (N_NOISE per tick, always), so a vehicle's flight depends only on the
+seeds, never on the other vehicles. The flight starts with the vehicle hovering at the
+take-off height `init_height(truth)` (docs/fullchain.md: where the Eq 10 initialisation
+happens sets the mean of the estimate).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from codegen.protocol import Phase
+from harness.module import Core, policy_payload
+from sim.fullchain import N_NOISE, ChainSensors, FullChain
+from sim.groundeffect import GroundEffect, f_ext_eq18
+from sim.plant import VerticalPlant
+
+#: aoa_command_t mode (NONE, CLIMB, HOVER, THROTTLE) -> plant mode (as harness.drone)
+CMD_TO_PLANT = np.array([VerticalPlant.HOVER, VerticalPlant.CLIMB, VerticalPlant.HOVER,
+                         VerticalPlant.THROTTLE], dtype=np.int64)
+GLUE_FIELDS = ("z", "vz", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r", "acc_x", "acc_y", "acc_z")
+#: mean of the module's estimate at a hover about its model (the paper's mu_noise, section V.A.1)
+NOISE_MEAN = 0.055
+
+
+def init_height(truth, mean: float = NOISE_MEAN) -> float:
+    """Take-off hover height at which the Eq 10 initialisation gives the estimate the mean `mean`.
+
+    Eq 10 assumes F_ext = 0, so afterwards the estimate reads F_true(z) - F_true(z_init):
+    the flight starts where the truth's ground effect is -mean (docs/fullchain.md)."""
+    ge = GroundEffect.from_params(truth)
+    return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + mean - ge.e, 0.08, 5.0, xtol=1e-9))
+
+
+class ChainFlight:
+    """n vehicles, each the true vehicle with its sensors and one instance of the C core."""
+
+    def __init__(self, n: int, params, truth, seed: int = 1, sensors: ChainSensors = ChainSensors(),
+                 impl: str = "c", log: bool = False, core_seeds=None, z_init: float | None = None,
+                 ac_id: int = 1):
+        if impl not in ("c", "numpy"):
+            raise ValueError(f"impl {impl!r}: use 'c' or 'numpy'")
+        self.n, self.params, self.truth, self.ac_id = n, params, truth, ac_id
+        seeds = np.arange(1, n + 1, dtype=np.uint32) if core_seeds is None else core_seeds
+        self.core = Core(n, params, seeds=seeds, ac_id=ac_id, inject=False, log=log)
+        if impl == "c":
+            from sim.cfullchain import CFullChain
+            self.chain: FullChain = CFullChain(n, truth, sensors)
+        else:
+            self.chain = FullChain(n, truth, sensors)
+        self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i])) for i in range(n)]
+        self.noise = np.zeros((n, N_NOISE))
+        self.z_init = init_height(truth) if z_init is None else float(z_init)
+        self.chain.reset(None, self.z_init)
+        self._mode = np.zeros(n, np.int64)
+        self._seq = np.zeros(n, np.int64)
+        self.ticks = 0
+
+    def tick(self) -> np.ndarray:
+        """One 1/512 s tick of every vehicle; returns the core's command records."""
+        ch, core = self.chain, self.core
+        for i, g in enumerate(self.gens):
+            self.noise[i] = g.standard_normal(N_NOISE)
+        ch.sense(self.noise)
+        s, gl = core.sensors, ch.glue()
+        for k in GLUE_FIELDS:
+            s[k] = gl[k]
+        s["rpm"] = gl["rpm"]
+        s["z_valid"] = 1
+        cmd = core.step()
+        np.take(CMD_TO_PLANT, cmd["mode"], out=self._mode)
+        ch.step(self._mode, cmd["vz_sp"], cmd["throttle"], cmd["z_sp"])
+        self.ticks += 1
+        return cmd
+
+    @property
+    def phase(self) -> np.ndarray:
+        return self.core.out["phase"]
+
+    def run_until_waiting(self, max_ticks: int = 20 * 512) -> int:
+        """Tick until every vehicle waits for a policy at the start point; returns the ticks."""
+        for t in range(max_ticks):
+            if np.all(self.phase == Phase.WAIT_POLICY):
+                return t
+            self.tick()
+        raise RuntimeError(f"not every vehicle reached WAIT_POLICY in {max_ticks} ticks: phases {self.phase}")
+
+    def send_policy(self, i: int, policy, episode: int, evaluation: bool = True, explore: int = 0,
+                    eps_step: float = 0.0) -> int:
+        """An RL_POLICY to vehicle i through the core's parser; returns its ACK reason (0 ok)."""
+        self._seq[i] += 1
+        pay = policy_payload(self.ac_id, int(self._seq[i]), episode, policy, explore=explore,
+                             eps_step=0.0 if evaluation else eps_step, flags=1 if evaluation else 0)
+        return self.core.uplink(i, pay)
+
+    def run_episodes(self, policy, n_episodes: int, evaluation: bool = True, on_tick=None,
+                     max_ticks: int | None = None) -> list[list[dict]]:
+        """Fly n_episodes episodes on every vehicle with the same policy (27 action codes);
+        returns each vehicle's RL_EPISODE summaries. on_tick(self) is called after every tick."""
+        done: list[list[dict]] = [[] for _ in range(self.n)]
+        sent = np.zeros(self.n, np.int64)
+        limit = max_ticks if max_ticks is not None else (n_episodes + 2) * 30 * 512
+        out = self.core.out
+        for _ in range(limit):
+            for i in range(self.n):
+                ep = self.core.episode(i)
+                if ep is not None:
+                    done[i].append(ep)
+                if (out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i]
+                        and sent[i] < n_episodes and len(done[i]) == sent[i]):
+                    sent[i] += 1
+                    if self.send_policy(i, policy, int(sent[i]), evaluation) != 0:
+                        raise RuntimeError(f"vehicle {i} refused the policy")
+            if all(len(d) >= n_episodes for d in done):
+                return done
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+        raise RuntimeError(f"{n_episodes} episodes did not finish in {limit} ticks")

@@ -1,0 +1,99 @@
+"""The full-chain plant (sim.fullchain): the C port against the numpy reference, the sensor paths
+against the formulas of the hardware and of airflow_oa.c, the noise calibration's filter gain."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from codegen.schema import load_params
+from sim.cfullchain import CFullChain
+from sim.fullchain import ACC_FRAC, N_NOISE, RADS2RPM, RATE_FRAC, ChainSensors, FullChain, filter_noise_gain
+
+TRUTH = load_params("bebop1_truth")
+QUIET = ChainSensors(acc_sigma=0.0, acc_bias=(0.0, 0.0, 0.0), vib_amp=0.0, gyro_sigma=0.0,
+                     gyro_bias=(0.0, 0.0, 0.0), pos_sigma=0.0, speed_sigma=0.0)
+
+
+def test_truth_profile_is_a_mismatched_bebop1():
+    p = load_params("bebop1")
+    assert TRUTH.vehicle.k_over_m / p.vehicle.k_over_m == pytest.approx(1.03, abs=0.002)
+    assert TRUTH.vehicle.kd_z / p.vehicle.kd_z == pytest.approx(0.94, abs=0.002)
+    assert TRUTH.ground_effect.e == 0.0     # no bias in the truth: the estimate's comes from the chain
+    assert TRUTH.guidance.to_dict() == p.guidance.to_dict()
+
+
+def _drive(a, b, ticks: int, seed: int = 3) -> None:
+    """Step both chains with the same noise and commands, every mode and a ground contact."""
+    n = a.n
+    rng = np.random.default_rng(seed)
+    for t in range(ticks):
+        nz = rng.standard_normal((n, N_NOISE))
+        a.sense(nz)
+        b.sense(nz)
+        for name in ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "spec_z", "vib_phase", "tick"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{name} at tick {t}")
+        mode = np.array([0, 0, 1, 2 if t % 900 > 600 else 0, 1 if t % 500 < 250 else 0, 0], np.int64)
+        vz = np.array([-0.3, -1.0, 0.0, 0.5, -0.3, 1.0 if t < ticks // 2 else -0.8])
+        th = np.full(n, 0.8, np.float32)
+        a.step(mode, vz, th, np.full(n, 0.9))
+        b.step(mode, vz, th, np.full(n, 0.9))
+        for name in ("z", "vz", "f_ext", "omega", "acc_z"):
+            np.testing.assert_array_equal(getattr(a.plant, name), getattr(b.plant, name), err_msg=f"{name} at {t}")
+
+
+def test_c_port_is_bit_identical_tick_for_tick():
+    a, b = FullChain(6, TRUTH), CFullChain(6, TRUTH)
+    z0 = np.linspace(0.3, 1.2, 6)
+    a.reset(None, z0)
+    b.reset(None, z0)
+    _drive(a, b, 3000)
+    assert a.z[0] == 0.0 and a.z[5] > 1.0          # one vehicle landed, one climbed: all paths ran
+    mask = np.array([1, 0, 1, 0, 0, 1], bool)      # a partial reset keeps them identical
+    a.reset(mask, 0.8)
+    b.reset(mask, 0.8)
+    _drive(a, b, 300, seed=4)
+
+
+def test_sensor_paths_follow_the_hardware_and_the_glue():
+    ch = FullChain(2, TRUTH, QUIET)
+    ch.reset(None, 1.0)
+    zs, fixes = [], []
+    for t in range(400):
+        ch.sense(np.zeros((2, N_NOISE)))
+        zs.append(ch.z.copy())
+        fixes.append(ch.ins_z.copy())
+        g = ch.glue()
+        # airflow_oa.c: ACCEL_FLOAT_OF_BFP (10 fractional bits), rates 12 bits, rpm_obs, w = -vz
+        np.testing.assert_array_equal(g["acc_z"], ch.acc_bfp[:, 2].astype(np.float32) / np.float32(1024))
+        np.testing.assert_array_equal(g["p"], ch.rate_bfp[:, 0].astype(np.float32) / np.float32(4096))
+        np.testing.assert_array_equal(g["w"], -g["vz"])
+        assert np.all(g["rpm"] == np.rint(ch.plant.omega * RADS2RPM)[:, None])     # integer rpm
+        # accelerometer: the true specific force to within the IMU's count and Paparazzi's BFP
+        assert np.all(np.abs(g["acc_z"] - ch.spec_z) <= ch.s.acc_lsb / 2 + 1 / ACC_FRAC / 2 + 1e-6)
+        ch.step(np.zeros(2, np.int64), np.array([-0.3, 0.0]), np.zeros(2))
+    zs, fixes = np.array(zs), np.array(fixes)
+    d, per = ch.s.mocap_delay, ch.s.mocap_period
+    for t in range(d, 400):
+        k = t - t % per                             # last fix: the true height mocap_delay ticks before it
+        assert fixes[t, 0] == (zs[k - d, 0] if k >= d else 1.0)
+    assert fixes[-1, 0] > zs[-1, 0] + 0.3 * d / 512 * 0.9   # descending: the INS lags
+    assert ch.s.rpm_period == 1 and RATE_FRAC == 4096
+
+
+def test_filter_noise_gain_is_the_butterworth4_bandwidth():
+    """sigma_out / sigma_in of white noise = sqrt(2 ENBW / fs), ENBW the integral of |H|^2 of the
+    analog prototype (two sections with Paparazzi's Q; the bilinear warping is negligible at
+    3 Hz / 512 Hz); the textbook Butterworth4 (pi/8 / sin(pi/8) fc) is 3 % wider."""
+    from scipy.integrate import quad
+    p = load_params("bebop1")
+    fc = p.filters.imu_cutoff
+
+    def h2(f):
+        x = f / fc
+        return np.prod([1.0 / ((1 - x * x) ** 2 + (x / q) ** 2) for q in (1.30651, 0.51184)])
+    enbw = quad(h2, 0, 50 * fc, limit=200)[0]
+    assert filter_noise_gain(p) == pytest.approx(math.sqrt(2 * enbw / 512.0), rel=0.005)
+    textbook = fc * (math.pi / 8) / math.sin(math.pi / 8)
+    assert enbw == pytest.approx(textbook, rel=0.07) and enbw < textbook
