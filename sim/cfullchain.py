@@ -15,7 +15,7 @@ import numpy as np
 
 from sim import cplant
 from sim.cffi_build import digest, load_or_build
-from sim.fullchain import ACC_FRAC, N_NOISE, RADS2RPM, RATE_FRAC, ChainSensors, FullChain
+from sim.fullchain import ACC_FRAC, INFLOW, N_NOISE, RADS2RPM, RATE_FRAC, ChainSensors, FullChain
 
 SOURCES = ("plant.h", "plant.c", "fullchain.h", "fullchain.c")
 
@@ -61,9 +61,11 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
 class CFullChain(FullChain):
     """n true vehicles with their sensors, sensed and stepped in C (see sim.fullchain.FullChain)."""
 
-    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), ext=None):
+    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), ext=None, inflow: float = INFLOW):
         self.ffi, self.lib = build() if ext is None else ext
-        super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)))
+        super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
+                         inflow=inflow)
+        self.plant._pl.inflow = self.inflow
         self._fc = self.ffi.new("cfull_t *")
         fill_struct(self._fc, self.ffi, self)
         self._zsp = self.ffi.new("cplant_in_t *")

@@ -44,6 +44,10 @@ RADS2RPM = 60.0 / (2.0 * math.pi)
 ACC_FRAC, RATE_FRAC = 1024.0, 4096.0      # Paparazzi INT32_ACCEL_FRAC 10, INT32_RATE_FRAC 12
 #: normals per vehicle and tick: acc x, y, z, gyro p, q, r, mocap z, mocap vz
 N_NOISE = 8
+#: the true rotors' thrust per omega^2 grows by this factor per m/s of descent (w, body z down):
+#: blade-element momentum theory for the Bebop 1's 3-blade 0.064 m propellers at hover
+#: (docs/fullchain.md: dC_T/C_T = 1.7 % at 0.3 m/s). Eq 12 takes k/m constant.
+INFLOW = 0.0567
 
 
 @dataclass(frozen=True)
@@ -95,10 +99,12 @@ class FullChain:
     acc_bfp (n, 3), rate_bfp (n, 3), rpm_obs, ins_z, ins_vz; truth: z, vz, f_ext, omega.
     """
 
-    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), plant=None):
+    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), plant=None,
+                 inflow: float = INFLOW):
         self.n = n
         self.truth = truth
         self.s = sensors
+        self.inflow = float(inflow)
         # the true vehicle in Paparazzi's loop (the C port passes its CVerticalPlant)
         self.plant = VerticalPlant(n, truth) if plant is None else plant
         acc_sigma = sensors.acc_sigma
@@ -219,7 +225,7 @@ class FullChain:
         cmd = loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
                        -self.ins_z, -self.ins_vz, zdd_meas)
         pl.map.omega(cmd, pl._omega_cmd)
-        dyn.step(pl._omega_cmd, pl.f_ext if pl.airflow else None)
+        self._vehicle(pl._omega_cmd)
         if dyn.z_ned.max() >= 0.0:
             pl._ground()
         np.negative(dyn.z_ned, out=pl.z)
@@ -230,3 +236,28 @@ class FullChain:
         if z_sp is not None:
             hov = loop.mode == HOVER
             loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
+
+    def _vehicle(self, omega_cmd: np.ndarray) -> None:
+        """sim.quadrotor.VerticalDynamics.step with the truth's thrust factor 1 + inflow w."""
+        pl = self.plant
+        dyn = pl.dyn
+        t = dyn._t
+        om = dyn.actuator.step(omega_cmd)
+        acc = dyn.acc_z
+        np.multiply(om, om, out=acc)
+        acc *= -dyn.k4
+        if self.inflow:
+            np.multiply(dyn.w, self.inflow, out=t)
+            t += 1.0
+            acc *= t
+        if pl.airflow:
+            acc += pl.f_ext
+        np.abs(dyn.w, out=t)
+        t *= dyn.w
+        t *= dyn.kd_z
+        acc -= t
+        np.add(acc, G, out=dyn.wd)
+        np.multiply(dyn.wd, dyn.dt, out=t)
+        dyn.w += t
+        np.multiply(dyn.w, dyn.dt, out=t)
+        dyn.z_ned += t

@@ -250,6 +250,9 @@ static inline void dynamics(cplant_t *pl, long i, double cmd)
      wd = g - sum k/m omega^2 + F_ext,z/m - kD w|w|, semi-implicit Euler */
   om = sos_step(&pl->act, om_cmd, &pl->act_x1[i], &pl->act_x2[i], &pl->omega[i], &pl->act_y2[i]);
   acc = om * om * pl->neg_k4;
+  if (pl->inflow != 0.0) {   /* full chain: thrust per omega^2 grows in descent (sim/fullchain.py) */
+    acc = acc * (w * pl->inflow + 1.0);
+  }
   if (pl->airflow) {
     acc = acc + pl->f_ext[i];
   }

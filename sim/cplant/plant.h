@@ -41,6 +41,7 @@ typedef struct {
   /* throttle map, dynamics (ThrottleMap, VerticalDynamics) */
   double map_scale, omega_cap, hover_den;  /* hover_den = n k/m omega_max^2 */
   double k4, neg_k4, kd_z;
+  double inflow;                          /* thrust factor 1 + inflow w (full chain's truth; 0 here) */
   cplant_sos_t act, spd;                  /* actuator and (authors) speed filter */
   /* Eq 18 (Eq18Batch) */
   double ge_zmin, ge_c1, ge_c2[3], ge_coef[3], ge_g_e;
