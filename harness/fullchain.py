@@ -25,11 +25,7 @@ from codegen.protocol import Phase
 from harness.module import Core, policy_payload
 from sim.fullchain import N_NOISE, ChainSensors, FullChain
 from sim.groundeffect import GroundEffect, f_ext_eq18
-from sim.plant import VerticalPlant
-
-#: aoa_command_t mode (NONE, CLIMB, HOVER, THROTTLE) -> plant mode (as harness.drone)
-CMD_TO_PLANT = np.array([VerticalPlant.HOVER, VerticalPlant.CLIMB, VerticalPlant.HOVER,
-                         VerticalPlant.THROTTLE], dtype=np.int64)
+from sim.plant import MODE_OF_COMMAND
 GLUE_FIELDS = ("z", "vz", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r", "acc_x", "acc_y", "acc_z")
 #: mean of the module's estimate at a hover about its model (the paper's mu_noise, section V.A.1)
 NOISE_MEAN = 0.055
@@ -80,7 +76,7 @@ class ChainFlight:
         s["rpm"] = gl["rpm"]
         s["z_valid"] = 1
         cmd = core.step()
-        np.take(CMD_TO_PLANT, cmd["mode"], out=self._mode)
+        np.take(MODE_OF_COMMAND, cmd["mode"], out=self._mode)
         ch.step(self._mode, cmd["vz_sp"], cmd["throttle"], cmd["z_sp"])
         self.ticks += 1
         return cmd

@@ -29,7 +29,7 @@ def cdef() -> str:
 def build(verbose: bool = False):
     """Build the plant + full chain extension if needed and import it; (ffi, lib)."""
     tag = digest([cplant.SRC_DIR / n for n in SOURCES] + [Path(__file__), Path(cplant.__file__)], cplant.CFLAGS)
-    return load_or_build(f"_cfull_{tag}", cplant._cdef() + "\n" + cdef(),
+    return load_or_build(f"_cfull_{tag}", cplant.cdef() + "\n" + cdef(),
                          '#include "plant.h"\n#include "fullchain.h"\n',
                          [str(cplant.SRC_DIR / "plant.c"), str(cplant.SRC_DIR / "fullchain.c")],
                          [str(cplant.SRC_DIR)], cplant.CFLAGS, verbose=verbose)
@@ -65,24 +65,33 @@ class CFullChain(FullChain):
         self.ffi, self.lib = build() if ext is None else ext
         super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
                          inflow=inflow)
-        self.plant._pl.inflow = self.inflow
-        self._fc = self.ffi.new("cfull_t *")
-        fill_struct(self._fc, self.ffi, self)
-        self._zsp = self.ffi.new("cplant_in_t *")
-        self._zsp_buf = np.zeros(n)
+        self.plant.c_plant.inflow = self.inflow
+        self.c_chain = self.ffi.new("cfull_t *")
+        fill_struct(self.c_chain, self.ffi, self)
+        self._in = [self.ffi.new("cplant_in_t *") for _ in range(3)]
+        self._keep: list = [None, None, None]
+        self._mode = np.zeros(n, np.int64)
+
+    def _input(self, k: int, a) -> object:
+        """cplant_in_t over a float64 or float32 array of n (strided views too; a float32 throttle
+        is multiplied by 9600 in float32, as numpy does); anything else becomes float64."""
+        a = np.asarray(a)
+        if a.dtype not in (np.float64, np.float32) or a.shape != (self.n,) or not a.flags.aligned:
+            a = np.ascontiguousarray(np.broadcast_to(a, (self.n,)), dtype=np.float64)
+        self._keep[k] = a
+        c = self._in[k]
+        c.data = self.ffi.cast("char *", a.ctypes.data)
+        c.stride, c.is_float = a.strides[0], int(a.dtype == np.float32)
+        return c
 
     def sense(self, noise: np.ndarray) -> None:
         nz = np.ascontiguousarray(noise, dtype=np.float64)
         if nz.shape != (self.n, N_NOISE):
             raise ValueError(f"noise has shape {nz.shape}; expected ({self.n}, {N_NOISE})")
-        self.lib.cfull_sense(self._fc, self.plant._pl, self.ffi.cast("double *", nz.ctypes.data))
+        self.lib.cfull_sense(self.c_chain, self.plant.c_plant, self.ffi.cast("double *", nz.ctypes.data))
 
     def step(self, mode, vz_sp, throttle, z_sp=None) -> None:
-        pl = self.plant
-        zsp = self.ffi.NULL
-        if z_sp is not None:
-            np.copyto(self._zsp_buf, np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,)))
-            self._zsp.data = self.ffi.cast("char *", self._zsp_buf.ctypes.data)
-            self._zsp.stride, self._zsp.is_float = 8, 0
-            zsp = self._zsp
-        self.lib.cfull_step(self._fc, pl._pl, pl._mode(mode), pl._input(0, vz_sp), pl._input(1, throttle), zsp)
+        np.copyto(self._mode, mode, casting="unsafe")
+        zsp = self.ffi.NULL if z_sp is None else self._input(2, z_sp)
+        self.lib.cfull_step(self.c_chain, self.plant.c_plant, self.ffi.cast("int64_t *", self._mode.ctypes.data),
+                            self._input(0, vz_sp), self._input(1, throttle), zsp)

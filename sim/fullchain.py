@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.filters import butter_sos
+from sim.groundeffect import Eq18Batch
 from sim.plant import G, VerticalPlant, reset_selection
 from sim.vertical_loop import HOVER
 
@@ -120,6 +121,8 @@ class FullChain:
         self.z_hist, self.vz_hist = f((n, self.hist_len)), f((n, self.hist_len))
         self.spec_z = f(n)           # true specific force, body z [m/s^2]
         self._rows = np.arange(n)
+        self._eq18 = Eq18Batch(n, self.plant.ge)
+        self._omega_cmd, self._t = f(n), f(n)
         self.reset(None, truth.episode.start_height)
 
     # ------------------------------------------------------------------ views of the truth
@@ -224,15 +227,15 @@ class FullChain:
         zdd_meas = zdd_meas.astype(np.float64) + G       # INS: NED acceleration, level flight
         cmd = loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
                        -self.ins_z, -self.ins_vz, zdd_meas)
-        pl.map.omega(cmd, pl._omega_cmd)
-        self._vehicle(pl._omega_cmd)
+        pl.map.omega(cmd, self._omega_cmd)
+        self._vehicle(self._omega_cmd)
         if dyn.z_ned.max() >= 0.0:
-            pl._ground()
+            self._ground()
         np.negative(dyn.z_ned, out=pl.z)
         np.negative(dyn.w, out=pl.vz)
         self.spec_z[:] = dyn.acc_z
         if pl.airflow:
-            pl._eq18.evaluate(pl.z, pl.f_ext)
+            self._eq18.evaluate(pl.z, pl.f_ext)
         if z_sp is not None:
             hov = loop.mode == HOVER
             loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
@@ -241,7 +244,7 @@ class FullChain:
         """sim.quadrotor.VerticalDynamics.step with the truth's thrust factor 1 + inflow w."""
         pl = self.plant
         dyn = pl.dyn
-        t = dyn._t
+        t = self._t
         om = dyn.actuator.step(omega_cmd)
         acc = dyn.acc_z
         np.multiply(om, om, out=acc)
@@ -261,3 +264,13 @@ class FullChain:
         dyn.w += t
         np.multiply(dyn.w, dyn.dt, out=t)
         dyn.z_ned += t
+
+    def _ground(self) -> None:
+        """Ground contact as sim.plant.VerticalPlant: height clamped at 0, downward motion stopped."""
+        dyn = self.plant.dyn
+        on = dyn.z_ned >= 0.0
+        dyn.z_ned[on] = 0.0
+        down = on & (dyn.w > 0.0)
+        dyn.w[down] = 0.0
+        dyn.wd[down] = 0.0
+        dyn.acc_z[on] = np.minimum(dyn.acc_z[on], -G)
