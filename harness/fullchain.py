@@ -13,33 +13,17 @@ comes from the truth/profile mismatch and from where the initialisation happened
 Noise: vehicle i of a flight with seed s draws its sensor normals from
 SeedSequence([s, i]) (N_NOISE per tick, always), so a vehicle's flight depends only on the
 seeds, never on the other vehicles. The flight starts with the vehicle hovering at the
-take-off height `init_height(truth)` (docs/fullchain.md: where the Eq 10 initialisation
+take-off height `sim.fullchain.init_height(truth)` (docs/fullchain.md: where the Eq 10 initialisation
 happens sets the mean of the estimate).
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
-
 from codegen.protocol import Phase
 from harness.module import Core, policy_payload
-from sim.fullchain import N_NOISE, ChainSensors, FullChain
-from sim.groundeffect import GroundEffect, f_ext_eq18
+from sim.fullchain import N_NOISE, ChainSensors, FullChain, init_height
 from sim.plant import MODE_OF_COMMAND
 GLUE_FIELDS = ("z", "vz", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r", "acc_x", "acc_y", "acc_z")
-#: mean of the module's estimate at a hover about its model (the paper's mu_noise, section V.A.1)
-NOISE_MEAN = 0.055
-
-
-def init_height(truth, mean: float = NOISE_MEAN) -> float:
-    """Take-off hover height at which the Eq 10 initialisation gives the estimate the mean `mean`.
-
-    Eq 10 assumes F_ext = 0, so afterwards the estimate reads F_true(z) - F_true(z_init):
-    the flight starts where the truth's ground effect is -mean (docs/fullchain.md)."""
-    ge = GroundEffect.from_params(truth)
-    return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + mean - ge.e, 0.08, 5.0, xtol=1e-9))
-
-
 class ChainFlight:
     """n vehicles, each the true vehicle with its sensors and one instance of the C core."""
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.filters import butter_sos
-from sim.groundeffect import Eq18Batch
+from sim.groundeffect import Eq18Batch, GroundEffect, f_ext_eq18
 from sim.plant import G, VerticalPlant, reset_selection
 from sim.vertical_loop import HOVER
 
@@ -49,6 +49,8 @@ N_NOISE = 8
 #: blade-element momentum theory for the Bebop 1's 3-blade 0.064 m propellers at hover
 #: (docs/fullchain.md: dC_T/C_T = 1.7 % at 0.3 m/s). Eq 12 takes k/m constant.
 INFLOW = 0.0567
+#: mean of the module's estimate at a hover about its model (the paper's mu_noise, section V.A.1)
+NOISE_MEAN = 0.055
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,16 @@ class ChainSensors:
     pos_sigma: float = 0.0005                 # m
     speed_sigma: float = 0.01                 # m/s
     target_sigma: float = 0.123               # N/kg, filtered estimate noise to calibrate to
+
+
+def init_height(truth, mean: float = NOISE_MEAN) -> float:
+    """Take-off hover height at which the Eq 10 initialisation gives the estimate the mean `mean`.
+
+    Eq 10 assumes F_ext = 0, so afterwards the estimate reads F_true(z) - F_true(z_init):
+    a flight starts where the truth's ground effect is -mean (docs/fullchain.md)."""
+    from scipy.optimize import brentq
+    ge = GroundEffect.from_params(truth)
+    return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + mean - ge.e, 0.08, 5.0, xtol=1e-9))
 
 
 def filter_noise_gain(params) -> float:

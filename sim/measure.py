@@ -214,8 +214,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
+    ap.add_argument("--chain", choices=("paper", "full"), default="paper",
+                    help="full: descents of the true vehicle through the full chain, the module's own estimate "
+                         "logged (sim.measure_chain; writes descent_full.csv, truth_full.json)")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <vehicle>_truth)")
+    ap.add_argument("--descents", type=int, default=10, help="descents of --chain full (default 10)")
     a = ap.parse_args(argv)
     params = load_params_or_exit(a.vehicle)
+    if a.chain == "full":
+        from sim.measure_chain import write
+        if a.descents < 1:
+            ap.error("--descents must be >= 1")
+        truth_p = load_params_or_exit(a.truth or f"{Path(str(a.vehicle)).stem}_truth")
+        csv = write(Path(a.out), params, truth_p, a.descents, a.seed)
+        print(f"wrote {csv} and truth_full.json; fit it with: python -m codegen fit ground-effect {csv} "
+              f"--delay-samples {json.loads((Path(a.out) / 'truth_full.json').read_text())['delay_samples']}")
+        return 0
     names = [f.strip() for f in a.flights.split(",") if f.strip()]
     bad = [f for f in names if f not in FLIGHTS]
     if bad:

@@ -12,9 +12,9 @@ import pytest
 
 from codegen.protocol import Outcome, Phase
 from codegen.schema import load_params
-from harness.fullchain import NOISE_MEAN, ChainFlight, init_height
+from harness.fullchain import ChainFlight
 from sim.estimator import RAW, Estimator
-from sim.fullchain import INFLOW
+from sim.fullchain import INFLOW, NOISE_MEAN, init_height
 from sim.filters import filter_signal
 from sim.groundeffect import GroundEffect, f_ext_eq18
 
