@@ -4,7 +4,9 @@ Starts a simulated drone (`python -m harness drone`: sim + the generated C
 module) and the ground-station critic (`python -m harness ground`) as two
 processes on a fresh Ivy bus, runs N training episodes (default 50, the
 paper's in-flight count) and then M greedy evaluation episodes (default 20),
-with Table 1's hyper-parameters on the Bebop 1 profile in paper mode.
+with Table 1's hyper-parameters on the Bebop 1 profile, in the full chain by default (the true
+vehicle, its sensors and the module's own estimator, docs/fullchain.md; --chain paper injects
+Eq 18 plus the paper's noise instead).
 Writes runs/<timestamp>/: the drone's flash (episode logs), the ground's
 checkpoint and fetched logs, summary.json, and figures: the learning curve,
 the final policy (as the paper's Fig 10) and the Q convergence (Fig 11).
@@ -31,7 +33,7 @@ def _spawn(args: list[str], **kw) -> subprocess.Popen:
 
 def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int = 1, ac_id: int = 1,
         bus: str | None = None, ftp: str = "ftp://127.0.0.1:0/", realtime: bool = False,
-        progress: bool = True) -> dict:
+        progress: bool = True, chain: str = "paper") -> dict:
     """Run a whole training + evaluation over a real bus; returns the summary."""
     from tqdm import tqdm
 
@@ -41,7 +43,7 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
     ready.unlink(missing_ok=True)
     drone_args = ["drone", "--bus", bus, "--ac-id", str(ac_id), "--flash", str(out / "flash"),
                   "--params", params, "--seed", str(seed), "--noise-seed", str(seed),
-                  "--ftp", ftp, "--ready-file", str(ready)] + (["--realtime"] if realtime else [])
+                  "--ftp", ftp, "--ready-file", str(ready), "--chain", chain] + (["--realtime"] if realtime else [])
     drone = _spawn(drone_args, stderr=open(out / "drone.log", "w"))
     try:
         deadline = time.monotonic() + 60
@@ -73,7 +75,8 @@ def run(out: Path, n_train: int, n_eval: int, params: str = "bebop1", seed: int 
         except subprocess.TimeoutExpired:
             drone.kill()
     ck = read_json(out / "ground" / "ground_checkpoint.json")
-    summary = {"bus": bus, "ftp": ftp, "params": params, "seed": seed, "train": n_train, "eval": n_eval,
+    summary = {"bus": bus, "ftp": ftp, "params": params, "chain": chain, "seed": seed, "train": n_train,
+               "eval": n_eval,
                "critic": ck["critic"]["config"], **read_json(out / "ground" / "ground_summary.json"),
                "results": ck["results"]}
     write_json(out / "summary.json", summary)
@@ -96,16 +99,19 @@ def main(argv: list[str] | None = None) -> int:
                     help="FTP address the drone serves its logs on (port 0: a free one)")
     ap.add_argument("--realtime", action="store_true", help="fly at 512 Hz wall clock (slow)")
     ap.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
+    ap.add_argument("--chain", choices=("full", "paper"), default="full",
+                    help="full (default): the true vehicle, its sensors, the module's own estimator; "
+                         "paper: Eq 18 plus the paper's noise injected")
     args = ap.parse_args(argv)
     out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
         s = run(out, args.train, args.eval, args.params, args.seed, args.ac_id, args.bus, args.ftp,
-                args.realtime)
+                args.realtime, chain=args.chain)
     except RuntimeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     mean = s["eval_mean_reward"]
-    print(f"{s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
+    print(f"{s['chain']} chain: {s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
           f"{s['rejected']} logs rejected")
     if mean is not None:
         print(f"evaluation: mean reward {mean:.1f}, correct saves {s['eval_correct_saves']:.0%} "

@@ -31,6 +31,7 @@ import numpy as np
 from codegen.messages import ACK_REASONS
 from codegen.protocol import Phase, log_file_name
 from harness.codec import CodecError, encode_payload
+from harness.fullchain import ChainFlight
 from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
@@ -72,15 +73,24 @@ class FtpServer:
 
 class Drone:
     def __init__(self, params, link: IvyLink, flash: Path, ac_id: int = 1, seed: int = 1,
-                 noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0):
+                 noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0,
+                 chain: str = "paper", truth=None):
         self.params, self.link, self.ac_id = params, link, int(ac_id)
         self.flash = Path(flash)
         self.flash.mkdir(parents=True, exist_ok=True)
         self.realtime, self.policy_timeout = realtime, policy_timeout
-        self.core = Core(1, params, seeds=np.array([seed], np.uint32), ac_id=ac_id, inject=True, log=True)
-        self.plant = VerticalPlant(1, params)
-        self.noise = StateNoise(1, params, noise_seed)
-        self.noise.reset(np.array([0]), np.array([0]))
+        self.flight: ChainFlight | None = None
+        if chain == "full":  # the true vehicle and its sensors; the module estimates the state itself
+            self.flight = ChainFlight(1, params, truth, seed=noise_seed, core_seeds=np.array([seed], np.uint32),
+                                      log=True, ac_id=ac_id)
+            self.core = self.flight.core
+        elif chain == "paper":
+            self.core = Core(1, params, seeds=np.array([seed], np.uint32), ac_id=ac_id, inject=True, log=True)
+            self.plant = VerticalPlant(1, params)
+            self.noise = StateNoise(1, params, noise_seed)
+            self.noise.reset(np.array([0]), np.array([0]))
+        else:
+            raise ValueError(f"chain {chain!r}: use 'paper' or 'full'")
         self.header = self.core.header()
         self._rows: list[str] = []
         self._ep_start: int | None = None
@@ -124,6 +134,9 @@ class Drone:
 
     # -- simulation --------------------------------------------------------------
     def _tick(self) -> None:
+        if self.flight is not None:
+            self.flight.tick()
+            return
         core, plant = self.core, self.plant
         s = core.sensors
         s["z"][0] = plant.z[0]
@@ -183,7 +196,9 @@ class Drone:
                     for _ in range(BLOCK):
                         before = int(self.core.out["phase"][0])
                         if before == Phase.WAIT_POLICY and self.core.out["has_pending"][0]:
-                            self.noise.reset(np.array([0]), np.array([self.core.policy(0, pending=True)["episode"]]))
+                            if self.flight is None:  # paper mode: the episode's own noise stream
+                                self.noise.reset(np.array([0]),
+                                                 np.array([self.core.policy(0, pending=True)["episode"]]))
                             self._ep_start = int(self.core.out["tick"][0])
                         self._tick()
                         summary = self.core.episode(0)
@@ -239,7 +254,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
     ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the on-board random stream")
-    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state noise")
+    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state (paper) or sensor (full) noise")
+    ap.add_argument("--chain", choices=("paper", "full"), default="paper",
+                    help="paper: Eq 18 plus the paper's noise injected; full: the true vehicle, its IMU, rotors "
+                         "and motion capture, the module's own estimator (docs/fullchain.md)")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
     ap.add_argument("--realtime", action="store_true", help="pace the simulation at 512 Hz wall clock")
     ap.add_argument("--policy-timeout", type=float, default=60.0,
                     help="seconds without a valid policy before reporting it (keeps hovering)")
@@ -248,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
     params = load_params_or_exit(args.params)
+    truth = load_params_or_exit(args.truth or f"{Path(str(args.params)).stem}_truth") if args.chain == "full" else None
     from urllib.parse import urlparse
     flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)
@@ -260,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         ftp = FtpServer(flash, u.port or 0).start()
     link = IvyLink(f"airflow_oa_drone_{args.ac_id}", args.bus).start()
     drone = Drone(params, link, flash, args.ac_id, args.seed, args.noise_seed, args.realtime,
-                  args.policy_timeout)
+                  args.policy_timeout, chain=args.chain, truth=truth)
     signal.signal(signal.SIGTERM, lambda *_: drone.stop())
     signal.signal(signal.SIGINT, lambda *_: drone.stop())
     if args.ready_file:
