@@ -1,5 +1,7 @@
 """`python -m harness experiments {train,evaluate,snr,episodes,grid,paper}`: the paper's
-simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch).
+simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch), in paper
+mode; `python -m harness experiments flight`: its section VI in the full chain
+(harness.experiments.flight, results/flight/REPORT.md).
 
 Every command writes results/<name>/ (REPORT.md with our numbers next to the paper's, JSON/CSV
 data, PNG figures, tasks/<hash>.json cache) and resumes from the cache when re-run.
@@ -86,7 +88,11 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from codegen.schema import parse_changes
 
-    args = parser().parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "flight":   # section VI in the full chain (its own options, --help)
+        from harness.experiments.flight import main as flight_main
+        return flight_main(argv[1:])
+    args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     for k in ("agents", "eval_episodes", "block", "slots"):
         if getattr(args, k) < (0 if k == "eval_episodes" else 1):

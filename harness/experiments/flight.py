@@ -1,0 +1,332 @@
+"""python -m harness experiments flight — the paper's section VI (flight experiments) in simulation.
+
+Every flight runs the full chain (harness.fullchain: the true Bebop 1 of params/bebop1_truth.toml,
+its IMU, rotors and motion capture, the generated C core in estimate mode with its own Eq 10/12),
+taught by the ground-station critic (harness.critic, Watkins's Q(lambda), Table 1), the episode
+steps read from the core's own log rows (harness.episode_log.load_episode) as in flight:
+
+  (a) the top policy of the simulation study flown 20 greedy episodes (paper: 80 % correct
+      saves in flight against 96.4 % in its simulator); the same policy in paper mode alongside;
+  (b) that agent trained on in the full chain (Table 1 continued training: alpha0 0.1,
+      eps_episode 0.01) for 50 episodes, then 20 greedy;
+  (c) agents trained from scratch for 50 episodes and evaluated on 20, over --seeds seeds
+      (paper: in flight the same level as (a) after 50 episodes).
+
+Writes <out>/flight/REPORT.md, flight.json and figures (the on-board estimate against the true
+Eq 18 force in descents, with the filter delay visible; the learning curves).
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from codegen.protocol import Action, Outcome, Phase
+from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.episode_log import load_episode
+from harness.experiments.published import TABLE1
+from harness.fullchain import ChainFlight
+from harness.module import Core
+from sim.actor import INDEX_TO_CODE, build_episode_policy
+from sim.noise import StateNoise
+from sim.plant import MODE_OF_COMMAND, VerticalPlant
+from sim.rng import XorShift32, agent_seed
+
+EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
+#: the paper's optimal policy (section V.B, Fig 10): save in -0.65 < F <= -0.55 N/kg after a
+#: no-action (state bin 4, previous action no-action), no-action elsewhere
+PAPER_TOP = [int(Action.SAVE) if s == 4 * 3 + 0 else int(Action.NO_ACTION) for s in range(27)]
+
+
+class ChainTrainer:
+    """n agents, one vehicle each, trained and evaluated in the full chain (Python loop)."""
+
+    def __init__(self, params, truth, n: int, seed: int, n_train: int, continued: bool = False,
+                 q0: np.ndarray | None = None):
+        self.params, self.n, self.n_train = params, n, n_train
+        hyper = TABLE1["continued" if continued else "initial"]
+        self.cfg = CriticConfig.from_params(params, max(n_train, 1), **hyper)
+        self.critic = QLambdaCritic(n, self.cfg, params.state.n_bins * 3)
+        if q0 is not None:
+            self.critic.q[:] = q0
+        self.stream = XorShift32([agent_seed(seed, 0x6C00 + i) for i in range(n)])
+        self.fl = ChainFlight(n, params, truth, seed=seed, log=True,
+                              core_seeds=np.array([agent_seed(seed, i) & 0xFFFFFFFF or 1 for i in range(n)],
+                                                  np.uint32))
+        self.header = self.fl.core.header()
+        self.rows: list[list[str]] = [[] for _ in range(n)]
+        self.ep_start = np.full(n, -1, np.int64)
+        self.done = np.zeros(n, np.int64)
+        self.results: list[list[dict]] = [[] for _ in range(n)]
+
+    def _policy(self, i: int, k: int) -> tuple[list[int], int, bool]:
+        greedy = INDEX_TO_CODE[self.critic.greedy(np.array([i]))[0]]
+        if k < self.n_train:
+            pol, expl = build_episode_policy(greedy[None, :], float(self.cfg.eps_episode(k)), self.stream,
+                                             idx=np.array([i]))
+            return [int(x) for x in pol[0]], int(sum(1 << s for s in np.flatnonzero(expl[0]))), False
+        return [int(x) for x in greedy], 0, True
+
+    def _episode_log(self, i: int, t1: int) -> dict[str, np.ndarray]:
+        t0 = int(self.ep_start[i])
+        keep = [r for r in self.rows[i] if t0 <= int(r.split(",", 1)[0]) <= t1]
+        self.rows[i] = [r for r in self.rows[i] if int(r.split(",", 1)[0]) > t1]
+        names = self.header.strip().split(",")
+        arr = np.loadtxt(io.StringIO("\n".join(keep)), delimiter=",", ndmin=2)
+        return {c: arr[:, j] for j, c in enumerate(names)}
+
+    def run(self, n_eval: int, progress=None) -> list[list[dict]]:
+        fl, core, total = self.fl, self.fl.core, self.n_train + n_eval
+        out = core.out
+        for t in range((total + 2) * 40 * 512):
+            for i in range(self.n):
+                if (out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i] and self.done[i] < total
+                        and self.ep_start[i] < 0):
+                    pol, mask, ev = self._policy(i, int(self.done[i]))
+                    if fl.send_policy(i, pol, int(self.done[i]) + 1, evaluation=ev, explore=mask,
+                                      eps_step=self.cfg.eps_step) != 0:
+                        raise RuntimeError(f"agent {i}: the core refused its policy")
+            fl.tick()
+            ph = out["phase"]
+            started = np.isin(ph, EPISODE_PHASES) & (self.ep_start < 0)
+            self.ep_start[started] = out["tick"][started] - 1
+            for i in range(self.n):
+                if t % 256 == 0 or core.episode(i, consume=False) is not None:
+                    text = core.drain(i)
+                    if text:
+                        self.rows[i].extend(text.splitlines())
+                ep = core.episode(i)
+                if ep is None or self.ep_start[i] < 0:
+                    continue
+                k = int(self.done[i])
+                steps = load_episode(self._episode_log(i, int(out["tick"][i]) - 1), self.params)
+                if k < self.n_train:
+                    self.critic.update(np.array([i]), Steps.from_lists([(steps.states, steps.actions,
+                                                                         steps.rewards)]))
+                self.results[i].append({"episode": k, "training": k < self.n_train,
+                                        "outcome": steps.outcome.name, "reward": steps.total_reward,
+                                        "z_end": float(ep["z_end"])})
+                self.done[i] += 1
+                self.ep_start[i] = -1
+                if progress is not None:
+                    progress.update(1)
+            if np.all(self.done >= total):
+                return self.results
+        raise RuntimeError("the flights did not finish")
+
+
+def paper_mode_eval(params, policy, n_episodes: int, seed: int) -> list[str]:
+    """The same greedy policy in paper mode (Eq 18 + the paper's noise injected, no delay)."""
+    core = Core(1, params, seeds=np.array([seed], np.uint32), inject=True, log=False)
+    plant, noise = VerticalPlant(1, params), StateNoise(1, params, seed)
+    outcomes, sent, seq = [], 0, 0
+    mode = np.zeros(1, np.int64)
+    while len(outcomes) < n_episodes:
+        out = core.out
+        if out["phase"][0] == Phase.WAIT_POLICY and not out["has_pending"][0] and sent == len(outcomes):
+            from harness.module import policy_payload
+            seq += 1
+            sent += 1
+            core.uplink(0, policy_payload(1, seq, sent, policy, flags=1))
+            noise.reset(np.array([0]), np.array([sent]))
+        s = core.sensors
+        s["z"][0], s["vz"][0] = plant.z[0], plant.vz[0]
+        s["f_ext_inject"][0] = plant.f_ext[0] + noise.sample()[0]
+        cmd = core.step()
+        np.take(MODE_OF_COMMAND, cmd["mode"], out=mode)
+        plant.step(mode, cmd["vz_sp"].astype(np.float64), cmd["throttle"])
+        if mode[0] == VerticalPlant.HOVER:
+            plant.set_hover_height(cmd["z_sp"].astype(np.float64))
+        ep = core.episode(0)
+        if ep is not None:
+            outcomes.append(Outcome(ep["outcome"]).name)
+    return outcomes
+
+
+def _stats(res: list[dict]) -> dict:
+    ev = [r for r in res if not r["training"]]
+    return {"episodes": len(ev), "correct_saves": float(np.mean([r["outcome"] == "CORRECT_SAVE" for r in ev])),
+            "crashes": float(np.mean([r["outcome"] == "CRASH" for r in ev])),
+            "mean_reward": float(np.mean([r["reward"] for r in ev]))}
+
+
+def descent_trace(params, truth, seed: int) -> dict[str, np.ndarray]:
+    """One full-chain flight and a no-action descent: estimate, true Eq 18, its filtered version."""
+    from sim.filters import filter_signal
+    from sim.groundeffect import GroundEffect, f_ext_eq18
+    fl = ChainFlight(1, params, truth, seed=seed)
+    fl.run_until_waiting()
+    for _ in range(512):
+        fl.tick()
+    rec = {"t": [], "z": [], "f": [], "ph": []}
+
+    def on(f):
+        rec["t"].append(f.ticks / 512.0)
+        rec["z"].append(float(f.chain.z[0]))
+        rec["f"].append(float(f.core.out["f_ext_z"][0]))
+        rec["ph"].append(int(f.core.out["phase"][0]))
+    fl.run_episodes([int(Action.NO_ACTION)] * 27, 1, on_tick=on)
+    R = {k: np.asarray(v) for k, v in rec.items()}
+    R["truth"] = f_ext_eq18(R["z"], GroundEffect.from_params(truth))
+    R["delayed"] = filter_signal(R["truth"], 4, params.filters.imu_cutoff, 512.0)
+    return R
+
+
+def _figures(out: Path, trace: dict, curves: dict) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = []
+    d = np.isin(trace["ph"], (Phase.DESCEND, Phase.ACTIVE))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    t = trace["t"][d] - trace["t"][d][0]
+    ax[0].plot(t, trace["f"][d], lw=0.8, label="on-board estimate (C core, Eq 12)")
+    ax[0].plot(t, trace["truth"][d], label="true Eq 18 force")
+    ax[0].plot(t, trace["delayed"][d], "--", label="true force through the Butterworth4 (145 ms)")
+    ax[0].set_xlabel("time in the 0.3 m/s descent [s]")
+    ax[0].set_ylabel("F_ext,z/m [N/kg]")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(trace["z"][d], trace["f"][d], lw=0.8, label="estimate")
+    ax[1].plot(trace["z"][d], trace["truth"][d], label="truth")
+    ax[1].set_xlabel("true height [m]")
+    ax[1].invert_xaxis()
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "estimate_vs_truth.png", dpi=120)
+    plt.close(fig)
+    names.append("estimate_vs_truth.png")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, c in curves.items():
+        ax.plot(np.arange(1, len(c) + 1), c, label=label)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("mean total reward (running mean of 10)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "learning_curves.png", dpi=120)
+    plt.close(fig)
+    names.append("learning_curves.png")
+    return names
+
+
+def _curve(results: list[list[dict]]) -> np.ndarray:
+    r = np.array([[x["reward"] for x in res if x["training"]] for res in results], dtype=float)
+    m = r.mean(axis=0)
+    return np.convolve(m, np.ones(10) / 10, mode="valid") if len(m) >= 10 else m
+
+
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "MISS"
+
+
+def run(out: Path, params, truth, policy: list[int], policy_source: str, seeds: int = 20, n_train: int = 50,
+        n_eval: int = 20, seed: int = 1, progress: bool = True) -> dict:
+    from tqdm import tqdm
+    out.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=n_eval + (n_train + n_eval) * (1 + seeds), desc="flight episodes", unit="ep",
+               disable=not progress)
+    # (a) the top policy, greedy, full chain (one agent) and paper mode
+    tr_a = ChainTrainer(params, truth, 1, seed, 0)
+    tr_a.critic.q[0] = 0.0
+    q_top = np.zeros((27, 3))
+    from sim.actor import codes_to_index
+    q_top[np.arange(27), codes_to_index(np.array(policy))] = 1.0       # greedy = the top policy
+    tr_a.critic.q[0] = q_top
+    res_a = tr_a.run(n_eval, bar)[0]
+    paper_a = paper_mode_eval(params, policy, n_eval, seed)
+    # (b) that agent trained on in the full chain (continued training)
+    tr_b = ChainTrainer(params, truth, 1, seed + 1, n_train, continued=True, q0=q_top[None])
+    res_b = tr_b.run(n_eval, bar)[0]
+    # (c) agents from scratch
+    tr_c = ChainTrainer(params, truth, seeds, seed + 2, n_train)
+    res_c = tr_c.run(n_eval, bar)
+    bar.close()
+    a, b = _stats(res_a), _stats(res_b)
+    c = [_stats(r) for r in res_c]
+    cs = np.array([x["correct_saves"] for x in c])
+    summary = {"seed": seed, "policy_source": policy_source, "policy": policy, "n_train": n_train, "n_eval": n_eval,
+               "a_full_chain": a, "a_paper_mode_correct_saves": float(np.mean([o == "CORRECT_SAVE" for o in paper_a])),
+               "b_continued": b, "c_scratch": c,
+               "c_correct_saves": {"mean": float(cs.mean()), "median": float(np.median(cs)),
+                                   "q25": float(np.quantile(cs, 0.25)), "q75": float(np.quantile(cs, 0.75)),
+                                   "share_ge_80": float(np.mean(cs >= 0.8))},
+               "results": {"a": res_a, "b": res_b, "c": res_c}}
+    (out / "flight.json").write_text(json.dumps(summary, indent=1) + "\n")
+    trace = descent_trace(params, truth, seed)
+    figs = _figures(out, trace, {"(b) continued from the top policy": _curve([res_b]),
+                                 f"(c) from scratch, mean of {seeds} agents": _curve(res_c)})
+    d = np.isin(trace["ph"], (Phase.DESCEND, Phase.ACTIVE))
+    lag = trace["f"][d] - trace["delayed"][d]
+    pa = summary["a_paper_mode_correct_saves"]
+    lines = [
+        "# Flight experiments in simulation (paper section VI, full chain)", "",
+        f"Seed {seed}; true vehicle `{truth.vehicle.name}`, module profile `{params.vehicle.name}`; "
+        f"{n_eval} greedy evaluation episodes each; policy of (a): {policy_source}.", "",
+        "| | this run | paper | verdict |", "|---|---|---|---|",
+        f"| (a) top policy, full chain: correct saves | {a['correct_saves']:.0%} (crashes {a['crashes']:.0%}, "
+        f"reward {a['mean_reward']:.0f}) | 80 % in flight | {_verdict(abs(a['correct_saves'] - 0.8) <= 0.15)} |",
+        f"| (a) same policy, paper mode (simulator) | {pa:.0%} | 96.4 % | {_verdict(abs(pa - 0.964) <= 0.1)} |",
+        f"| (a) change simulator -> chain | {100 * (a['correct_saves'] - pa):+.0f} points | -16 points | "
+        f"{_verdict(0.05 <= pa - a['correct_saves'] <= 0.3)} |",
+        f"| (b) trained on {n_train} episodes in the chain: correct saves | {b['correct_saves']:.0%} "
+        f"(reward {b['mean_reward']:.0f}) | - | - |",
+        f"| (c) {seeds} agents from scratch, {n_train} episodes: correct saves, median (IQR) | "
+        f"{np.median(cs):.0%} ({np.quantile(cs, 0.25):.0%}..{np.quantile(cs, 0.75):.0%}); "
+        f"{np.mean(cs >= 0.8):.0%} of agents >= 80 % | 80 % after 50 flight episodes (one agent) | "
+        f"{_verdict(np.median(cs) >= 0.65)} |", "",
+        "Judging: (a) PASS if within 15 points of the paper's 80 %; the drop PASS if 5..30 points;",
+        "(c) PASS if the median agent reaches 65 % (the paper trained one agent in flight to the level of (a)).", "",
+        "## Does the chain explain the drop?", "",
+        f"In the descents the on-board estimate follows the true Eq 18 force through the module's 3 Hz "
+        f"Butterworth4: its lag is about 145 ms, 4.4 cm of height at 0.3 m/s. Estimate minus the delayed truth "
+        f"in the descent of the figure: mean {lag.mean():+.3f} N/kg (the chain's bias e: the rotors' thrust gain "
+        f"in descent that Eq 12 does not model, and the Eq 10 window's offset), std {lag.std():.3f} N/kg. "
+        "Paper mode has neither the delay nor this bias (SPEC section 4: only the noise is filtered), so a "
+        "policy that saves at the -0.6 N/kg bin in the simulator reaches that bin later, lower, in the chain.", "",
+        "## Figures", ""] + [f"![{f}]({f})" for f in figs] + ["",
+        "Reproduce: `python -m harness experiments flight --seed " + str(seed) + "`."]
+    (out / "REPORT.md").write_text("\n".join(lines) + "\n")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    from codegen.schema import load_params_or_exit
+    ap = argparse.ArgumentParser(prog="python -m harness experiments flight", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="results", help="results folder (writes <out>/flight/)")
+    ap.add_argument("--params", default="bebop1", help="module profile (default bebop1)")
+    ap.add_argument("--truth", default=None, help="true vehicle (default <params>_truth)")
+    ap.add_argument("--policy", default=None,
+                    help="JSON with 'policy' (27 action codes); default <out>/train/top_policy.json if there, "
+                         "else the paper's optimal policy (save at -0.65 < F <= -0.55 after no-action)")
+    ap.add_argument("--seeds", type=int, default=20, help="agents trained from scratch in (c) (default 20)")
+    ap.add_argument("--train", type=int, default=50, help="training episodes of (b) and (c) (default 50)")
+    ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args(argv)
+    if a.seeds < 1 or a.train < 0 or a.eval < 1:
+        ap.error("--seeds and --eval must be >= 1, --train >= 0")
+    params = load_params_or_exit(a.params)
+    truth = load_params_or_exit(a.truth or f"{Path(str(a.params)).stem}_truth")
+    pfile = Path(a.policy) if a.policy else Path(a.out) / "train" / "top_policy.json"
+    if pfile.is_file():
+        try:
+            policy = [int(x) for x in json.loads(pfile.read_text())["policy"]]
+            if len(policy) != 27 or not set(policy) <= {1, 2, 3}:
+                raise ValueError("need 27 action codes in 1..3")
+        except (ValueError, KeyError, TypeError) as exc:
+            print(f"error: {pfile}: {exc}; give a JSON file with 'policy': 27 action codes", flush=True)
+            return 2
+        source = str(pfile)
+    elif a.policy:
+        print(f"error: {pfile}: no such file; give a JSON file with 'policy': 27 action codes")
+        return 2
+    else:
+        policy, source = PAPER_TOP, "the paper's optimal policy (Fig 10 key state; no results/train/top_policy.json)"
+    s = run(Path(a.out) / "flight", params, truth, policy, source, a.seeds, a.train, a.eval, a.seed)
+    print(f"(a) full chain {s['a_full_chain']['correct_saves']:.0%} correct saves (paper mode "
+          f"{s['a_paper_mode_correct_saves']:.0%}); (b) {s['b_continued']['correct_saves']:.0%}; (c) median "
+          f"{s['c_correct_saves']['median']:.0%}; report in {Path(a.out) / 'flight' / 'REPORT.md'}")
+    return 0
