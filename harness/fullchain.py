@@ -29,18 +29,29 @@ class ChainFlight:
 
     def __init__(self, n: int, params, truth, seed: int = 1, sensors: ChainSensors = ChainSensors(),
                  impl: str = "c", log: bool = False, core_seeds=None, z_init: float | None = None,
-                 ac_id: int = 1):
-        if impl not in ("c", "numpy"):
-            raise ValueError(f"impl {impl!r}: use 'c' or 'numpy'")
+                 ac_id: int = 1, loop: str = "python"):
+        """impl: the chain in "c" (sim.cfullchain) or "numpy" (sim.fullchain); loop "c": `run_c`
+        ticks core and chain in one C call (harness.chain_loop; needs impl "c")."""
+        if impl not in ("c", "numpy") or loop not in ("python", "c") or (loop == "c" and impl != "c"):
+            raise ValueError(f"impl {impl!r}, loop {loop!r}: impl 'c' or 'numpy', loop 'python' or 'c' "
+                             "(the C loop needs the C chain)")
         self.n, self.params, self.truth, self.ac_id = n, params, truth, ac_id
         seeds = np.arange(1, n + 1, dtype=np.uint32) if core_seeds is None else core_seeds
-        self.core = Core(n, params, seeds=seeds, ac_id=ac_id, inject=False, log=log)
+        ext = None
+        if loop == "c":
+            from harness.chain_loop import build
+            ext = build(params)
+        self.core = Core(n, params, seeds=seeds, ac_id=ac_id, inject=False, log=log, ext=ext)
         if impl == "c":
             from sim.cfullchain import CFullChain
-            self.chain: FullChain = CFullChain(n, truth, sensors)
+            self.chain: FullChain = CFullChain(n, truth, sensors, ext=ext)
         else:
             self.chain = FullChain(n, truth, sensors)
         self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i])) for i in range(n)]
+        self.c_loop = None
+        if loop == "c":
+            from harness.chain_loop import ChainLoop
+            self.c_loop = ChainLoop(self)
         self.noise = np.zeros((n, N_NOISE))
         self.z_init = init_height(truth) if z_init is None else float(z_init)
         self.chain.reset(None, self.z_init)
@@ -64,6 +75,13 @@ class ChainFlight:
         ch.step(self._mode, cmd["vz_sp"], cmd["throttle"], cmd["z_sp"])
         self.ticks += 1
         return cmd
+
+    def run_c(self, ticks: int) -> None:
+        """`ticks` ticks of every vehicle in one C call (loop="c"): the same bits as `tick`."""
+        if self.c_loop is None:
+            raise RuntimeError("run_c needs ChainFlight(..., loop='c')")
+        self.c_loop.run(ticks)
+        self.ticks += ticks
 
     @property
     def phase(self) -> np.ndarray:

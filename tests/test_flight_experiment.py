@@ -22,10 +22,12 @@ def test_trainer_learns_from_the_cores_logs():
 
 
 def test_flight_report_at_tiny_scale(tmp_path):
-    assert experiments_main(["flight", "--out", str(tmp_path), "--seeds", "2", "--train", "2", "--eval", "2"]) == 0
+    assert experiments_main(["flight", "--out", str(tmp_path), "--seeds", "2", "--train", "2", "--eval", "2",
+                             "--study-agents", "2", "--study-episodes", "4"]) == 0
     d = tmp_path / "flight"
     rep = (d / "REPORT.md").read_text()
-    for row in ("(a) top policy, full chain", "(a) same policy, paper mode", "(b) trained on 2", "(c) 2 agents"):
+    for row in ("(a) top policy, full chain", "(a) same policy, paper mode", "(b) the study's top agent",
+                "(c) 2 agents", "paper-mode study of 2 agents x 4 episodes"):
         assert row in rep
     s = json.loads((d / "flight.json").read_text())
     assert len(s["c_scratch"]) == 2 and s["a_full_chain"]["episodes"] == 2

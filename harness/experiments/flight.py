@@ -5,9 +5,10 @@ its IMU, rotors and motion capture, the generated C core in estimate mode with i
 taught by the ground-station critic (harness.critic, Watkins's Q(lambda), Table 1), the episode
 steps read from the core's own log rows (harness.episode_log.load_episode) as in flight:
 
-  (a) the top policy of the simulation study flown 20 greedy episodes (paper: 80 % correct
+  (a) the top policy of a simulation study (paper mode, harness.batch; or --policy) flown 20 greedy
+      episodes (paper: 80 % correct
       saves in flight against 96.4 % in its simulator); the same policy in paper mode alongside;
-  (b) that agent trained on in the full chain (Table 1 continued training: alpha0 0.1,
+  (b) that agent (its Q table) trained on in the full chain (Table 1 continued training: alpha0 0.1,
       eps_episode 0.01) for 50 episodes, then 20 greedy;
   (c) agents trained from scratch for 50 episodes and evaluated on 20, over --seeds seeds
       (paper: in flight the same level as (a) after 50 episodes).
@@ -36,11 +37,6 @@ from sim.plant import MODE_OF_COMMAND, VerticalPlant
 from sim.rng import XorShift32, agent_seed
 
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
-#: the paper's optimal policy (section V.B, Fig 10): save in -0.65 < F <= -0.55 N/kg after a
-#: no-action (state bin 4, previous action no-action), no-action elsewhere
-PAPER_TOP = [int(Action.SAVE) if s == 4 * 3 + 0 else int(Action.NO_ACTION) for s in range(27)]
-
-
 class ChainTrainer:
     """n agents, one vehicle each, trained and evaluated in the full chain (Python loop)."""
 
@@ -146,6 +142,18 @@ def paper_mode_eval(params, policy, n_episodes: int, seed: int) -> list[str]:
     return outcomes
 
 
+def simulation_top_agent(params, n_agents: int, n_train: int, n_eval: int, seed: int) -> dict:
+    """A simulation study in paper mode (harness.batch, Table 1 initial training): the agent with
+    the best mean evaluation reward, its greedy policy and Q table."""
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
+    res = BatchTrainer(params, Agents.table1(np.arange(n_agents), n_train, n_eval, params), seed=seed).run()
+    top = max(res.values(), key=lambda r: float(np.mean(r.eval_reward)))
+    return {"gid": top.gid, "policy": [int(x) for x in top.greedy], "q": top.q.copy(),
+            "eval_reward": float(np.mean(top.eval_reward)),
+            "eval_correct": float(np.mean(top.eval_outcome == Outcome.CORRECT_SAVE))}
+
+
 def _stats(res: list[dict]) -> dict:
     ev = [r for r in res if not r["training"]]
     return {"episodes": len(ev), "correct_saves": float(np.mean([r["outcome"] == "CORRECT_SAVE" for r in ev])),
@@ -221,10 +229,19 @@ def _verdict(ok: bool) -> str:
     return "PASS" if ok else "MISS"
 
 
-def run(out: Path, params, truth, policy: list[int], policy_source: str, seeds: int = 20, n_train: int = 50,
-        n_eval: int = 20, seed: int = 1, progress: bool = True) -> dict:
+def run(out: Path, params, truth, policy: list[int] | None, policy_source: str, seeds: int = 20, n_train: int = 50,
+        n_eval: int = 20, seed: int = 1, progress: bool = True, study_agents: int = 20,
+        study_episodes: int = 500) -> dict:
+    """policy None: (a) flies the top agent of a paper-mode study of study_agents x study_episodes;
+    (b) always continues that agent's Q table."""
     from tqdm import tqdm
     out.mkdir(parents=True, exist_ok=True)
+    top = simulation_top_agent(params, study_agents, study_episodes, 100, seed)
+    if policy is None:
+        policy = top["policy"]
+        policy_source = (f"the top agent (gid {top['gid']}) of a paper-mode study of {study_agents} agents x "
+                         f"{study_episodes} episodes, seed {seed} (100 greedy paper-mode episodes: "
+                         f"{top['eval_correct']:.0%} correct saves, reward {top['eval_reward']:.0f})")
     bar = tqdm(total=n_eval + (n_train + n_eval) * (1 + seeds), desc="flight episodes", unit="ep",
                disable=not progress)
     # (a) the top policy, greedy, full chain (one agent) and paper mode
@@ -237,7 +254,7 @@ def run(out: Path, params, truth, policy: list[int], policy_source: str, seeds: 
     res_a = tr_a.run(n_eval, bar)[0]
     paper_a = paper_mode_eval(params, policy, n_eval, seed)
     # (b) that agent trained on in the full chain (continued training)
-    tr_b = ChainTrainer(params, truth, 1, seed + 1, n_train, continued=True, q0=q_top[None])
+    tr_b = ChainTrainer(params, truth, 1, seed + 1, n_train, continued=True, q0=top["q"][None])
     res_b = tr_b.run(n_eval, bar)[0]
     # (c) agents from scratch
     tr_c = ChainTrainer(params, truth, seeds, seed + 2, n_train)
@@ -247,6 +264,7 @@ def run(out: Path, params, truth, policy: list[int], policy_source: str, seeds: 
     c = [_stats(r) for r in res_c]
     cs = np.array([x["correct_saves"] for x in c])
     summary = {"seed": seed, "policy_source": policy_source, "policy": policy, "n_train": n_train, "n_eval": n_eval,
+               "b_from_agent": {k: v for k, v in top.items() if k != "q"},
                "a_full_chain": a, "a_paper_mode_correct_saves": float(np.mean([o == "CORRECT_SAVE" for o in paper_a])),
                "b_continued": b, "c_scratch": c,
                "c_correct_saves": {"mean": float(cs.mean()), "median": float(np.median(cs)),
@@ -270,8 +288,8 @@ def run(out: Path, params, truth, policy: list[int], policy_source: str, seeds: 
         f"| (a) same policy, paper mode (simulator) | {pa:.0%} | 96.4 % | {_verdict(abs(pa - 0.964) <= 0.1)} |",
         f"| (a) change simulator -> chain | {100 * (a['correct_saves'] - pa):+.0f} points | -16 points | "
         f"{_verdict(0.05 <= pa - a['correct_saves'] <= 0.3)} |",
-        f"| (b) trained on {n_train} episodes in the chain: correct saves | {b['correct_saves']:.0%} "
-        f"(reward {b['mean_reward']:.0f}) | - | - |",
+        f"| (b) the study's top agent (gid {top['gid']}) trained on {n_train} episodes in the chain: correct "
+        f"saves | {b['correct_saves']:.0%} (reward {b['mean_reward']:.0f}) | - | - |",
         f"| (c) {seeds} agents from scratch, {n_train} episodes: correct saves, median (IQR) | "
         f"{np.median(cs):.0%} ({np.quantile(cs, 0.25):.0%}..{np.quantile(cs, 0.75):.0%}); "
         f"{np.mean(cs >= 0.8):.0%} of agents >= 80 % | 80 % after 50 flight episodes (one agent) | "
@@ -299,8 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", default="bebop1", help="module profile (default bebop1)")
     ap.add_argument("--truth", default=None, help="true vehicle (default <params>_truth)")
     ap.add_argument("--policy", default=None,
-                    help="JSON with 'policy' (27 action codes); default <out>/train/top_policy.json if there, "
-                         "else the paper's optimal policy (save at -0.65 < F <= -0.55 after no-action)")
+                    help="JSON with 'policy' (27 action codes) for (a); default <out>/train/top_policy.json if "
+                         "there, else the top agent of a paper-mode study (--study-agents x --study-episodes)")
+    ap.add_argument("--study-agents", type=int, default=20, help="agents of that study (default 20)")
+    ap.add_argument("--study-episodes", type=int, default=500, help="their training episodes (default 500)")
     ap.add_argument("--seeds", type=int, default=20, help="agents trained from scratch in (c) (default 20)")
     ap.add_argument("--train", type=int, default=50, help="training episodes of (b) and (c) (default 50)")
     ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
@@ -324,8 +344,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {pfile}: no such file; give a JSON file with 'policy': 27 action codes")
         return 2
     else:
-        policy, source = PAPER_TOP, "the paper's optimal policy (Fig 10 key state; no results/train/top_policy.json)"
-    s = run(Path(a.out) / "flight", params, truth, policy, source, a.seeds, a.train, a.eval, a.seed)
+        policy, source = None, ""
+    s = run(Path(a.out) / "flight", params, truth, policy, source, a.seeds, a.train, a.eval, a.seed,
+            study_agents=a.study_agents, study_episodes=a.study_episodes)
     print(f"(a) full chain {s['a_full_chain']['correct_saves']:.0%} correct saves (paper mode "
           f"{s['a_paper_mode_correct_saves']:.0%}); (b) {s['b_continued']['correct_saves']:.0%}; (c) median "
           f"{s['c_correct_saves']['median']:.0%}; report in {Path(a.out) / 'flight' / 'REPORT.md'}")
