@@ -1,8 +1,10 @@
 """A simulated drone: `python -m harness drone`.
 
-One vehicle of the simulator (sim.plant, paper mode: the state signal is
-Eq 18 at the true height plus the paper's noise) flown by the generated C
-module (harness.module, the same core that runs on the Bebop), talking to the
+One vehicle of the simulator flown by the generated C module (harness.module,
+the same core that runs on the Bebop): `--chain paper` (sim.plant, the state
+signal Eq 18 at the true height plus the paper's noise, injected) or `--chain
+full` (harness.fullchain: the true vehicle, its IMU, rotor and motion-capture
+signals, the module's own estimator after its Eq 10 hover), talking to the
 ground station over a real Ivy bus with Paparazzi's conventions, and serving
 its episode logs over FTP on loopback as a Bebop does.
 
