@@ -21,6 +21,18 @@ def test_trainer_learns_from_the_cores_logs():
     assert all(r["outcome"] in ("CORRECT_SAVE", "FALSE_SAVE", "CRASH", "TIMEOUT") for x in res for r in x)
 
 
+def test_c_loop_trainer_equals_the_python_loop_trainer():
+    """Chunks of one tick: the C loop and the Python loop learn the same Q from the same flights."""
+    p, t = load_params("bebop1"), load_params("bebop1_truth")
+    a = ChainTrainer(p, t, 3, seed=5, n_train=4, loop="python")
+    b = ChainTrainer(p, t, 3, seed=5, n_train=4, loop="c", chunk=1)
+    ra, rb = a.run(1), b.run(1)
+    assert ra == rb
+    np.testing.assert_array_equal(a.critic.q, b.critic.q)
+    c = ChainTrainer(p, t, 3, seed=5, n_train=4, loop="c", chunk=32)      # the default: runs as well
+    assert [len(r) for r in c.run(1)] == [5, 5, 5]
+
+
 def test_flight_report_at_tiny_scale(tmp_path):
     assert experiments_main(["flight", "--out", str(tmp_path), "--seeds", "2", "--train", "2", "--eval", "2",
                              "--study-agents", "2", "--study-episodes", "4"]) == 0

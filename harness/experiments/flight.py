@@ -38,10 +38,17 @@ from sim.rng import XorShift32, agent_seed
 
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
 class ChainTrainer:
-    """n agents, one vehicle each, trained and evaluated in the full chain (Python loop)."""
+    """n agents, one vehicle each, trained and evaluated in the full chain.
+
+    loop "c": the ticks run `chunk` at a time in the C loop (harness.chain_loop), policies are
+    sent and episodes learnt from between chunks (a waiting vehicle hovers up to chunk - 1 ticks
+    longer: the ground station's latency); loop "python": tick by tick (with chunk 1 the two
+    give the same bits, tested). An episode's rows are found in the core's log by its number
+    and phases (first row in DESCEND..SAVING) and its length (RL_EPISODE.ticks), as the ground
+    station reads a flight log."""
 
     def __init__(self, params, truth, n: int, seed: int, n_train: int, continued: bool = False,
-                 q0: np.ndarray | None = None):
+                 q0: np.ndarray | None = None, loop: str = "c", chunk: int = 32):
         self.params, self.n, self.n_train = params, n, n_train
         hyper = TABLE1["continued" if continued else "initial"]
         self.cfg = CriticConfig.from_params(params, max(n_train, 1), **hyper)
@@ -49,12 +56,14 @@ class ChainTrainer:
         if q0 is not None:
             self.critic.q[:] = q0
         self.stream = XorShift32([agent_seed(seed, 0x6C00 + i) for i in range(n)])
-        self.fl = ChainFlight(n, params, truth, seed=seed, log=True,
+        if chunk < 1 or chunk > 256:
+            raise ValueError(f"chunk {chunk}: 1..256 ticks (the core's log ring holds 1024 records)")
+        self.chunk = 1 if loop == "python" else int(chunk)
+        self.fl = ChainFlight(n, params, truth, seed=seed, log=True, loop=loop,
                               core_seeds=np.array([agent_seed(seed, i) & 0xFFFFFFFF or 1 for i in range(n)],
                                                   np.uint32))
         self.header = self.fl.core.header()
         self.rows: list[list[str]] = [[] for _ in range(n)]
-        self.ep_start = np.full(n, -1, np.int64)
         self.done = np.zeros(n, np.int64)
         self.results: list[list[dict]] = [[] for _ in range(n)]
 
@@ -66,8 +75,18 @@ class ChainTrainer:
             return [int(x) for x in pol[0]], int(sum(1 << s for s in np.flatnonzero(expl[0]))), False
         return [int(x) for x in greedy], 0, True
 
-    def _episode_log(self, i: int, t1: int) -> dict[str, np.ndarray]:
-        t0 = int(self.ep_start[i])
+    def _episode_log(self, i: int, ep: dict) -> dict[str, np.ndarray]:
+        """The episode's rows: from its first tick in an episode phase, RL_EPISODE.ticks more."""
+        phases = {int(p) for p in EPISODE_PHASES}
+        t0 = None
+        for r in self.rows[i]:
+            f = r.split(",", 3)
+            if int(f[1]) == ep["episode"] and int(f[2]) in phases:
+                t0 = int(f[0])
+                break
+        if t0 is None:
+            raise RuntimeError(f"agent {i}: no log rows of episode {ep['episode']}")
+        t1 = t0 + int(ep["ticks"])
         keep = [r for r in self.rows[i] if t0 <= int(r.split(",", 1)[0]) <= t1]
         self.rows[i] = [r for r in self.rows[i] if int(r.split(",", 1)[0]) > t1]
         names = self.header.strip().split(",")
@@ -76,29 +95,29 @@ class ChainTrainer:
 
     def run(self, n_eval: int, progress=None) -> list[list[dict]]:
         fl, core, total = self.fl, self.fl.core, self.n_train + n_eval
-        out = core.out
-        for t in range((total + 2) * 40 * 512):
+        out, step = core.out, self.chunk
+        drain_every = max(256 // step, 1)
+        for it in range((total + 2) * 40 * 512 // step):
             for i in range(self.n):
-                if (out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i] and self.done[i] < total
-                        and self.ep_start[i] < 0):
+                if out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i] and self.done[i] < total:
                     pol, mask, ev = self._policy(i, int(self.done[i]))
                     if fl.send_policy(i, pol, int(self.done[i]) + 1, evaluation=ev, explore=mask,
                                       eps_step=self.cfg.eps_step) != 0:
                         raise RuntimeError(f"agent {i}: the core refused its policy")
-            fl.tick()
-            ph = out["phase"]
-            started = np.isin(ph, EPISODE_PHASES) & (self.ep_start < 0)
-            self.ep_start[started] = out["tick"][started] - 1
+            if fl.c_loop is None:
+                fl.tick()
+            else:
+                fl.run_c(step)
             for i in range(self.n):
-                if t % 256 == 0 or core.episode(i, consume=False) is not None:
+                if it % drain_every == 0 or core.episode(i, consume=False) is not None:
                     text = core.drain(i)
                     if text:
                         self.rows[i].extend(text.splitlines())
                 ep = core.episode(i)
-                if ep is None or self.ep_start[i] < 0:
+                if ep is None:
                     continue
                 k = int(self.done[i])
-                steps = load_episode(self._episode_log(i, int(out["tick"][i]) - 1), self.params)
+                steps = load_episode(self._episode_log(i, ep), self.params)
                 if k < self.n_train:
                     self.critic.update(np.array([i]), Steps.from_lists([(steps.states, steps.actions,
                                                                          steps.rewards)]))
@@ -106,7 +125,6 @@ class ChainTrainer:
                                         "outcome": steps.outcome.name, "reward": steps.total_reward,
                                         "z_end": float(ep["z_end"])})
                 self.done[i] += 1
-                self.ep_start[i] = -1
                 if progress is not None:
                     progress.update(1)
             if np.all(self.done >= total):
