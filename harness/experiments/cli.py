@@ -66,6 +66,8 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("grid", help="216 hyper-parameter sets x 10 agents, initial and continued training (Table 1)")
     _common(p, 10, 500, 100)
     p.add_argument("--sets", type=int, default=216, help="how many of the 216 sets (spread; default 216)")
+    sub.add_parser("flight", add_help=False,   # dispatched in main before parsing; listed for --help
+                   help="section VI in the full chain into results/flight/REPORT.md (own options: flight --help)")
     p = sub.add_parser("paper", help="all of the above into results/paper/REPORT.md")
     _common(p, 100, 500, 100)
     p.add_argument("--levels", type=int, default=26)
