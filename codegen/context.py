@@ -17,7 +17,9 @@ import numpy as np
 
 from codegen.columns import COLUMNS
 from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
-from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase
+from codegen.crc32 import crc32_table
+from codegen.protocol import (ACTION_INDEX, INDEX_ACTION, LOG_INDEX_NONE, N_ACTIONS, N_PREV, SIGNAL_MAX, Action,
+                              CommandMode, Outcome, Phase, StatusFlag)
 
 #: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
 Q_BUTTER2 = 0.7071
@@ -35,14 +37,7 @@ def flit(x: float) -> str:
     return s + "f"
 
 
-def butter_section(cutoff_hz: float, freq_hz: float, q: float) -> dict[str, float]:
-    """One Paparazzi second-order low-pass section (SPEC 2), in double precision."""
-    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
-    k = math.tan((1.0 / freq_hz) / (2.0 * tau))
-    poly = k * k + k / q + 1.0
-    b0 = k * k / poly
-    return {"a0": 2.0 * (k * k - 1.0) / poly, "a1": (k * k - k / q + 1.0) / poly,
-            "b0": b0, "b1": 2.0 * b0, "K": k}
+from codegen.butterworth import butter_section  # noqa: E402
 
 
 def f32(x: float) -> float:
@@ -80,7 +75,7 @@ def derived(params) -> dict[str, Any]:
         "e0": e0, "inv_w": inv_w,
         "lp4": lp4, "lp2": lp2,
         "rpm_to_rad": 2.0 * math.pi / 60.0,
-        "signal_max": 1.0e6,
+        "signal_max": SIGNAL_MAX,
         "save_mode": save_form,
         "eps_on_change": int(params.learning.eps_draw == "state_change"),
         "save_throttle": save_throttle,
@@ -170,6 +165,9 @@ def build_context(params, messages=MESSAGES, paparazzi: str = "master") -> dict[
         "phases": list(Phase),
         "outcomes": list(Outcome),
         "command_modes": list(CommandMode),
+        "status_flags": list(StatusFlag),
+        "log_index_none": LOG_INDEX_NONE,
+        "crc32_table": crc32_table(),
         "d": d,
         "lit": d["lit"],
         "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},

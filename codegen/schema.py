@@ -15,6 +15,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from codegen.protocol import MAX_BINS
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -111,6 +113,17 @@ FIELDS: tuple[Field, ...] = (
     _f("episode", "return_speed", "m/s", 0.05, 5.0, "climb or descent speed back to the start point after an episode"),
     _f("episode", "return_tol", "m", 0.001, 1.0, "back at the start point: within this of start_height"),
     _f("episode", "settle_time", "s", 0.0, 10.0, "time back at the start point before the next episode may start"),
+    _f("safety", "k_over_m_tol", "", 0.01, 0.9,
+       "Eq 10 rotor gain accepted only within vehicle.k_over_m * (1 +- this), else the profile's value is kept"),
+    _f("safety", "height_min", "m", -10.0, 0.0, "a height below this is not trusted (range check)"),
+    _f("safety", "height_max", "m", 1.0, 1000.0, "a height above this is not trusted (range check)"),
+    _f("safety", "height_rate_max", "m/s", 0.1, 100.0,
+       "rate check: a height further than height_jump + this * (time since the last trusted height) from it "
+       "is not trusted"),
+    _f("safety", "height_jump", "m", 0.001, 1.0, "rate check: allowed step of the height on top of the rate"),
+    _f("safety", "frozen_time", "s", 0.01, 5.0,
+       "a height within frozen_tol for this long while a climb or descent is commanded is frozen (not trusted)"),
+    _f("safety", "frozen_tol", "m", 0.0, 0.1, "frozen height: change below this counts as no change"),
     _f("rewards", "crash", "", -1e6, 0.0, "added on a crash (Eq 19)"),
     _f("rewards", "save_high", "", -1e6, 0.0, "save above z_ge (Eq 20)"),
     _f("rewards", "save_low", "", -1e6, 0.0, "save at z_term, scaled linearly to 0 at z_ge (Eq 20)"),
@@ -118,7 +131,7 @@ FIELDS: tuple[Field, ...] = (
     _f("rewards", "hover_low", "", -1e6, 0.0, "hover at or below z_ge (Eq 20)"),
     _f("state", "bin_first_centre", "N/kg", -20.0, 5.0, "centre of the lowest F_ext,z/m bin"),
     _f("state", "bin_width", "N/kg", 0.001, 10.0, "bin width"),
-    _i("state", "n_bins", "", 2, 64, "number of F_ext,z/m bins"),
+    _i("state", "n_bins", "", 2, MAX_BINS, "F_ext,z/m bins (3 states each, 32 at most: RL_POLICY's explore mask is a uint32)"),
     _f("learning", "lambda_", "", 0.0, 1.0, "trace decay lambda (Eq 3)"),
     _f("learning", "gamma", "", 0.0, 1.0, "discount (Eq 4)"),
     _f("learning", "eps_step", "", 0.0, 1.0, "per-tick eps-greedy probability"),
@@ -260,18 +273,79 @@ def load_params_or_exit(path_or_name: str | Path) -> Params:
     try:
         return load_params(path_or_name)
     except ParamError as exc:
-        import sys
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
+# --------------------------------------------------------------------------------------
+# the command-line convention of every command that uses a profile
+# --------------------------------------------------------------------------------------
+DEFAULT_PROFILE = "bebop1"
+DEFAULT_SEED = 1
+
+
+class UsageError(ValueError):
+    """Bad command-line input: the commands print it as one line (problem and fix) and exit with 2."""
+
+
+def add_profile_arguments(ap, default: str = DEFAULT_PROFILE) -> None:
+    """--params NAME|PATH and --set SECTION__KEY=VALUE (read back with ``profile_from_args``)."""
+    ap.add_argument("--params", default=default, metavar="NAME|PATH",
+                    help=f"vehicle profile: a name in params/ or a TOML path (default {default})")
+    ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",
+                    help="change a profile key, e.g. --set learning__gamma=0.9 (repeatable)")
+
+
+def add_seed_argument(ap, what: str = "master seed") -> None:
+    ap.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"{what} (default {DEFAULT_SEED})")
+
+
+def profile_from_args(args) -> Params:
+    """The profile of --params with the --set changes (ParamError / UsageError when bad)."""
+    p = load_params(args.params)
+    changes = parse_changes(args.set_)
+    return p.replace(**changes) if changes else p
+
+
+def run_command(main, argv) -> int:
+    """``main(argv)`` with the convention for bad input: one line on stderr, exit code 2."""
+    try:
+        return main(argv)
+    except (UsageError, ParamError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def dispatch(prog: str, commands: dict[str, tuple[str, str]], argv: list[str] | None) -> int:
+    """``python -m <prog> COMMAND ...``: commands maps a name to (what it does, "module:function");
+    the function gets the remaining words. --help lists them (exit 0); a missing or unknown
+    command is one line on stderr (exit 2)."""
+    import importlib
+
+    argv = sys.argv[1:] if argv is None else argv
+    usage = "\n".join([f"usage: python -m {prog} {{{','.join(commands)}}} ... (each with --help)", ""]
+                      + [f"  {k:12s} {v[0]}" for k, v in commands.items()])
+    if argv and argv[0] in ("-h", "--help"):
+        print(usage)
+        return 0
+    if not argv or argv[0] not in commands:
+        what = f"unknown command {argv[0]!r}" if argv else "no command"
+        print(f"error: {what}; use one of {', '.join(commands)} (python -m {prog} --help)", file=sys.stderr)
+        return 2
+    module, _, func = commands[argv[0]][1].partition(":")
+    return getattr(importlib.import_module(module), func)(argv[1:])
+
+
 def parse_changes(items: list[str] | None) -> dict:
-    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers parsed)."""
+    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers and true/false parsed)."""
     out = {}
     for it in items or []:
-        if "=" not in it or "__" not in it.split("=", 1)[0]:
-            raise SystemExit(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
-        k, v = it.split("=", 1)
+        k, eq, v = it.partition("=")
+        sec, _, key = k.partition("__")
+        if not eq or not key:
+            raise UsageError(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
+        if not any(f.section == sec and f.name == key for f in FIELDS):
+            raise UsageError(f"--set {it!r}: the profile has no key {sec}.{key} (see codegen/schema.py)")
         for conv in (int, float):
             try:
                 v = conv(v)

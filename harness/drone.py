@@ -37,12 +37,10 @@ from harness.fullchain import ChainFlight
 from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
-from sim.plant import VerticalPlant
+from sim.plant import MODE_OF_COMMAND, VerticalPlant
 
 log = logging.getLogger("airflow_oa.drone")
 
-# aoa_command_t modes -> sim.plant modes
-AOA_CMD_NONE, AOA_CMD_CLIMB, AOA_CMD_HOVER, AOA_CMD_THROTTLE = 0, 1, 2, 3
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
 BLOCK = 64  # ticks simulated between two looks at the bus
 
@@ -146,13 +144,9 @@ class Drone:
         s["acc_z"][0] = plant.acc_z[0]
         s["f_ext_inject"][0] = plant.f_ext[0] + self.noise.sample()[0]
         cmd = core.step()
-        mode = int(cmd["mode"][0])
-        if mode == AOA_CMD_THROTTLE:
-            self._mode[0], self._th[0] = plant.THROTTLE, cmd["throttle"][0]
-        elif mode == AOA_CMD_HOVER or mode == AOA_CMD_NONE:
-            self._mode[0], self._zsp[0] = plant.HOVER, cmd["z_sp"][0]
-        else:
-            self._mode[0], self._vz[0] = plant.CLIMB, cmd["vz_sp"][0]
+        # the plant reads vz_sp in CLIMB, the throttle in THROTTLE and z_sp in HOVER (sim.plant.MODE_OF_COMMAND)
+        self._mode[0] = MODE_OF_COMMAND[int(cmd["mode"][0])]
+        self._vz[0], self._th[0], self._zsp[0] = cmd["vz_sp"][0], cmd["throttle"][0], cmd["z_sp"][0]
         plant.step(self._mode, self._vz, self._th)
         if self._mode[0] == plant.HOVER:
             plant.set_hover_height(self._zsp)
@@ -166,8 +160,11 @@ class Drone:
         """Write ep<N>.csv (the episode's ticks only) atomically, then announce it."""
         self._collect_log()
         t0, t1 = self._ep_start, int(self.core.out["tick"][0]) - 1
-        rows = [r for r in self._rows if t0 <= int(r.split(",", 1)[0]) <= t1]
-        self._rows = [r for r in self._rows if int(r.split(",", 1)[0]) > t1]
+
+        def tick(r: str) -> int:  # the trailer line (#END, after the episode's last row) goes with it
+            return t1 if r.startswith("#") else int(r.split(",", 1)[0])
+        rows = [r for r in self._rows if t0 <= tick(r) <= t1]
+        self._rows = [r for r in self._rows if tick(r) > t1]
         self._write_log(log_file_name(summary["log_index"]), self.header + "\n".join(rows) + "\n")
         self.last_episode = summary
         self.episodes_flown += 1
@@ -241,10 +238,16 @@ class Drone:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    from codegen.schema import run_command
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import load_params_or_exit
+    from codegen.schema import add_profile_arguments, add_seed_argument, load_params, profile_from_args
     from harness.ivylink import DEFAULT_BUS
 
     ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
@@ -254,9 +257,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
                     help="FTP address to serve the logs on (port 0: a free one), or 'none'")
     ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the on-board random stream")
-    ap.add_argument("--noise-seed", type=int, default=1, help="seed of the simulated state (paper) or sensor (full) noise")
+    add_profile_arguments(ap)
+    add_seed_argument(ap, "seed of the on-board random stream")
+    ap.add_argument("--noise-seed", type=int, default=None,
+                    help="seed of the simulated state (paper) or sensor (full) noise (default: --seed)")
     ap.add_argument("--chain", choices=("paper", "full"), default="paper",
                     help="paper: Eq 18 plus the paper's noise injected; full: the true vehicle, its IMU, rotors "
                          "and motion capture, the module's own estimator (docs/fullchain.md)")
@@ -268,8 +272,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
-    params = load_params_or_exit(args.params)
-    truth = load_params_or_exit(args.truth or f"{Path(str(args.params)).stem}_truth") if args.chain == "full" else None
+    params = profile_from_args(args)
+    if args.noise_seed is None:
+        args.noise_seed = args.seed
+    truth = load_params(args.truth or f"{Path(str(args.params)).stem}_truth") if args.chain == "full" else None
     from urllib.parse import urlparse
     flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,8 @@ import sys
 
 import numpy as np
 
-from codegen.schema import ParamError, load_params
+from codegen.protocol import n_states
+from codegen.schema import ParamError, UsageError, add_profile_arguments, profile_from_args
 from harness.checkpoint import write_json
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import EpisodeLogError, load_episode
@@ -21,7 +22,7 @@ from harness.qtable import q_to_json
 
 def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
     cfg = CriticConfig.from_params(params, n_episodes or max(len(logs), 1))
-    critic = QLambdaCritic(1, cfg, params.state.n_bins * 3)
+    critic = QLambdaCritic(1, cfg, n_states(params))
     problems = []
     for path in logs:
         try:
@@ -40,15 +41,15 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("logs", nargs="+", help="episode logs (CSV), replayed in this order")
     ap.add_argument("--out", required=True, help="Q table JSON to write")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--episodes", type=int, default=None,
                     help="N of the schedules (Eq 21); default: the number of logs")
     ap.add_argument("--strict", action="store_true", help="stop at the first bad log")
     args = ap.parse_args(argv)
     try:
-        params = load_params(args.params)
+        params = profile_from_args(args)
         critic, problems = replay(args.logs, params, args.episodes, args.strict)
-    except (ParamError, EpisodeLogError) as exc:
+    except (ParamError, UsageError, EpisodeLogError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for p in problems:

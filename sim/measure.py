@@ -38,7 +38,8 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import load_params_or_exit
+from codegen.schema import (UsageError, add_profile_arguments, add_seed_argument, load_params, profile_from_args,
+                            run_command)
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -206,26 +207,31 @@ def truth(params, seed: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim measure",
                                  description="Simulated measurement flights (6-DoF model, noisy sensors) "
                                              "written as CSV logs plus truth.json, for the parameter fits.")
-    ap.add_argument("--vehicle", default="bebop1", help="profile name in params/ or a TOML path (default bebop1)")
+    add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
-    ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    add_seed_argument(ap, "sensor-noise seed")
     ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
     ap.add_argument("--chain", choices=("paper", "full"), default="paper",
                     help="full: descents of the true vehicle through the full chain, the module's own estimate "
                          "logged (sim.measure_chain; writes descent_full.csv, truth_full.json)")
-    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <vehicle>_truth)")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
     ap.add_argument("--descents", type=int, default=10, help="descents of --chain full (default 10)")
     a = ap.parse_args(argv)
-    params = load_params_or_exit(a.vehicle)
+    params = profile_from_args(a)
     if a.chain == "full":
         from sim.measure_chain import write
         if a.descents < 1:
-            ap.error("--descents must be >= 1")
-        truth_p = load_params_or_exit(a.truth or f"{Path(str(a.vehicle)).stem}_truth")
+            raise UsageError("--descents must be >= 1")
+        truth_p = load_params(a.truth or f"{Path(str(a.params)).stem}_truth")
         csv = write(Path(a.out), params, truth_p, a.descents, a.seed)
         print(f"wrote {csv} and truth_full.json; fit it with: python -m codegen fit ground-effect {csv} "
               f"--delay-samples {json.loads((Path(a.out) / 'truth_full.json').read_text())['delay_samples']}")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from codegen.protocol import Action
+from codegen.protocol import INDEX_TO_CODE, Action
 from codegen.schema import load_params
 from harness.batch.agent_critic import AgentCritic
 from harness.batch.agents import Agents
@@ -22,7 +22,6 @@ from harness.batch.trainer import BatchTrainer
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import load_episode
 from harness.module import policy_payload
-from sim.actor import INDEX_TO_CODE
 from sim.env import run_episodes
 
 P = load_params("bebop1")
@@ -108,14 +107,18 @@ def test_episode_steps_follow_episode_log_rules(seed):
         assert total[i] == pytest.approx(e.total_reward, abs=1e-9)
 
 
-def test_per_agent_critic_equals_stock_critic_per_configuration():
+@pytest.mark.parametrize("gamma", [1.0, 0.9])
+def test_per_agent_critic_equals_stock_critic_per_configuration(gamma):
+    """gamma is the profile's (Eq 4): with gamma < 1 the steps stay uncompressed, as the trainer does."""
     rng = np.random.default_rng(3)
     configs = [(0.1, 0.5, 500.0), (0.9, 0.1, 250.0), (0.0, 0.9, 40.0)]
     k = len(configs)
-    mixed = AgentCritic(k)
+    compress = gamma == 1.0
+    mixed = AgentCritic(k, 27, gamma)
     for i, (lam, a0, kk) in enumerate(configs):
         mixed.lambda_[i], mixed.alpha0[i], mixed.k[i] = lam, a0, kk
-    stock = [QLambdaCritic(1, CriticConfig(n_episodes=int(kk), lambda_=lam, alpha0=a0)) for lam, a0, kk in configs]
+    stock = [QLambdaCritic(1, CriticConfig(n_episodes=int(kk), lambda_=lam, alpha0=a0, gamma=gamma))
+             for lam, a0, kk in configs]
     for _ in range(30):
         eps = []
         for i in range(k):
@@ -124,10 +127,10 @@ def test_per_agent_critic_equals_stock_critic_per_configuration():
             a = np.where(rng.random(m) < 0.8, 0, rng.integers(0, 3, m))
             r = np.where(a == 0, 0.0, -rng.integers(1, 500, m).astype(float))
             eps.append((s, a, r))
-        steps = Steps.from_lists(eps, compress=True)
+        steps = Steps.from_lists(eps, compress=compress)
         mixed.update(np.arange(k), steps)
         for i in range(k):
-            stock[i].update(np.array([0]), Steps.from_lists([eps[i]], compress=True))
+            stock[i].update(np.array([0]), Steps.from_lists([eps[i]], compress=compress))
     for i in range(k):
         np.testing.assert_array_equal(mixed.q[i], stock[i].q[0])
 
@@ -167,3 +170,44 @@ def test_results_do_not_depend_on_batch_size_or_rounds():
     for g in (4, 1):
         np.testing.assert_array_equal(a[g].q, c[g].q)
         np.testing.assert_array_equal(a[g].eval_outcome, c[g].eval_outcome)
+
+
+def test_the_batch_honours_n_bins():
+    """state.n_bins of the profile sets the number of states everywhere (core, critic, payloads, results)."""
+    p8 = P.replace(state__n_bins=8)
+    res = BatchTrainer(p8, Agents.table1(np.arange(3), 6, 2, p8, eps_step=0.05), seed=2).run()
+    for r in res.values():
+        assert r.q.shape == (24, 3) and r.greedy.shape == r.eval_visits.shape == (24,)
+        assert np.any(r.q != 0)
+
+
+def test_the_batch_honours_gamma(tmp_path):
+    """learning.gamma (Eq 4) reaches the batch critic: with gamma = 0.9 its Q equals the stock
+    critic's replay of the same episode logs with gamma = 0.9, and differs from gamma = 1."""
+    from harness.replay import replay
+
+    q = {}
+    for gamma in (1.0, 0.9):
+        p = P.replace(learning__gamma=gamma)
+        logs = tmp_path / f"g{gamma}"
+        res = BatchTrainer(p, Agents.table1([5], 6, 0, p), seed=4, keep_logs=logs).run()
+        q[gamma] = res[5].q
+        critic, problems = replay([logs / "agent5" / f"ep{k}.csv" for k in range(6)], p, n_episodes=6)
+        assert not problems
+        np.testing.assert_allclose(critic.q[0], q[gamma], rtol=0, atol=1e-12)
+    assert not np.array_equal(q[1.0], q[0.9])
+
+
+def test_the_agent_table_round_trips_and_joins():
+    """Agents owns its fields: JSON round trip (the tasks), take and concat (the experiments)."""
+    from harness.batch.agents import FIELDS
+
+    a = Agents.table1(np.arange(4), 10, 3, P, sigma=[0.0, 1.0, 2.0, 3.0], q0=np.arange(4 * 27 * 3).reshape(4, 27, 3))
+    b = Agents.from_dict(a.to_dict())
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_array_equal(a.q0, b.q0)
+    j = Agents.concat([a.take([0, 1]), Agents.table1([7], 5, 1, P)])
+    assert j.gid.tolist() == [0, 1, 7] and j.n_train.tolist() == [10, 10, 5]
+    assert j.q0.shape == (3, 27, 3) and not j.q0[2].any()
+    assert Agents.table1([0], 10, 0, P.replace(learning__alpha_k="half")).eq21_k.tolist() == [5.0]   # Eq 21 K = N/2

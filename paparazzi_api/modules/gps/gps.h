@@ -11,7 +11,9 @@
 
 /// The fields of Paparazzi's struct GpsState that the glue reads.
 struct GpsState {
-  uint8_t fix;  ///< status of fix
+  uint8_t fix;                ///< status of fix
+  uint32_t last_3dfix_ticks;  ///< cpu time ticks at last valid 3D fix
+  uint32_t last_3dfix_time;   ///< cpu time in sec at last valid 3D fix
 };
 
 extern struct GpsState gps;

@@ -8,7 +8,9 @@
 #define GPS_FIX_3D   0x03
 
 struct GpsState {
-  uint8_t fix;
+  uint8_t fix;                ///< status of fix
+  uint32_t last_3dfix_ticks;  ///< cpu time ticks at last valid 3D fix
+  uint32_t last_3dfix_time;   ///< cpu time in sec at last valid 3D fix
 };
 extern struct GpsState gps;
 
