@@ -81,14 +81,17 @@ class ChainTrainer:
         t0 = None
         for r in self.rows[i]:
             f = r.split(",", 3)
-            if int(f[1]) == ep["episode"] and int(f[2]) in phases:
+            if not r.startswith("#") and int(f[1]) == ep["episode"] and int(f[2]) in phases:
                 t0 = int(f[0])
                 break
         if t0 is None:
             raise RuntimeError(f"agent {i}: no log rows of episode {ep['episode']}")
         t1 = t0 + int(ep["ticks"])
-        keep = [r for r in self.rows[i] if t0 <= int(r.split(",", 1)[0]) <= t1]
-        self.rows[i] = [r for r in self.rows[i] if int(r.split(",", 1)[0]) > t1]
+
+        def tick(r: str) -> int:   # the log trailer (#END) goes with the episode it closes
+            return t1 if r.startswith("#") else int(r.split(",", 1)[0])
+        keep = [r for r in self.rows[i] if t0 <= tick(r) <= t1 and not r.startswith("#")]
+        self.rows[i] = [r for r in self.rows[i] if tick(r) > t1]
         names = self.header.strip().split(",")
         arr = np.loadtxt(io.StringIO("\n".join(keep)), delimiter=",", ndmin=2)
         return {c: arr[:, j] for j, c in enumerate(names)}
