@@ -36,8 +36,8 @@ from typing import Callable
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import (CommandParser, add_profile_arguments, add_seed_argument, number, output_folder,
-                            profile_from_args, run_command)
+from codegen.schema import (COUNT, CommandParser, UsageError, add_profile_arguments, add_seed_argument, load_params,
+                            number, output_folder, profile_from_args, run_command)
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -218,8 +218,22 @@ def _main(argv: list[str] | None) -> int:
     add_seed_argument(ap, "sensor-noise seed")
     ap.add_argument("--noise-scale", type=number(0, 100), default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
+    ap.add_argument("--chain", choices=("paper", "full"), default="paper",
+                    help="full: descents of the true vehicle through the full chain, the module's own estimate "
+                         "logged (sim.measure_chain; writes descent_full.csv, truth_full.json)")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
+    ap.add_argument("--descents", type=COUNT, default=10, help="descents of --chain full (default 10)")
     a = ap.parse_args(argv)
     params = profile_from_args(a)
+    if a.chain == "full":
+        from sim.measure_chain import write
+        if a.descents < 1:
+            raise UsageError("--descents must be >= 1")
+        truth_p = load_params(a.truth or f"{Path(str(a.params)).stem}_truth")
+        csv = write(Path(a.out), params, truth_p, a.descents, a.seed)
+        print(f"wrote {csv} and truth_full.json; fit it with: python -m codegen fit ground-effect {csv} "
+              f"--delay-samples {json.loads((Path(a.out) / 'truth_full.json').read_text())['delay_samples']}")
+        return 0
     names = [f.strip() for f in a.flights.split(",") if f.strip()]
     bad = [f for f in names if f not in FLIGHTS]
     if bad:

@@ -1,5 +1,7 @@
 """`python -m harness experiments {train,evaluate,snr,episodes,grid,paper}`: the paper's
-simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch).
+simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch), in paper
+mode; `python -m harness experiments flight`: its section VI in the full chain
+(harness.experiments.flight, results/flight/REPORT.md).
 
 Every command writes results/<name>/ (REPORT.md with our numbers next to the paper's, JSON/CSV
 data, PNG figures, tasks/<hash>.json cache) and resumes from the cache when re-run.
@@ -63,6 +65,8 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("grid", help="216 hyper-parameter sets x 10 agents, initial and continued training (Table 1)")
     _common(p, 10, 500, 100)
     p.add_argument("--sets", type=integer(1, 216), default=216, help="how many of the 216 sets (spread; default 216)")
+    sub.add_parser("flight", add_help=False,   # dispatched in main before parsing; listed for --help
+                   help="section VI in the full chain into results/flight/REPORT.md (own options: flight --help)")
     p = sub.add_parser("paper", help="all of the above into results/paper/REPORT.md")
     _common(p, 100, 500, 100)
     p.add_argument("--levels", type=integer(1, 26), default=26)
@@ -88,6 +92,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str]) -> int:
+    if argv and argv[0] == "flight":   # section VI in the full chain (its own options, --help)
+        from harness.experiments.flight import main as flight_main
+        return flight_main(argv[1:])
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     profile_from_args(args)          # a bad profile or value stops here, before any work
