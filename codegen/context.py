@@ -60,6 +60,7 @@ def derived(params) -> dict[str, Any]:
         "save_ticks": ep.save_ticks,
         "timeout_ticks": int(round(ep.timeout * freq)),
         "init_ticks": int(round(ep.init_hover_time * freq)),
+        "init_settle_ticks": int(round(ep.init_settle_time * freq)),
         # no fresh height for this many ticks (0.25 s) aborts an episode
         # RETURN: within return_tol of the start height for settle_ticks -> WAIT_POLICY
         "return_tol": ep.return_tol,

@@ -75,6 +75,8 @@ def core_defines(params) -> tuple[Define, ...]:
         _ticks("SAVE_TICKS", d["save_ticks"], "save action length", "episode.save_ticks"),
         _ticks("TIMEOUT_TICKS", d["timeout_ticks"], "episode time limit", "episode.timeout"),
         _ticks("INIT_TICKS", d["init_ticks"], "rotor-gain initialisation hover (Eq 10)", "episode.init_hover_time"),
+        _ticks("INIT_SETTLE_TICKS", d["init_settle_ticks"], "first ticks of the Eq 10 hover left out of its mean "
+               "(the filters settle)", "episode.init_settle_time"),
         _ticks("SETTLE_TICKS", d["settle_ticks"], "time back at the start point before the next episode",
                "episode.settle_time"),
         _real("BIN_E0", d["e0"], "N/kg", "first state-bin edge, bin_first_centre + bin_width/2",

@@ -111,6 +111,8 @@ FIELDS: tuple[Field, ...] = (
     _f("episode", "save_throttle", "", 0.0, 1.0, "throttle of save_form = throttle"),
     _f("episode", "save_climb_speed", "m/s", 0.0, 5.0, "climb speed of save_form = climb"),
     _f("episode", "init_hover_time", "s", 0.1, 60.0, "rotor-gain initialisation hover (Eq 10)"),
+    _f("episode", "init_settle_time", "s", 0.0, 30.0,
+       "first part of the Eq 10 hover left out of its mean while the filters settle (< init_hover_time / 2)"),
     _f("episode", "return_speed", "m/s", 0.05, 5.0, "climb or descent speed back to the start point after an episode"),
     _f("episode", "return_tol", "m", 0.001, 1.0, "back at the start point: within this of start_height"),
     _f("episode", "settle_time", "s", 0.0, 10.0, "time back at the start point before the next episode may start"),
@@ -261,6 +263,9 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
                          f"{ep['z_term']}, {ep['z_ge']}, {ep['start_height']}")
     if not ep["z_expl_min"] <= ep["z_expl_max"] <= ep["start_height"]:
         raise ParamError(f"{source}: need episode.z_expl_min <= episode.z_expl_max <= episode.start_height")
+    if not 2.0 * ep["init_settle_time"] < ep["init_hover_time"]:
+        raise ParamError(f"{source}: need 2 * episode.init_settle_time < episode.init_hover_time (the Eq 10 mean "
+                         f"needs most of the hover), got {ep['init_settle_time']} and {ep['init_hover_time']}")
     return out
 
 

@@ -19,11 +19,13 @@ The generated C module must reproduce this to 1e-5; the definition, per
    hover with F_ext = drag = 0; with a = -acc_z_f - p_f v_f + q_f u_f:
      Eq 10 (mode "equal_gain"):  k/m = mean_ticks( a / sum_i omega_i^2 ), same for all rotors
      Eq 11 (mode "equal_thrust"): k_i/m = mean_ticks( a / (4 omega_i^2) )
-   The means are over the *good* ticks of 0 .. n_init-1 (every signal of Eq 10
-   good on that tick and primed, sum omega^2 > 0); the new gains are used from
+   The means are over the *good* ticks of n_settle .. n_init-1, n_settle =
+   round(init_settle_time * freq) (0.5 s: the filters' start transient, their
+   first sample's full sensor noise, is left out; every signal of Eq 10 good on
+   that tick and primed, sum omega^2 > 0); the new gains are used from
    tick n_init on. Before that the prior gains (params.vehicle.k_over_m, or the
    `k_over_m` given) are used. init mode "none" keeps the prior gains. The
-   result is kept only when at least half the window's ticks were good and
+   result is kept only when at least half the averaged ticks were good and
    every gain lies within params.vehicle.k_over_m * (1 +- safety.k_over_m_tol);
    otherwise the prior gains stay (`k_default` True, reported in RL_STATUS).
 3. Outputs, every tick (Eq 12-17), with F_drag/m = -kD v|v| per axis:
@@ -91,6 +93,7 @@ class Estimator:
         self.n, self.init = n, init
         self.freq = float(params.episode.freq)
         self.n_init = int(round(params.episode.init_hover_time * self.freq)) if init != "none" else 0
+        self.n_settle = int(round(params.episode.init_settle_time * self.freq))   # left out of the Eq 10 mean
         self.kd = (v.kd_x, v.kd_y, v.kd_z)
         self.arm_x, self.arm_y = v.arm_x, v.arm_y
         self.ixx, self.iyy = v.ixx_over_m, v.iyy_over_m
@@ -154,7 +157,7 @@ class Estimator:
                         s = (a / om2.sum(axis=1))[:, None] * np.ones(4)
                     else:
                         s = a[:, None] / (4.0 * om2)
-                use = active & np.all(good[:, EQ10_COLS] & self.primed[:, EQ10_COLS], axis=1) \
+                use = active & (self.ticks >= self.n_settle) & np.all(good[:, EQ10_COLS] & self.primed[:, EQ10_COLS], axis=1) \
                     & np.all(np.isfinite(s), axis=1) & (om2.sum(axis=1) > 0)
                 self._acc[use] += s[use]
                 self._good_ticks[use] += 1
@@ -162,7 +165,7 @@ class Estimator:
                 if done.any():
                     cnt = np.maximum(self._good_ticks, 1)[:, None]
                     k_new = self._acc / cnt
-                    ok = done & (2 * self._good_ticks >= self.n_init) & gains_plausible(k_new, self.params)
+                    ok = done & (2 * self._good_ticks >= self.n_init - self.n_settle) & gains_plausible(k_new, self.params)
                     self.k[ok] = k_new[ok]
                     self.k_default[done & ~ok] = True
         self.ticks += 1

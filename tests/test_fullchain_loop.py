@@ -59,11 +59,12 @@ def test_hover_estimate_has_the_papers_flight_statistics(hover):
 
 
 def test_initialised_rotor_gain_is_within_2_percent(hover):
+    """Must-show: every one of 1000 flights initialises k/m within 2 % of the truth's (Eq 10 averaged
+    after the filters settle, episode.init_settle_time)."""
     km, _, _ = hover
     err = km / TRUTH.vehicle.k_over_m - 1.0
     assert abs(err.mean()) < 0.006          # Eq 10 in ground effect at the take-off height: +0.56 %
-    assert np.quantile(np.abs(err), 0.9) < 0.02
-    assert np.all(np.abs(err) < 0.05)
+    assert np.all(np.abs(err) < 0.02)
 
 
 def _record(fl, est, rec):

@@ -20,6 +20,7 @@
     <define name="AIRFLOW_OA_SAVE_TICKS" value="512" unit="ticks" description="save action length"/>
     <define name="AIRFLOW_OA_TIMEOUT_TICKS" value="5120" unit="ticks" description="episode time limit"/>
     <define name="AIRFLOW_OA_INIT_TICKS" value="1024" unit="ticks" description="rotor-gain initialisation hover (Eq 10)"/>
+    <define name="AIRFLOW_OA_INIT_SETTLE_TICKS" value="256" unit="ticks" description="first ticks of the Eq 10 hover left out of its mean (the filters settle)"/>
     <define name="AIRFLOW_OA_SETTLE_TICKS" value="128" unit="ticks" description="time back at the start point before the next episode"/>
     <define name="AIRFLOW_OA_BIN_E0" value="-0.95" unit="N/kg" description="first state-bin edge, bin_first_centre + bin_width/2"/>
     <define name="AIRFLOW_OA_BIN_INV_W" value="10.0" unit="kg/N" description="1 / state-bin width"/>

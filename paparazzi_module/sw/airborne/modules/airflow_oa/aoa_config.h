@@ -27,6 +27,9 @@
 #ifndef AIRFLOW_OA_INIT_TICKS
 #define AIRFLOW_OA_INIT_TICKS 1024u  /* ticks: rotor-gain initialisation hover (Eq 10) (episode.init_hover_time) */
 #endif
+#ifndef AIRFLOW_OA_INIT_SETTLE_TICKS
+#define AIRFLOW_OA_INIT_SETTLE_TICKS 256u  /* ticks: first ticks of the Eq 10 hover left out of its mean (the filters settle) (episode.init_settle_time) */
+#endif
 #ifndef AIRFLOW_OA_SETTLE_TICKS
 #define AIRFLOW_OA_SETTLE_TICKS 128u  /* ticks: time back at the start point before the next episode (episode.settle_time) */
 #endif
@@ -185,6 +188,7 @@
 #define AOA_SAVE_TICKS ((uint32_t)(AIRFLOW_OA_SAVE_TICKS))
 #define AOA_TIMEOUT_TICKS ((uint32_t)(AIRFLOW_OA_TIMEOUT_TICKS))
 #define AOA_INIT_TICKS ((uint32_t)(AIRFLOW_OA_INIT_TICKS))
+#define AOA_INIT_SETTLE_TICKS ((uint32_t)(AIRFLOW_OA_INIT_SETTLE_TICKS))
 #define AOA_SETTLE_TICKS ((uint32_t)(AIRFLOW_OA_SETTLE_TICKS))
 #define AOA_BIN_E0 ((aoa_real)(AIRFLOW_OA_BIN_E0))
 #define AOA_BIN_INV_W ((aoa_real)(AIRFLOW_OA_BIN_INV_W))

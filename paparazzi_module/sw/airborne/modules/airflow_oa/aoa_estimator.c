@@ -112,8 +112,9 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
   }
   if (m->phase == AOA_PHASE_INIT && m->init_ticks < AOA_INIT_TICKS) {
     /* Eq 10: k/m = (-wd_hat - p v + q u) / sum_i omega_i^2, mean over the good ticks of
-       the window (every Eq 10 signal good on this tick) */
-    if ((good & AOA_EQ10_SIGS) == AOA_EQ10_SIGS && sum_om2 > 0.0f) {
+       the window (every Eq 10 signal good on this tick) after the first AOA_INIT_SETTLE_TICKS,
+       which carry the filters' start transient (their first sample's full sensor noise) */
+    if (m->init_ticks >= AOA_INIT_SETTLE_TICKS && (good & AOA_EQ10_SIGS) == AOA_EQ10_SIGS && sum_om2 > 0.0f) {
       aoa_real ratio = (-f[AOA_SIG_ACC_Z] - f[AOA_SIG_P] * f[AOA_SIG_V] + f[AOA_SIG_Q] * f[AOA_SIG_U]) / sum_om2;
       if (AOA_FINITE(ratio)) {
         aoa_real y = ratio - m->km_comp;  /* Kahan summation */
@@ -125,9 +126,9 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
     }
     m->init_ticks++;
     if (m->init_ticks == AOA_INIT_TICKS) {  /* used from the next tick */
-      /* kept only from at least half the window, within the profile's band */
+      /* kept only from at least half the averaged window, within the profile's band */
       aoa_real km = m->km_count > 0u ? m->km_sum / (aoa_real)m->km_count : 0.0f;
-      if (2u * m->km_count >= AOA_INIT_TICKS && km >= AOA_K_OVER_M * (1.0f - AOA_K_OVER_M_TOL) &&
+      if (2u * m->km_count >= AOA_INIT_TICKS - AOA_INIT_SETTLE_TICKS && km >= AOA_K_OVER_M * (1.0f - AOA_K_OVER_M_TOL) &&
           km <= AOA_K_OVER_M * (1.0f + AOA_K_OVER_M_TOL)) {
         m->k_over_m = km;
       } else {
