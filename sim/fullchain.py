@@ -195,12 +195,12 @@ class FullChain:
             if j == 2:
                 a = a + vib
             counts = np.clip(np.rint(a / s.acc_lsb), -32768.0, 32767.0)
-            self.acc_bfp[:, j] = np.rint(counts * lsb_bfp)
+            self.acc_bfp[:, j] = np.rint(counts * lsb_bfp) + 0.0    # + 0.0: an int32 has no -0
         lsb_bfp = s.gyro_lsb * RATE_FRAC
         for j in range(3):
             r = s.gyro_bias[j] + nz[:, 3 + j] * s.gyro_sigma
             counts = np.clip(np.rint(r / s.gyro_lsb), -32768.0, 32767.0)
-            self.rate_bfp[:, j] = np.rint(counts * lsb_bfp)
+            self.rate_bfp[:, j] = np.rint(counts * lsb_bfp) + 0.0
         # ESC report: integer rpm of the true rotor speed (15 bits)
         rep = self.tick % s.rpm_period == 0
         self.rpm_obs[:] = np.where(rep, np.clip(np.rint(om * RADS2RPM), 0.0, 32767.0), self.rpm_obs)

@@ -17,11 +17,12 @@ static inline double clip(double x, double lo, double hi)
   return x > hi ? hi : x;
 }
 
-/* raw counts of a sensor (int16) of reading a, then Paparazzi's BFP value */
+/* raw counts of a sensor (int16) of reading a, then Paparazzi's BFP value (an int32: + 0.0
+   turns a -0 into 0, as the glue's float of the int gives) */
 static inline double to_bfp(double a, double lsb, double lsb_bfp)
 {
   double counts = clip(rint(a / lsb), -32768.0, 32767.0);
-  return rint(counts * lsb_bfp);
+  return rint(counts * lsb_bfp) + 0.0;
 }
 
 void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
