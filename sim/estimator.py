@@ -194,16 +194,18 @@ def estimate_log(log: Mapping[str, np.ndarray], params, init: str = "equal_gain"
     k_rows = np.tile(k_prior, (n, 1))
     k_used = k_prior.copy()
     n_init = int(round(params.episode.init_hover_time * freq)) if init != "none" else 0
+    n_settle = int(round(params.episode.init_settle_time * freq))    # left out of the Eq 10 mean
     if n_init and n >= n_init:
-        a = (-az - p * vv + q * u)[:n_init]
+        win = slice(n_settle, n_init)
+        a = (-az - p * vv + q * u)[win]
         with np.errstate(divide="ignore", invalid="ignore"):
             if init == "equal_gain":
-                s = (a / om2[:n_init].sum(axis=1))[:, None] * np.ones(4)
+                s = (a / om2[win].sum(axis=1))[:, None] * np.ones(4)
             else:
-                s = a[:, None] / (4.0 * om2[:n_init])
-        use = np.all(np.isfinite(s), axis=1) & (om2[:n_init].sum(axis=1) > 0)   # good ticks only
+                s = a[:, None] / (4.0 * om2[win])
+        use = np.all(np.isfinite(s), axis=1) & (om2[win].sum(axis=1) > 0)   # good ticks only
         k_new = s[use].mean(axis=0) if use.any() else k_prior
-        if 2 * int(use.sum()) >= n_init and gains_plausible(k_new, params):
+        if 2 * int(use.sum()) >= n_init - n_settle and gains_plausible(k_new, params):
             k_used = k_new.copy() if init == "equal_thrust" else np.full(4, k_new[0])
         k_rows[n_init:] = k_used
     thrust = k_rows * om2

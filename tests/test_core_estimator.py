@@ -19,6 +19,7 @@ from sim.filters import filter_signal
 P = load_params("bebop1")
 FS = P.episode.freq
 INIT = int(round(P.episode.init_hover_time * FS))
+SETTLE = int(round(P.episode.init_settle_time * FS))   # first ticks of INIT left out of the Eq 10 mean
 SIG = ("acc_x", "acc_y", "acc_z", "p", "q", "r", "u", "v", "w")
 
 
@@ -47,13 +48,13 @@ def trace(n: int, seed: int = 0) -> dict[str, np.ndarray]:
 
 
 def reference(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float, np.ndarray]:
-    """float64 Eq 12 with the Eq 10 gain over the INIT window (ticks 0..INIT-1)."""
+    """float64 Eq 12 with the Eq 10 gain over the INIT window after the filters settle (ticks SETTLE..INIT-1)."""
     f = {k: filter_signal(tr[k].astype(np.float32).astype(np.float64), 4, P.filters.imu_cutoff, FS)
          for k in SIG}
     rpm = filter_signal(tr["rpm"].astype(np.float32).astype(np.float64), 4, P.filters.imu_cutoff, FS, axis=0)
     som2 = ((rpm * 2 * math.pi / 60) ** 2).sum(axis=1)
     ratio = (-f["acc_z"] - f["p"] * f["v"] + f["q"] * f["u"]) / som2
-    km = ratio[:INIT].mean()
+    km = ratio[SETTLE:INIT].mean()
     kmt = np.where(np.arange(len(som2)) >= INIT, km, np.float32(P.vehicle.k_over_m))
     wf = f["w"]
     drag = np.where(wf > 0, -P.vehicle.kd_z * wf * wf, P.vehicle.kd_z * wf * wf)
@@ -206,7 +207,7 @@ def test_implausible_rotor_gain_keeps_the_profile_value_and_says_so(case):
     if case == "rotor_gain_off":
         tr["rpm"] = tr["rpm"] * np.sqrt(KM_TRUE / (2.0 * P.vehicle.k_over_m))  # looks like k/m = 2x profile
     else:
-        tr["rpm"][: INIT // 2 + 10] = np.nan  # more than half the window bad
+        tr["rpm"][: SETTLE + (INIT - SETTLE) // 2 + 10] = np.nan  # more than half the averaged window bad
     core = Core(1, P, inject=False, log=False)
     for t in range(INIT + 2):
         for k in SIG:
