@@ -77,3 +77,12 @@ def test_update_params_refuses_bad_values_and_writes_nothing(tmp_path):
     with pytest.raises(ParamError, match="unknown key"):
         update_params("bebop1", {("vehicle", "colour"): 1.0}, out)
     assert not out.exists()
+
+
+def test_eq10_settle_time_must_leave_most_of_the_hover(tmp_path):
+    """episode.init_settle_time: the Eq 10 mean needs more than half the hover after it."""
+    out = tmp_path / "settle.toml"
+    with pytest.raises(ParamError, match="init_settle_time < episode.init_hover_time"):
+        update_params("bebop1", {("episode", "init_settle_time"): 1.0}, out)   # the hover is 2 s
+    assert not out.exists()
+    assert update_params("bebop1", {("episode", "init_settle_time"): 0.9}, out).episode.init_settle_time == 0.9
