@@ -30,7 +30,8 @@
  *   aoa_status(m, out)                RL_STATUS fields.
  *
  * Episode state machine (codegen.protocol.Phase), owned by the safety controller:
- *   IDLE -> INIT (first tick with valid height; AOA_INIT_TICKS ticks hover, Eq 10)
+ *   IDLE -> INIT (first tick with valid height; AOA_INIT_TICKS ticks hover, Eq 10 averaged
+ *        after its first AOA_INIT_SETTLE_TICKS)
  *        -> RETURN (to start_height) -> WAIT_POLICY (hover until a policy is accepted)
  *        -> DESCEND (tick 0: climb at -descent_speed) -> ACTIVE (z <= z_expl, or
  *        evaluation) <-> HOVERING / SAVING -> RETURN on save end, crash (z <= z_term),
