@@ -157,7 +157,8 @@ class Estimator:
                         s = (a / om2.sum(axis=1))[:, None] * np.ones(4)
                     else:
                         s = a[:, None] / (4.0 * om2)
-                use = active & (self.ticks >= self.n_settle) & np.all(good[:, EQ10_COLS] & self.primed[:, EQ10_COLS], axis=1) \
+                use = active & (self.ticks >= self.n_settle) \
+                    & np.all(good[:, EQ10_COLS] & self.primed[:, EQ10_COLS], axis=1) \
                     & np.all(np.isfinite(s), axis=1) & (om2.sum(axis=1) > 0)
                 self._acc[use] += s[use]
                 self._good_ticks[use] += 1
@@ -165,7 +166,8 @@ class Estimator:
                 if done.any():
                     cnt = np.maximum(self._good_ticks, 1)[:, None]
                     k_new = self._acc / cnt
-                    ok = done & (2 * self._good_ticks >= self.n_init - self.n_settle) & gains_plausible(k_new, self.params)
+                    ok = done & (2 * self._good_ticks >= self.n_init - self.n_settle) \
+                        & gains_plausible(k_new, self.params)
                     self.k[ok] = k_new[ok]
                     self.k_default[done & ~ok] = True
         self.ticks += 1

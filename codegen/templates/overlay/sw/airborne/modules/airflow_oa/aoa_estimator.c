@@ -128,8 +128,8 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
     if (m->init_ticks == AOA_INIT_TICKS) {  /* used from the next tick */
       /* kept only from at least half the averaged window, within the profile's band */
       aoa_real km = m->km_count > 0u ? m->km_sum / (aoa_real)m->km_count : 0.0f;
-      if (2u * m->km_count >= AOA_INIT_TICKS - AOA_INIT_SETTLE_TICKS && km >= AOA_K_OVER_M * (1.0f - AOA_K_OVER_M_TOL) &&
-          km <= AOA_K_OVER_M * (1.0f + AOA_K_OVER_M_TOL)) {
+      if (2u * m->km_count >= AOA_INIT_TICKS - AOA_INIT_SETTLE_TICKS &&
+          km >= AOA_K_OVER_M * (1.0f - AOA_K_OVER_M_TOL) && km <= AOA_K_OVER_M * (1.0f + AOA_K_OVER_M_TOL)) {
         m->k_over_m = km;
       } else {
         m->km_default = 1;  /* reported in RL_STATUS.flags */
