@@ -10,7 +10,6 @@ lost / rejected ones are listed in the summary.
 """
 import errno
 import os
-import shutil
 import subprocess
 import sys
 import threading
