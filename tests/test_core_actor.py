@@ -53,6 +53,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
     cur = np.zeros(n, dtype=np.int64)  # current action index (command)
     sent = np.zeros(n, dtype=bool)
     evaluation = np.zeros(n, dtype=bool)
+    pending = {}  # vehicle -> the policy sent, until its episode starts
     n_checked = {"decisions": 0, "eps": 0, "episode": 0, "hover": 0, "save": 0, "ticks": 0, "faults": 0,
                  "unknown_decisions": 0}
     outcomes = []
@@ -75,8 +76,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
             assert core.uplink(i, pay) == 0
             core.ack(i)
             sent[i] = True
-            ref._pending = getattr(ref, "_pending", {})
-            ref._pending[i] = (pol, exp, eps, bool(evaluation[i]))
+            pending[i] = (pol, exp, eps, bool(evaluation[i]))
         noise = 0.9 * noise + 0.05 * rng.standard_normal(n)
         zf = z.astype(np.float32)
         f = (f_ext_eq18(np.maximum(z, 0.02)) + noise).astype(np.float32)
@@ -93,7 +93,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
             starting = phase_before[i] == Phase.WAIT_POLICY and sent[i] and out["ep_tick"][i] >= 0 and \
                 out["phase"][i] != Phase.WAIT_POLICY
             if starting:  # the module started its episode on this tick: tick 0 of the reference
-                pol, exp, eps, ev = ref._pending.pop(i)
+                pol, exp, eps, ev = pending.pop(i)
                 zx = ref.begin_episode(np.array([i]), pol, exp, eps, ev)[0]
                 if not ev:
                     assert out["z_expl"][i] == zx
