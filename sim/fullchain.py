@@ -134,7 +134,7 @@ class FullChain:
         self.spec_z = f(n)           # true specific force, body z [m/s^2]
         self._rows = np.arange(n)
         self._eq18 = Eq18Batch(n, self.plant.ge)
-        self._omega_cmd, self._t = f(n), f(n)
+        self._omega_cmd = f(n)
         self.reset(None, truth.episode.start_height)
 
     # ------------------------------------------------------------------ views of the truth
@@ -240,9 +240,10 @@ class FullChain:
         cmd = loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
                        -self.ins_z, -self.ins_vz, zdd_meas)
         pl.map.omega(cmd, self._omega_cmd)
-        self._vehicle(self._omega_cmd)
+        # the truth's rotors: thrust per omega^2 times 1 + inflow w (docs/fullchain.md)
+        dyn.step(self._omega_cmd, pl.f_ext if pl.airflow else None, self.inflow)
         if dyn.z_ned.max() >= 0.0:
-            self._ground()
+            pl.ground_contact()
         np.negative(dyn.z_ned, out=pl.z)
         np.negative(dyn.w, out=pl.vz)
         self.spec_z[:] = dyn.acc_z
@@ -252,37 +253,3 @@ class FullChain:
             hov = loop.mode == HOVER
             loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
 
-    def _vehicle(self, omega_cmd: np.ndarray) -> None:
-        """sim.quadrotor.VerticalDynamics.step with the truth's thrust factor 1 + inflow w."""
-        pl = self.plant
-        dyn = pl.dyn
-        t = self._t
-        om = dyn.actuator.step(omega_cmd)
-        acc = dyn.acc_z
-        np.multiply(om, om, out=acc)
-        acc *= -dyn.k4
-        if self.inflow:
-            np.multiply(dyn.w, self.inflow, out=t)
-            t += 1.0
-            acc *= t
-        if pl.airflow:
-            acc += pl.f_ext
-        np.abs(dyn.w, out=t)
-        t *= dyn.w
-        t *= dyn.kd_z
-        acc -= t
-        np.add(acc, G, out=dyn.wd)
-        np.multiply(dyn.wd, dyn.dt, out=t)
-        dyn.w += t
-        np.multiply(dyn.w, dyn.dt, out=t)
-        dyn.z_ned += t
-
-    def _ground(self) -> None:
-        """Ground contact as sim.plant.VerticalPlant: height clamped at 0, downward motion stopped."""
-        dyn = self.plant.dyn
-        on = dyn.z_ned >= 0.0
-        dyn.z_ned[on] = 0.0
-        down = on & (dyn.w > 0.0)
-        dyn.w[down] = 0.0
-        dyn.wd[down] = 0.0
-        dyn.acc_z[on] = np.minimum(dyn.acc_z[on], -G)

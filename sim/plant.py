@@ -146,7 +146,7 @@ class VerticalPlant:
         self.map.omega(cmd, self._omega_cmd)
         dyn.step(self._omega_cmd, self.f_ext if self.airflow else None)
         if dyn.z_ned.max() >= 0.0:
-            self._ground()
+            self.ground_contact()
         np.negative(dyn.z_ned, out=self.z)
         np.negative(dyn.w, out=self.vz)
         if self.airflow:
@@ -158,7 +158,7 @@ class VerticalPlant:
         hov = self.loop.mode == HOVER
         self.loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
 
-    def _ground(self) -> None:
+    def ground_contact(self) -> None:
         """Ground contact: height clamped at 0; downward motion stopped."""
         dyn = self.dyn
         on = dyn.z_ned >= 0.0

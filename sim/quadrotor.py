@@ -75,13 +75,19 @@ class VerticalDynamics:
         om = np.broadcast_to(np.asarray(omega, dtype=np.float64), (self.n,))[m] if np.ndim(omega) else omega
         self.acc_z[m] = -self.k4 * np.asarray(om) ** 2
 
-    def step(self, omega_cmd: np.ndarray, f_ext: np.ndarray | None = None) -> None:
+    def step(self, omega_cmd: np.ndarray, f_ext: np.ndarray | None = None, inflow: float = 0.0) -> None:
+        """inflow: thrust per omega^2 grows by the factor 1 + inflow * w (w down positive; the full
+        chain's true rotors, docs/fullchain.md); 0 in paper mode."""
         t = self._t
         om = self.actuator.step(omega_cmd)
         acc = self.acc_z
-        # specific force: -sum k/m omega^2 + F_ext - kD w|w|
+        # specific force: -sum k/m omega^2 (1 + inflow w) + F_ext - kD w|w|
         np.multiply(om, om, out=acc)
         acc *= -self.k4
+        if inflow:
+            np.multiply(self.w, inflow, out=t)
+            t += 1.0
+            acc *= t
         if f_ext is not None:
             acc += f_ext
         np.abs(self.w, out=t)
