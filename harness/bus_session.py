@@ -25,7 +25,7 @@ from pathlib import Path
 from codegen.schema import (AC_ID, DEFAULT_PROFILE, DEFAULT_SEED, CommandParser, add_profile_arguments,
                             add_seed_argument, integer, output_folder, profile_from_args, run_command)
 from harness.checkpoint import read_json, write_json
-from harness.ivylink import bus_address, free_port
+from harness.ivylink import bus_address, bus_option, free_port
 
 
 def _spawn(args: list[str], **kw) -> subprocess.Popen:
@@ -108,7 +108,7 @@ def _main(argv: list[str] | None) -> int:
     add_profile_arguments(ap)
     add_seed_argument(ap, "seed (exploration, on-board stream, noise)")
     ap.add_argument("--ac-id", type=AC_ID, default=1, help="aircraft id (default 1)")
-    ap.add_argument("--bus", default=None,
+    ap.add_argument("--bus", type=bus_option, default=None,
                     help="Ivy bus, e.g. 127.255.255.255:2010 (default: loopback, a free port)")
     ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
                     help="FTP address the drone serves its logs on (port 0: a free one)")

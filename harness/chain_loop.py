@@ -19,6 +19,8 @@ from sim.cffi_build import digest, load_or_build
 from sim.plant import MODE_OF_COMMAND
 
 SRC_DIR = Path(__file__).resolve().parent / "chain_loop"
+#: sensor faults the loop can inject (chain_loop.h AOA_FAULT_*, in this order)
+FAULTS = ("none", "nan_accel", "frozen", "jump", "huge_jump", "rpm_zero", "no_fix")
 
 
 def _cdef() -> str:
@@ -57,9 +59,39 @@ class ChainLoop:
             self.gen[i] = ffi.cast("void *", bitgen_address(g))
         b.gen = self.gen
 
+    def inject_faults(self) -> "Faults":
+        """Switch fault injection on (off until called): returns the arrays the loop reads and fills."""
+        f = Faults(self.ffi, self.flight.n)
+        self.b.faults = f.c
+        return f
+
     def run(self, ticks: int) -> None:
         fl = self.flight
         if ticks < 1:
             raise ValueError(f"ticks = {ticks}: at least 1")
         self.lib.aoa_chain_run(fl.core.c_cores, fl.core.c_sensors, fl.core.c_commands,
                                fl.chain.c_chain, fl.chain.plant.c_plant, self.b, ticks)
+
+
+class Faults:
+    """The fault state of n vehicles (chain_loop.h aoa_chain_faults_t), numpy arrays shared with C:
+    set ``kind[i]`` (an index of FAULTS) and ``left[i]`` (ticks) to start one; ``value[i]`` is the
+    height step of "jump", the height of "huge_jump" ("frozen" holds the values of its first tick).
+    The loop fills ``z_min[i, k]`` (lowest true height with fault k active) and ``contacts[i]``."""
+
+    def __init__(self, ffi, n: int):
+        self.kind = np.zeros(n, np.int64)
+        self.left = np.zeros(n, np.int64)
+        self.value = np.zeros((n, 2))
+        self.z_min = np.full((n, len(FAULTS)), np.inf)
+        self.contacts = np.zeros(n, np.int64)
+        self.c = ffi.new("aoa_chain_faults_t *")
+        for name, kind in (("kind", "int64_t"), ("left", "int64_t"), ("value", "double"), ("z_min", "double"),
+                           ("contacts", "int64_t")):
+            setattr(self.c, name, ffi.cast(f"{kind} *", getattr(self, name).ctypes.data))
+
+    def start(self, i, kind: str, ticks, value=0.0) -> None:
+        """Fault `kind` on vehicles i for `ticks` ticks."""
+        self.kind[i] = FAULTS.index(kind)
+        self.left[i] = ticks
+        self.value[i, 0] = np.nan if kind == "frozen" else value

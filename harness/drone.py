@@ -289,51 +289,70 @@ def main(argv: list[str] | None = None) -> int:
     return run_command(_main, argv)
 
 
+def loopback_ftp(text: str) -> str:
+    """argparse type of --ftp: 'none' or ftp://127.0.0.1:PORT/ (the simulated drone serves on loopback only)."""
+    import argparse
+    from urllib.parse import urlparse
+
+    from codegen.schema import integer
+    if text == "none":
+        return text
+    u = urlparse(text)
+    port = u.netloc.rpartition(":")[2] if ":" in u.netloc else "0"
+    try:
+        integer(0, 65535)(port)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"port {port!r} must be a whole number 0..65535 "
+                                         "(write ftp://127.0.0.1:PORT/, 0: a free one)") from None
+    if u.scheme != "ftp" or u.hostname not in ("127.0.0.1", "localhost"):
+        raise argparse.ArgumentTypeError(f"{text!r}: the simulated drone serves FTP on loopback only "
+                                         "(write ftp://127.0.0.1:PORT/ or none)")
+    return text
+
+
 def _main(argv: list[str] | None) -> int:
     import argparse
     import signal
 
-    from codegen.schema import add_profile_arguments, add_seed_argument, load_params, profile_from_args
-    from harness.ivylink import DEFAULT_BUS
+    from codegen.schema import (AC_ID, COUNT, MAX_SEED, CommandParser, add_profile_arguments, add_seed_argument,
+                                integer, load_params, number, output_folder, profile_from_args)
+    from harness.ivylink import DEFAULT_BUS, bus_option
 
-    ap = argparse.ArgumentParser(prog="python -m harness drone", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bus", default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
-    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
-    ap.add_argument("--ftp", default="ftp://127.0.0.1:0/",
+    ap = CommandParser(prog="python -m harness drone", description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bus", type=bus_option, default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
+    ap.add_argument("--ac-id", type=AC_ID, default=1, help="aircraft id 1..255 (default 1)")
+    ap.add_argument("--ftp", type=loopback_ftp, default="ftp://127.0.0.1:0/",
                     help="FTP address to serve the logs on (port 0: a free one), or 'none'")
     ap.add_argument("--flash", default="runs/drone_flash", help="folder for the episode logs")
     add_profile_arguments(ap)
     add_seed_argument(ap, "seed of the on-board random stream")
-    ap.add_argument("--noise-seed", type=int, default=None,
+    ap.add_argument("--noise-seed", type=integer(0, MAX_SEED), default=None,
                     help="seed of the simulated state (paper) or sensor (full) noise (default: --seed)")
     ap.add_argument("--chain", choices=("paper", "full"), default="paper",
                     help="paper: Eq 18 plus the paper's noise injected; full: the true vehicle, its IMU, rotors "
                          "and motion capture, the module's own estimator (docs/fullchain.md)")
     ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
     ap.add_argument("--realtime", action="store_true", help="pace the simulation at 512 Hz wall clock")
-    ap.add_argument("--policy-timeout", type=float, default=60.0,
-                    help="seconds without a valid policy before reporting it (keeps hovering)")
-    ap.add_argument("--episodes", type=int, default=None, help="stop after this many episodes")
-    ap.add_argument("--episodes-after", type=float, default=0.0,
+    ap.add_argument("--policy-timeout", type=number(0.1, 86400), default=60.0,
+                    help="seconds (0.1..86400) without a valid policy before reporting it (keeps hovering)")
+    ap.add_argument("--episodes", type=COUNT, default=None, help="stop after this many episodes")
+    ap.add_argument("--episodes-after", type=number(0, 86400), default=0.0,
                     help="seconds until the flight plan reaches the episodes block (policies answered BUSY)")
     ap.add_argument("--ready-file", default=None, help="write the FTP URL here once serving")
     args = ap.parse_args(argv)
+    # everything a bad input can break is checked before anything is written or joins the bus
+    flash = output_folder(args.flash, "--flash")
+    if args.ready_file:
+        output_folder(Path(args.ready_file).parent, "--ready-file")
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
     params = profile_from_args(args)
     if args.noise_seed is None:
         args.noise_seed = args.seed
     truth = load_params(args.truth or f"{Path(str(args.params)).stem}_truth") if args.chain == "full" else None
     from urllib.parse import urlparse
-    flash = Path(args.flash)
     flash.mkdir(parents=True, exist_ok=True)
-    ftp = None
-    if args.ftp != "none":
-        u = urlparse(args.ftp)
-        if u.hostname not in ("127.0.0.1", "localhost"):
-            print("error: the simulated drone serves FTP on loopback only (ftp://127.0.0.1:PORT/)", file=sys.stderr)
-            return 2
-        ftp = FtpServer(flash, u.port or 0).start()
+    ftp = FtpServer(flash, urlparse(args.ftp).port or 0).start() if args.ftp != "none" else None
     link = IvyLink(f"airflow_oa_drone_{args.ac_id}", args.bus).start()
     drone = Drone(params, link, flash, args.ac_id, args.seed, args.noise_seed, args.realtime,
                   args.policy_timeout, args.episodes_after, chain=args.chain, truth=truth)

@@ -378,27 +378,52 @@ def main(argv: list[str] | None = None) -> int:
     return run_command(_main, argv)
 
 
+def log_source(text: str) -> str:
+    """argparse type of --ftp: ftp://HOST:PORT/DIR (port 1..65535) or a folder (not a file)."""
+    import argparse
+
+    from codegen.schema import UsageError, integer, output_folder
+    if text.startswith("ftp://"):
+        netloc = urlparse(text).netloc
+        port = netloc.rpartition(":")[2] if ":" in netloc else "21"
+        try:
+            integer(1, 65535)(port)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"port {port[:20]!r} must be a whole number 1..65535 "
+                                             "(write ftp://HOST:PORT/DIR)") from None
+        return text
+    try:
+        output_folder(text, "--ftp")
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--ftp ")) from None
+    return text
+
+
 def _main(argv: list[str] | None) -> int:
     import argparse
     import json
 
-    from codegen.schema import add_profile_arguments, add_seed_argument, profile_from_args
-    from harness.ivylink import DEFAULT_BUS
+    from codegen.schema import (AC_ID, CommandParser, add_profile_arguments, add_seed_argument, integer, number,
+                                output_folder, profile_from_args)
+    from harness.ivylink import DEFAULT_BUS, bus_option
 
-    ap = argparse.ArgumentParser(prog="python -m harness ground", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bus", default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
-    ap.add_argument("--ac-id", type=int, default=1, help="aircraft id (default 1)")
-    ap.add_argument("--ftp", required=True, help="where the logs are: ftp://HOST:PORT/DIR or a folder")
+    ap = CommandParser(prog="python -m harness ground", description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bus", type=bus_option, default=DEFAULT_BUS, help=f"Ivy bus (default {DEFAULT_BUS})")
+    ap.add_argument("--ac-id", type=AC_ID, default=1, help="aircraft id 1..255 (default 1)")
+    ap.add_argument("--ftp", type=log_source, required=True,
+                    help="where the logs are: ftp://HOST:PORT/DIR or a folder")
     ap.add_argument("--run-dir", default="runs/ground", help="checkpoint, fetched logs, results")
     add_profile_arguments(ap)
-    ap.add_argument("--train", type=int, default=50, help="training episodes (default 50)")
-    ap.add_argument("--eval", type=int, default=20, help="greedy evaluation episodes (default 20)")
+    ap.add_argument("--train", type=integer(0, 10**5), default=50, help="training episodes (default 50)")
+    ap.add_argument("--eval", type=integer(0, 10**5), default=20, help="greedy evaluation episodes (default 20)")
     add_seed_argument(ap, "seed of the exploration stream")
-    ap.add_argument("--episode-timeout", type=float, default=300.0, help="seconds to wait for an episode")
+    ap.add_argument("--episode-timeout", type=number(1, 86400), default=300.0,
+                    help="seconds (1..86400) to wait for an episode")
     ap.add_argument("--rollback", action="store_true",
                     help="resume from the previous checkpoint (ground_checkpoint.prev.json): the latest is corrupt")
     args = ap.parse_args(argv)
+    output_folder(args.run_dir, "--run-dir")   # before the station joins the bus
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
     params = profile_from_args(args)
     cfg = GroundConfig(ac_id=args.ac_id, n_train=args.train, n_eval=args.eval, seed=args.seed,

@@ -234,3 +234,20 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def bus_option(text: str) -> str:
+    """argparse type of --bus: ADDRESS:PORT, an IPv4 broadcast or loopback address and a port 1..65535
+    (Ivy's own form, e.g. 127.255.255.255:2010)."""
+    import argparse
+    import ipaddress
+
+    from codegen.schema import integer
+    addr, _, port = text.rpartition(":")
+    try:
+        ipaddress.IPv4Address(addr)
+        integer(1, 65535)(port)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"{text[:40]!r} is not an Ivy bus; write ADDRESS:PORT with a port "
+                                         f"1..65535, e.g. {DEFAULT_BUS}") from None
+    return text

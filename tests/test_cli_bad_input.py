@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +64,8 @@ TRAIN = ["harness", "experiments", "train", "--out", "{out}/x", "--no-progress"]
 EPISODES = ["harness", "episodes", "--out", "{out}/r"]
 MEASURE = ["sim", "measure", "--out", "{out}/m"]
 SIM_EPISODES = ["sim", "episodes", "--out", "{out}/e"]
+DRONE = ["harness", "drone", "--flash", "{out}/f", "--ftp", "none"]
+GROUND = ["harness", "ground", "--ftp", "{out}/f", "--run-dir", "{out}/g"]
 
 #: (argv, words the one line must hold)
 CASES = {
@@ -117,11 +120,43 @@ CASES = {
     "episodes --ac-id 0": (EPISODES + ["--ac-id", "0"], "--ac-id"),
     "episodes --ac-id 256": (EPISODES + ["--ac-id", "256"], "--ac-id"),
     "episodes --seed -3": (EPISODES + ["--seed", "-3"], "--seed"),
-    # harness drone / ground: the options the shared convention owns (see WIRE_BRANCH)
-    "drone --seed -1": (["harness", "drone", "--flash", "{out}/f", "--ftp", "none", "--seed", "-1"], "--seed"),
-    "drone --seed 1_0": (["harness", "drone", "--flash", "{out}/f", "--ftp", "none", "--seed", "1_0"], "--seed"),
-    "ground --seed -1": (["harness", "ground", "--ftp", "{out}/f", "--run-dir", "{out}/g", "--seed", "-1"],
-                         "--seed"),
+    # harness drone / ground: every option (a bad one must stop it before it joins the bus)
+    **{f"drone {opt} {bad}": (DRONE + [opt, val], opt) for opt, bad, val in (
+        ("--seed", "-1", "-1"), ("--seed", "1_0", "1_0"), ("--seed", "2**40", str(2**40)),
+        ("--seed", "arabic", ARABIC_512), ("--noise-seed", "-1", "-1"), ("--noise-seed", "superscript", "\u00b2"),
+        ("--ac-id", "0", "0"), ("--ac-id", "-1", "-1"), ("--ac-id", "256", "256"), ("--ac-id", "superscript", "\u00b2"),
+        ("--ac-id", "arabic", "\u0661"), ("--episodes", "0", "0"), ("--episodes", "-5", "-5"),
+        ("--episodes", "1e9", "1000000000"), ("--episodes", "arabic", ARABIC_512),
+        ("--policy-timeout", "-1", "-1"), ("--policy-timeout", "nan", "nan"), ("--policy-timeout", "inf", "inf"),
+        ("--policy-timeout", "superscript", "\u00b2"), ("--episodes-after", "-1", "-1"),
+        ("--episodes-after", "1e300", "1e300"), ("--episodes-after", "arabic", ARABIC_512),
+        ("--bus", "no port", "127.255.255.255"), ("--bus", "port 0", "127.255.255.255:0"),
+        ("--bus", "port 70000", "127.255.255.255:70000"), ("--bus", "arabic port", f"127.0.0.1:{ARABIC_512}"),
+        ("--ftp", "arabic port", f"ftp://127.0.0.1:{ARABIC_512}/"), ("--ftp", "port -1", "ftp://127.0.0.1:-1/"),
+        ("--ftp", "not loopback", "ftp://192.0.2.1:21/"), ("--chain", "bogus", "bogus"))},
+    "drone --flash is a file": (["harness", "drone", "--ftp", "none", "--flash", "{in}/afile"],
+                                "is a file, not a folder"),
+    "drone --flash under a file": (["harness", "drone", "--ftp", "none", "--flash", "{in}/afile/f"],
+                                   "is a file, not a folder"),
+    "drone --ready-file under a file": (DRONE + ["--ready-file", "{in}/afile/ready"], "is a file, not a folder"),
+    "drone --params inf": (DRONE + ["--params", "{in}/inf.toml"], "must be finite"),
+    "drone --set superscript": (DRONE + ["--set", "episode__hover_ticks=\u00b2"], "must be a number"),
+    "drone --truth invalid utf-8": (DRONE + ["--chain", "full", "--truth", "{in}/badutf8.toml"], "not UTF-8"),
+    **{f"ground {opt} {bad}": (GROUND + [opt, val], opt) for opt, bad, val in (
+        ("--seed", "-1", "-1"), ("--seed", "1_0", "1_0"), ("--seed", "arabic", ARABIC_512),
+        ("--ac-id", "0", "0"), ("--ac-id", "256", "256"), ("--ac-id", "superscript", "\u00b2"),
+        ("--train", "-1", "-1"), ("--train", "1e9", "1000000000"), ("--train", "arabic", ARABIC_512),
+        ("--eval", "-1", "-1"), ("--eval", "superscript", "\u00b2"), ("--episode-timeout", "-1", "-1"),
+        ("--episode-timeout", "nan", "nan"), ("--episode-timeout", "1e300", "1e300"),
+        ("--episode-timeout", "arabic", ARABIC_512), ("--bus", "port 0", "127.255.255.255:0"),
+        ("--bus", "not an address", "bus:2010"), ("--ftp", "arabic port", f"ftp://127.0.0.1:{ARABIC_512}/"),
+        ("--ftp", "a file", "{in}/afile"))},
+    "ground --run-dir is a file": (["harness", "ground", "--ftp", "{out}/f", "--run-dir", "{in}/afile"],
+                                   "is a file, not a folder"),
+    "ground --run-dir under a file": (["harness", "ground", "--ftp", "{out}/f", "--run-dir", "{in}/afile/g"],
+                                      "is a file, not a folder"),
+    "ground --params a directory": (GROUND + ["--params", "{in}/adir.toml"], "does not exist"),
+    "ground --set inf": (GROUND + ["--set", "learning__gamma=inf"], "gamma"),
     # harness critic replay
     "replay --episodes -5": (REPLAY + ["--episodes", "-5"], "--episodes"),
     "replay --episodes 0": (REPLAY + ["--episodes", "0"], "--episodes"),
@@ -164,24 +199,17 @@ CASES = {
 }
 
 
-#: harness/drone.py and harness/ground.py belong to the wire branch of issue 11: their seeds are
-#: refused (exit 2) by codegen.schema's add_seed_argument, but the message is one line only once
-#: their parsers are codegen.schema.CommandParser (and their counts and ids COUNT and AC_ID)
-WIRE_BRANCH = {"drone --seed -1", "drone --seed 1_0", "ground --seed -1"}
-
-
 def _tree(d: Path) -> dict[str, bytes | None]:
     return {str(p.relative_to(d)): (p.read_bytes() if p.is_file() else None) for p in sorted(d.rglob("*"))}
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    strict=True, reason="drone/ground parsers are not yet codegen.schema.CommandParser")) if n in WIRE_BRANCH
-    else n for n in CASES])
+@pytest.mark.parametrize("name", CASES)
 def test_bad_input_is_one_line_exit_2_nothing_written(name, tmp_path, capsys):
     argv, words = CASES[name]
     _inputs(tmp_path / "in")
     (tmp_path / "out").mkdir()
     before = _tree(tmp_path)
+    threads = set(threading.enumerate())
     argv = [a.replace("{in}", str(tmp_path / "in")).replace("{out}", str(tmp_path / "out")) for a in argv]
     try:
         rc = MAINS[argv[0]](argv[1:])
@@ -192,6 +220,7 @@ def test_bad_input_is_one_line_exit_2_nothing_written(name, tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("error:"), err
     assert words in err[0], err
     assert _tree(tmp_path) == before, "nothing may be written on bad input"
+    assert set(threading.enumerate()) <= threads, "no Ivy agent or FTP server may be left running"
 
 
 def test_the_convention_holds_in_a_fresh_process(tmp_path):
@@ -254,3 +283,15 @@ def test_generate_into_an_existing_overlay_replaces_only_changed_files(tmp_path)
     assert stale.read_bytes() == original
     assert kept.stat().st_mtime == 1e9
     assert sorted(p.name for p in tmp_path.iterdir()) == ["overlay"]
+
+
+@pytest.mark.parametrize("argv", [["drone", "--ftp", "none", "--ac-id", "\u0661"],
+                                  ["ground", "--ftp", "logs", "--episode-timeout", "-1"]])
+def test_drone_and_ground_stop_before_the_bus_in_a_fresh_process(argv, tmp_path):
+    """A real interpreter: the bad option ends the process at once (it would otherwise sit on the
+    bus until its timeouts), one line, no traceback, nothing written in its folder."""
+    r = subprocess.run([sys.executable, "-m", "harness", *argv], capture_output=True, text=True, cwd=tmp_path,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and argv[-2] in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []

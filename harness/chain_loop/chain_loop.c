@@ -1,7 +1,8 @@
 /*
  * chain_loop.c -- see chain_loop.h. Each step mirrors a line of ChainFlight.tick.
  */
-#include "numpy/random/distributions.h"
+#include "numpy/random/distributions.h" /* first: it includes Python.h */
+#include <math.h>
 
 #include "aoa_core.h"
 #include "plant.h"
@@ -31,6 +32,58 @@ static inline void glue(const cfull_t *fc, long i, aoa_sensors_t *s)
   s->f_ext_inject = 0.0f;
 }
 
+/* the fault active on vehicle i, applied to what the glue filled */
+static void inject(aoa_chain_faults_t *f, long i, aoa_sensors_t *s)
+{
+  double *v = &f->value[2 * i];
+  int k;
+  switch (f->kind[i]) {
+  case AOA_FAULT_NAN_ACCEL:
+    s->acc_x = s->acc_y = s->acc_z = NAN;
+    break;
+  case AOA_FAULT_FROZEN: /* the height and speed of the fault's first tick, marked valid */
+    if (isnan(v[0])) {
+      v[0] = s->z;
+      v[1] = s->vz;
+    }
+    s->z = (aoa_real)v[0];
+    s->vz = (aoa_real)v[1];
+    break;
+  case AOA_FAULT_JUMP:
+    s->z = (aoa_real)(s->z + v[0]);
+    break;
+  case AOA_FAULT_HUGE_JUMP:
+    s->z = (aoa_real)v[0];
+    break;
+  case AOA_FAULT_RPM_ZERO:
+    for (k = 0; k < 4; k++) {
+      s->rpm[k] = 0.0f;
+    }
+    break;
+  case AOA_FAULT_NO_FIX:
+    s->z_valid = 0;
+    break;
+  default:
+    break;
+  }
+}
+
+/* after the tick: the true height seen under the active fault, then the fault counted down */
+static void account(aoa_chain_faults_t *f, const cplant_t *pl, long i)
+{
+  const double z = pl->z[i];
+  double *lo = &f->z_min[i * AOA_N_FAULTS + f->kind[i]];
+  if (z < *lo) {
+    *lo = z;
+  }
+  if (z <= 0.0) {
+    f->contacts[i]++;
+  }
+  if (f->left[i] > 0 && --f->left[i] == 0) {
+    f->kind[i] = AOA_FAULT_NONE;
+  }
+}
+
 void aoa_chain_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cfull_t *fc, cplant_t *pl,
                    const aoa_chain_t *b, long ticks)
 {
@@ -46,9 +99,15 @@ void aoa_chain_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cfull_t *fc,
       }
       cfull_sense_one(fc, pl, i, nz);
       glue(fc, i, &in[i]);
+      if (b->faults) {
+        inject(b->faults, i, &in[i]);
+      }
       aoa_step(&m[i], &in[i], &cmd[i]);
       cfull_step_one(fc, pl, i, b->mode_of_command[cmd[i].mode], (double)cmd[i].vz_sp, &thr,
                      (double)cmd[i].z_sp, 1);
+      if (b->faults) {
+        account(b->faults, pl, i);
+      }
     }
   }
 }
