@@ -1,4 +1,6 @@
-"""Safety soak of the generated C core in paper mode: does a vehicle ever touch the ground?
+"""Safety soak of the generated C core (paper mode, or the full chain): does a vehicle ever touch the ground?
+
+--chain paper (default):
 
 N vehicles, each flown by its own instance of the C core (harness.module.Core, injected state
 signal) in closed loop with the C vertical plant (sim.cplant: Paparazzi's vertical loop,
@@ -12,11 +14,23 @@ height (held at its value, 50-1000 ticks), height jumps (+-U(0.05, 2) m, or +-1e
 ticks), a lost fix (z_valid = 0, 5-200 ticks), NaN/inf state signal only (5-100 ticks).
 (rpm drop-outs need the full chain with the estimator, not this paper-mode loop.)
 
+--chain full: the same policies, each vehicle the true vehicle with its IMU, ESC and motion
+capture and the core in estimate mode (harness.fullchain.ChainFlight, its C loop
+harness/chain_loop), all sensor noise at 10x (ChainSensors: accelerometer calibrated to 10x the
+paper's estimate noise, gyro, position and speed 10x), and faults injected by the loop into the
+sensor struct the glue fills, each starting with probability 1/1500 per tick (decided every
+64-tick block): NaN accelerometer bursts (5-100 ticks), a frozen height and speed marked valid
+(50-1000), height jumps (+-U(0.05, 2) m, 1-100), a height of +-1e6 m (1-100), rpm drop-outs to 0
+on all rotors (5-200), a lost fix (5-200). They start from the first tick, the Eq 10
+initialisation included. Paparazzi's own vertical loop keeps flying on the chain's INS: the
+faults are the module's inputs only, as in paper mode.
+
 Measured: ground contacts (ticks on which a vehicle's true height reached 0, and the number of
 vehicle-episodes with one; target 0), the lowest true height, the lowest true height by the
 fault active at that moment, and the episodes per second. Not a timed test: writes
 bench/results/safety_soak.json.
-Usage: python bench/bench_safety_soak.py [--episodes 100000] [--vehicles 2000] [--no-faults]
+Usage: python bench/bench_safety_soak.py [--chain paper|full] [--episodes 100000] [--vehicles 2000] [--no-faults]
+(--chain full writes bench/results/safety_soak_full.json)
 """
 from __future__ import annotations
 
@@ -32,13 +46,16 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from dataclasses import replace  # noqa: E402
+
 from codegen.protocol import CommandMode, Phase  # noqa: E402
 from codegen.schema import load_params  # noqa: E402
 from harness.module import Core, policy_payload  # noqa: E402
 from sim.cplant import CVerticalPlant  # noqa: E402
 from sim.noise import StateNoise  # noqa: E402
 
-OUT = ROOT / "bench" / "results" / "safety_soak.json"
+OUT = {"paper": ROOT / "bench" / "results" / "safety_soak.json",
+       "full": ROOT / "bench" / "results" / "safety_soak_full.json"}
 FAULTS = ("none", "nan_burst", "frozen", "jump", "huge_jump", "no_fix", "bad_signal")
 KINDS = ("random", "never_save", "always_hover", "save_late")
 
@@ -140,10 +157,75 @@ def run(params, episodes: int, n: int, seed: int, faults: bool, fault_p: float =
             raise RuntimeError(f"soak does not finish: phases {ph}, flags "
                                f"{sorted({core.status(i)['flags'] for i in range(n)})}")
     wall = time.perf_counter() - t0
-    return {"episodes": int(started), "vehicles": n, "faults": faults, "ticks": ticks,
+    return {"chain": "paper", "episodes": int(started), "vehicles": n, "faults": faults, "ticks": ticks,
             "vehicle_ticks": ticks * n, "ground_contact_ticks": contact_ticks,
             "ground_contact_episodes": len(contact_eps), "lowest_true_height_m": z_min,
             "lowest_true_height_by_fault_m": {k: (v if np.isfinite(v) else None) for k, v in low.items()},
+            "wall_s": wall, "episodes_per_s": started / wall}
+
+
+#: --chain full: fault -> (shortest, longest) ticks
+FULL_FAULTS = {"nan_accel": (5, 100), "frozen": (50, 1000), "jump": (1, 100), "huge_jump": (1, 100),
+               "rpm_zero": (5, 200), "no_fix": (5, 200)}
+BLOCK = 64  # ticks of the C loop between two looks (policies sent, faults started)
+
+
+def run_full(params, truth, episodes: int, n: int, seed: int, faults: bool, fault_p: float = 1 / 1500) -> dict:
+    from harness.chain_loop import FAULTS
+    from harness.fullchain import ChainFlight
+    from sim.fullchain import ChainSensors
+
+    base = ChainSensors()
+    sensors = replace(base, target_sigma=10 * base.target_sigma, gyro_sigma=10 * base.gyro_sigma,
+                      pos_sigma=10 * base.pos_sigma, speed_sigma=10 * base.speed_sigma)
+    rng = np.random.default_rng(seed)
+    fl = ChainFlight(n, params, truth, seed=seed, sensors=sensors, core_seeds=np.arange(1, n + 1, dtype=np.uint32),
+                     loop="c")
+    fs = fl.c_loop.inject_faults()
+    n_states = params.state.n_bins * 3
+    kinds = [KINDS[i % len(KINDS)] for i in range(n)]
+    ep_count = np.zeros(n, dtype=np.int64)
+    contact_eps: set = set()
+    names = list(FULL_FAULTS)
+    out = fl.core.out
+    started, blocks, contacts_seen = 0, 0, 0
+    t0 = time.perf_counter()
+    while started < episodes or np.any(out["phase"] != Phase.WAIT_POLICY):
+        for i in np.flatnonzero((out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0)).tolist():
+            fl.core.episode(i)                      # the last RL_EPISODE, read as the ground would
+            if started >= episodes:
+                break
+            ep_count[i] += 1
+            started += 1
+            random = kinds[i] == "random"
+            fl.send_policy(i, policy_of(kinds[i], rng, n_states), int(ep_count[i]), evaluation=not random,
+                           eps_step=0.01 if random else 0.0)
+        if faults:
+            new = np.flatnonzero((fs.left == 0) & (rng.random(n) < 1 - (1 - fault_p) ** BLOCK))
+            for i, k in zip(new.tolist(), rng.integers(0, len(names), new.size).tolist()):
+                lo, hi = FULL_FAULTS[names[k]]
+                jump = rng.uniform(0.05, 2.0) * rng.choice([-1.0, 1.0])
+                fs.start(i, names[k], int(rng.integers(lo, hi + 1)), {"jump": jump, "huge_jump": 1e6 * np.sign(jump)}
+                         .get(names[k], 0.0))
+        fl.run_c(BLOCK)
+        blocks += 1
+        if fs.contacts.sum() > contacts_seen:
+            contacts_seen = int(fs.contacts.sum())
+            for i in np.flatnonzero(fs.contacts).tolist():
+                contact_eps.add((i, int(ep_count[i])))
+        if blocks * BLOCK > 60 * 512 * (episodes // n + 2):
+            ph = {Phase(int(p)).name: int(c) for p, c in zip(*np.unique(out["phase"], return_counts=True))}
+            raise RuntimeError(f"soak does not finish: phases {ph}")
+    wall = time.perf_counter() - t0
+    low = fs.z_min.min(axis=0)
+    km = out["k_over_m"]
+    return {"chain": "full", "episodes": int(started), "vehicles": n, "faults": faults, "ticks": blocks * BLOCK,
+            "vehicle_ticks": blocks * BLOCK * n, "ground_contact_ticks": int(fs.contacts.sum()),
+            "ground_contact_episodes": len(contact_eps), "lowest_true_height_m": float(low.min()),
+            "lowest_true_height_by_fault_m": {k: (float(v) if np.isfinite(v) else None) for k, v in zip(FAULTS, low)},
+            "k_over_m_range": [float(km.min()), float(km.max())], "k_over_m_profile": params.vehicle.k_over_m,
+            "noise": "10x: " + ", ".join(f"{k}={getattr(sensors, k):g}" for k in
+                                         ("target_sigma", "gyro_sigma", "pos_sigma", "speed_sigma")),
             "wall_s": wall, "episodes_per_s": started / wall}
 
 
@@ -154,19 +236,27 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--no-faults", action="store_true", help="noise and adversarial policies only")
     ap.add_argument("--params", default="bebop1")
+    ap.add_argument("--chain", choices=("paper", "full"), default="paper",
+                    help="paper: injected state signal; full: true vehicle, sensors, the core's estimator")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
     a = ap.parse_args(argv)
     if a.episodes < 1 or a.vehicles < 1:
         print("bench_safety_soak: --episodes and --vehicles must be >= 1", file=sys.stderr)
         return 2
     params = load_params(a.params)
-    res = run(params, a.episodes, a.vehicles, a.seed, not a.no_faults)
+    if a.chain == "full":
+        truth = load_params(a.truth or f"{Path(a.params).stem}_truth")
+        res = run_full(params, truth, a.episodes, a.vehicles, a.seed, not a.no_faults)
+    else:
+        res = run(params, a.episodes, a.vehicles, a.seed, not a.no_faults)
     res.update({"params": params.vehicle.name, "seed": a.seed, "machine": platform.machine(),
                 "python": platform.python_version()})
     print(json.dumps(res, indent=2))
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.tmp")
+    out = OUT[a.chain]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(res, indent=2) + "\n")
-    tmp.replace(OUT)
+    tmp.replace(out)
     return 0
 
 

@@ -282,6 +282,7 @@ typedef struct aoa_s {
   aoa_real z_save;            /* height at the save decision */
   aoa_real z_good;            /* last trusted height */
   uint8_t z_have;             /* a trusted height was seen */
+  uint8_t z_trusted;          /* the last tick's height was trusted */
   uint32_t z_age;             /* rate check: ticks since the trusted height last changed (a repeated
                                  value counts up to FROZEN_TICKS, an untrusted tick without bound) */
   uint8_t z_flags;            /* AOA_STATUS_HEIGHT_* of this tick */
@@ -290,7 +291,7 @@ typedef struct aoa_s {
   uint8_t frozen;             /* 1: frozen height, not trusted until it changes */
   uint32_t frz_climb;         /* ticks of blind climb done while frozen */
   aoa_real ep_reward;         /* Eq 19/20 total of the episode so far (log trailer) */
-  aoa_real z_hold;            /* hover height during INIT */
+  aoa_real z_hold;            /* hover height during INIT (retaken when a height is trusted again) */
   uint32_t settle;
   aoa_command_t cmd;          /* command of this tick */
   aoa_episode_t summary;

@@ -315,7 +315,12 @@ void aoa_step(aoa_t *m, const aoa_sensors_t *in, aoa_command_t *out)
   if (m->phase == AOA_PHASE_IDLE && z_ok) {
     m->z_hold = z;
     m->phase = m->inject ? AOA_PHASE_RETURN : AOA_PHASE_INIT;
+  } else if (m->phase == AOA_PHASE_INIT && z_ok && !m->z_trusted) {
+    /* trusted again after rejected heights: the held one may have been the bad sample (a first
+       height 0.38 m low held the hover there and flew the vehicle into the ground) */
+    m->z_hold = z;
   }
+  m->z_trusted = z_ok;
   if (m->phase == AOA_PHASE_INIT && m->init_ticks >= AOA_INIT_TICKS) {  /* Eq 10 window over */
     m->phase = AOA_PHASE_RETURN;
     m->settle = 0;
