@@ -188,7 +188,7 @@ def run_full(params, truth, episodes: int, n: int, seed: int, faults: bool, faul
     contact_eps: set = set()
     names = list(FULL_FAULTS)
     out = fl.core.out
-    started, blocks, contacts_seen = 0, 0, 0
+    started, blocks, contacts_seen = 0, 0, np.zeros(n, np.int64)
     t0 = time.perf_counter()
     while started < episodes or np.any(out["phase"] != Phase.WAIT_POLICY):
         for i in np.flatnonzero((out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0)).tolist():
@@ -209,10 +209,9 @@ def run_full(params, truth, episodes: int, n: int, seed: int, faults: bool, faul
                          .get(names[k], 0.0))
         fl.run_c(BLOCK)
         blocks += 1
-        if fs.contacts.sum() > contacts_seen:
-            contacts_seen = int(fs.contacts.sum())
-            for i in np.flatnonzero(fs.contacts).tolist():
-                contact_eps.add((i, int(ep_count[i])))
+        for i in np.flatnonzero(fs.contacts > contacts_seen).tolist():     # a contact in this block
+            contact_eps.add((i, int(ep_count[i])))
+        contacts_seen = fs.contacts.copy()
         if blocks * BLOCK > 60 * 512 * (episodes // n + 2):
             ph = {Phase(int(p)).name: int(c) for p, c in zip(*np.unique(out["phase"], return_counts=True))}
             raise RuntimeError(f"soak does not finish: phases {ph}")
