@@ -301,9 +301,10 @@ def loopback_ftp(text: str) -> str:
     port = u.netloc.rpartition(":")[2] if ":" in u.netloc else "0"
     try:
         integer(0, 65535)(port)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"port {port!r} must be a whole number 0..65535 "
-                                         "(write ftp://127.0.0.1:PORT/, 0: a free one)") from None
+        u.port  # noqa: B018 -- what FtpServer will read: raises on 'HOST:1:2'
+    except (argparse.ArgumentTypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"{text[:60]!r} has no valid port; write ftp://127.0.0.1:PORT/ "
+                                         "with PORT a whole number 0..65535 (0: a free one)") from None
     if u.scheme != "ftp" or u.hostname not in ("127.0.0.1", "localhost"):
         raise argparse.ArgumentTypeError(f"{text!r}: the simulated drone serves FTP on loopback only "
                                          "(write ftp://127.0.0.1:PORT/ or none)")

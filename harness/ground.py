@@ -384,13 +384,14 @@ def log_source(text: str) -> str:
 
     from codegen.schema import UsageError, integer, output_folder
     if text.startswith("ftp://"):
-        netloc = urlparse(text).netloc
-        port = netloc.rpartition(":")[2] if ":" in netloc else "21"
+        u = urlparse(text)
+        port = u.netloc.rpartition(":")[2] if ":" in u.netloc else "21"
         try:
             integer(1, 65535)(port)
-        except argparse.ArgumentTypeError:
-            raise argparse.ArgumentTypeError(f"port {port[:20]!r} must be a whole number 1..65535 "
-                                             "(write ftp://HOST:PORT/DIR)") from None
+            u.port  # noqa: B018 -- what the fetch will read: raises on 'HOST:1:2'
+        except (argparse.ArgumentTypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"{text[:60]!r} has no valid port; write ftp://HOST:PORT/DIR "
+                                             "with PORT a whole number 1..65535") from None
         return text
     try:
         output_folder(text, "--ftp")
