@@ -12,19 +12,33 @@ episode's last step is terminal, whatever ended it: a save, a crash, or the
 so the critic does not bootstrap from a timed-out state either).
 
 Per step, following Eq 3 and 4:
-  1. greedy = Q(s_k, a_k) == max_a Q(s_k, a) under the current Q;
-  2. E <- gamma lambda E if greedy, else E <- 0 (traces cut after a
-     non-greedy action); then E(s_k, a_k) <- min(E(s_k, a_k) + 1, 1);
+  1. kept = the logged exploration flag of the decision is 0 (greedy; the
+     default, `trace_cut = "explore"`: section VI.A.1, the critic "distinguishes
+     between greedy actions and exploratory actions", episode-long or
+     eps-greedy, from the log), or, with `trace_cut = "greedy"` (a variant),
+     Q(s_k, a_k) == max_a Q(s_k, a) under the current Q;
+  2. E <- gamma lambda E if kept, else E <- 0 (traces cut after an
+     exploratory action); then E(s_k, a_k) <- min(E(s_k, a_k) + 1, 1);
   3. delta = r_k + gamma max_a Q(s_{k+1}, a) - Q(s_k, a_k)  (no max term if terminal);
-  4. Q <- Q + alpha delta E; traces below trace_min are pruned to 0.
+  4. Q <- Q + alpha delta E; traces below trace_min are pruned to 0
+     (default 0: no pruning; the paper has none, the authors' code pruned at
+     1e-4, kept as the `prune_traces` variant).
+
+Eq 21 and the text disagree: section IV.E says alpha "decreases to a quarter
+of its initial value during the first half of the episodes", but Eq 21,
+alpha_i = alpha_0 K / (K + i) with K = N, gives 2/3 of alpha_0 at half-way (1/2
+at the end); K = N/2 (the authors' critic, `alpha_k = "half"`) gives 1/2 at
+half-way; a quarter at half-way needs K = N/6. We follow the equation (K = N).
 
 Runs of identical self-transitions (same state, same action, reward 0, next
 state the same: most of a descent's no-action ticks) can be compressed into
 one step with a repeat count (`Steps.from_lists(..., compress=True)`, gamma =
 1 only). After the first of them, the rest are applied in closed form: if the
-action is greedy, delta is 0 and only the traces decay, by (gamma lambda)^m;
-if not, the trace is the indicator alone and the gap to the greedy value
-shrinks by (1 - alpha)^m. This is exact up to rounding (tested).
+trace is kept and the action greedy by Q, delta is 0 and only the traces
+decay, by (gamma lambda)^m; if the trace is cut, it is the indicator alone and
+the gap to the greedy value shrinks by (1 - alpha)^m; a kept trace on an action
+no longer greedy by Q (Q changed during the episode; rare) is stepped one by
+one. A run never mixes exploration flags. This is exact up to rounding (tested).
 """
 from __future__ import annotations
 
@@ -46,14 +60,15 @@ class CriticConfig:
     alpha_k: str = "n_episodes"  # K of Eq 21: "n_episodes" (paper) or "half" (authors' critic)
     eps_step: float = 0.01
     eps_episode0: float = 0.5    # -> 0 linearly over the first half of the episodes
-    trace_min: float = 1e-4
+    trace_min: float = 0.0       # the authors' code: 1e-4 (variant prune_traces)
+    trace_cut: str = "explore"   # cut traces after a logged exploratory action; "greedy": by Q (variant)
 
     @classmethod
     def from_params(cls, params, n_episodes: int, **changes) -> "CriticConfig":
         lp = params.learning
         base = dict(n_episodes=n_episodes, lambda_=lp.lambda_, gamma=lp.gamma, alpha0=lp.alpha0,
                     alpha_k=lp.alpha_k, eps_step=lp.eps_step, eps_episode0=lp.eps_episode0,
-                    trace_min=lp.trace_min)
+                    trace_min=lp.trace_min, trace_cut=lp.trace_cut)
         base.update(changes)
         return cls(**base)
 
@@ -78,49 +93,62 @@ class Steps:
     states, actions: int (k, K) — state index and Q column of each decision;
     rewards: float (k, K); n_steps: int (k,) — valid steps per agent (the last
     valid one is terminal); repeat: int (k, K) — how many identical
-    self-transitions a step stands for (1 unless compressed).
+    self-transitions a step stands for (1 unless compressed); explore: int
+    (k, K) — the logged exploration flag (0 greedy, 1 episode-long, 2
+    eps-greedy), needed by the default trace cut.
     """
     states: np.ndarray
     actions: np.ndarray
     rewards: np.ndarray
     n_steps: np.ndarray
     repeat: np.ndarray | None = None
+    explore: np.ndarray | None = None
 
     @classmethod
     def from_lists(cls, episodes: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]],
                    compress: bool = False) -> "Steps":
-        """From one (states, actions, rewards) triple per agent."""
+        """From one (states, actions, rewards[, explore flags]) tuple per agent (flags for all or none)."""
         eps = []
         for i, e in enumerate(episodes):
-            si, ai, ri = (np.asarray(x) for x in e)
-            if not (len(si) == len(ai) == len(ri)):
-                raise ValueError(f"episode {i}: states, actions and rewards differ in length")
-            eps.append((si, ai, ri))
+            cols = [np.asarray(x) for x in e]
+            if len({len(c) for c in cols}) != 1:
+                raise ValueError(f"episode {i}: states, actions, rewards (and flags) differ in length")
+            eps.append(cols)
+        if len({len(c) for c in eps}) > 1:
+            raise ValueError("exploration flags given for some episodes only")
         k = len(eps)
         width = max([len(e[0]) for e in eps] + [1])
         s = np.zeros((k, width), np.int64)
         a = np.zeros((k, width), np.int64)
         r = np.zeros((k, width), np.float64)
+        x = np.zeros((k, width), np.int64)
         n = np.zeros(k, np.int64)
-        for i, (si, ai, ri) in enumerate(eps):
-            m = len(si)
-            s[i, :m], a[i, :m], r[i, :m], n[i] = si, ai, ri, m
-        return cls.from_padded(s, a, r, n, compress)
+        for i, cols in enumerate(eps):
+            m = len(cols[0])
+            s[i, :m], a[i, :m], r[i, :m], n[i] = cols[0], cols[1], cols[2], m
+            if len(cols) > 3:
+                x[i, :m] = cols[3]
+        flags = x if eps and len(eps[0]) > 3 else None
+        return cls.from_padded(s, a, r, n, compress, flags)
 
     @classmethod
     def from_padded(cls, s: np.ndarray, a: np.ndarray, r: np.ndarray, n: np.ndarray,
-                    compress: bool = False) -> "Steps":
-        """From padded (k, W) arrays with n valid steps per row; optionally compressed:
-        each run of self-transitions (s, a, 0) -> s becomes one step with a repeat count."""
+                    compress: bool = False, explore: np.ndarray | None = None) -> "Steps":
+        """From padded (k, W) arrays with n valid steps per row (and the exploration flags);
+        optionally compressed: each run of self-transitions (s, a, 0) -> s with one flag becomes
+        one step with a repeat count."""
         s, a = np.asarray(s, np.int64), np.asarray(a, np.int64)
         r, n = np.asarray(r, np.float64), np.asarray(n, np.int64)
+        x = None if explore is None else np.asarray(explore, np.int64)
         k, w = s.shape
         if not compress:
-            return cls(s, a, r, n, np.ones_like(s))
+            return cls(s, a, r, n, np.ones_like(s), x)
         valid = np.arange(w)[None, :] < n[:, None]
-        # step j is a self-transition when step j+1 repeats its state and action, and its reward is 0
+        # step j is a self-transition when step j+1 repeats its state, action (and flag), and its reward is 0
         selfloop = np.zeros((k, w), bool)
         selfloop[:, :-1] = (s[:, 1:] == s[:, :-1]) & (a[:, 1:] == a[:, :-1]) & (r[:, :-1] == 0) & valid[:, 1:]
+        if x is not None:
+            selfloop[:, :-1] &= x[:, 1:] == x[:, :-1]
         # a new group starts wherever step j is not the continuation of a self-loop run
         start = valid.copy()
         start[:, 1:] &= ~(selfloop[:, 1:] & selfloop[:, :-1])
@@ -133,10 +161,14 @@ class Steps:
         A = np.zeros((k, wc), np.int64)
         R = np.zeros((k, wc), np.float64)
         S[rr, gi], A[rr, gi], R[rr, gi] = s[rr, cc], a[rr, cc], r[rr, cc]
+        X = None
+        if x is not None:
+            X = np.zeros((k, wc), np.int64)
+            X[rr, gi] = x[rr, cc]
         vr, vc = np.nonzero(valid)
         rep = np.bincount(vr * wc + grp[vr, vc], minlength=k * wc).reshape(k, wc)
         rep[rep == 0] = 1
-        return cls(S, A, R, ng.astype(np.int64), rep.astype(np.int64))
+        return cls(S, A, R, ng.astype(np.int64), rep.astype(np.int64), X)
 
 
 class QLambdaCritic:
@@ -166,6 +198,10 @@ class QLambdaCritic:
         repeat = steps.repeat if steps.repeat is not None else np.ones_like(steps.states)
         if cfg.gamma != 1.0 and np.any(repeat > 1):
             raise ValueError("compressed steps need gamma = 1 (delta of a greedy self-loop is 0 only then)")
+        by_flag = cfg.trace_cut == "explore"
+        if by_flag and steps.explore is None:
+            raise ValueError("trace_cut 'explore' needs the logged exploration flags (Steps.explore); "
+                             "pass them or use trace_cut 'greedy'")
         for t in range(steps.states.shape[1]):
             live = t < steps.n_steps
             if not live.any():
@@ -173,9 +209,9 @@ class QLambdaCritic:
             s = steps.states[:, t]
             a = steps.actions[:, t]
             q_sa = q[rows, s, a]
-            greedy = q_sa == q[rows, s].max(axis=1)
-            # Eq 3: decay traces after a greedy action, cut them after a non-greedy one
-            decay = np.where(greedy, gl, 0.0) * live
+            kept = steps.explore[:, t] == 0 if by_flag else q_sa == q[rows, s].max(axis=1)
+            # Eq 3: decay traces after a greedy action, cut them after an exploratory one
+            decay = np.where(kept, gl, 0.0) * live
             e *= np.where(live, decay, 1.0)[:, None, None]
             e[rows[live], s[live], a[live]] = 1.0  # replacing trace: min(E + 1, 1)
             terminal = t == steps.n_steps - 1
@@ -186,7 +222,7 @@ class QLambdaCritic:
             q += (alpha * delta)[:, None, None] * e
             extra = np.where(live, repeat[:, t] - 1, 0)
             if extra.any():
-                self._self_loops(q, e, s, a, extra, alpha, gl)
+                self._self_loops(q, e, s, a, extra, alpha, gl, kept if by_flag else None, cfg.trace_min)
             if cfg.trace_min > 0:
                 e[e < cfg.trace_min] = 0.0
         self.q[agents] = q
@@ -194,25 +230,54 @@ class QLambdaCritic:
         return self.greedy(agents)
 
     @staticmethod
-    def _self_loops(q, e, s, a, extra, alpha, gl) -> None:
+    def _self_loops(q, e, s, a, extra, alpha, gl, kept=None, trace_min: float = 0.0) -> None:
         """Apply `extra` more self-transitions (s, a, 0) -> s in closed form (gamma = 1);
-        gl = gamma * lambda, a scalar or one value per agent."""
+        gl = gamma * lambda, a scalar or one value per agent; kept: per agent, the trace is kept
+        (flag 0), or None to cut by Q (greedy by Q = kept)."""
         gl = np.broadcast_to(np.asarray(gl, dtype=np.float64), extra.shape)
         sel = np.flatnonzero(extra > 0)
         ss, aa, m = s[sel], a[sel], extra[sel]
         best = q[sel, ss].max(axis=1)
         greedy = q[sel, ss, aa] == best
+        if kept is not None:
+            keep = kept[sel]
+            slow = keep & ~greedy       # kept trace, action no longer greedy by Q: step by step
+            if slow.any():
+                QLambdaCritic._step_self_loops(q, e, sel[slow], ss[slow], aa[slow], m[slow], alpha, gl, trace_min)
+            greedy = keep & greedy      # the rest: kept and greedy (decay) or cut (indicator)
+            ng_mask = ~keep
+        else:
+            ng_mask = ~greedy
         g = sel[greedy]
         if g.size:  # delta = 0: Q unchanged, traces decay m times, E(s, a) stays 1
             e[g] *= (gl[g] ** m[greedy].astype(np.float64))[:, None, None]
             e[g, ss[greedy], aa[greedy]] = 1.0
-        ng = ~greedy
+        ng = ng_mask
         if ng.any():  # trace = indicator; the gap to the best value shrinks by (1 - alpha) each time
             b = sel[ng]
             e[b] = 0.0
             e[b, ss[ng], aa[ng]] = 1.0
             gap = best[ng] - q[b, ss[ng], aa[ng]]
             q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
+
+    @staticmethod
+    def _step_self_loops(q, e, rows, ss, aa, m, alpha, gl, trace_min) -> None:
+        """m more self-transitions (s, a, 0) -> s with a kept trace, one at a time (Eq 3, 4),
+        each followed by the pruning (the step before them included)."""
+        def prune(b):
+            if trace_min > 0:
+                eb = e[b]
+                eb[eb < trace_min] = 0.0
+                e[b] = eb
+        prune(rows)
+        for i in range(int(m.max())):
+            r = m > i
+            b, s_, a_ = rows[r], ss[r], aa[r]
+            e[b] *= gl[b][:, None, None]
+            e[b, s_, a_] = 1.0
+            delta = q[b, s_].max(axis=1) - q[b, s_, a_]
+            q[b] += (alpha[b] * delta)[:, None, None] * e[b]
+            prune(b)
 
     def state_dict(self) -> dict:
         return {"config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),

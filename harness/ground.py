@@ -182,7 +182,7 @@ class GroundStation:
         else:
             if training:
                 old = self.critic.greedy()[0].copy()
-                self.critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards)]))
+                self.critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards, ep.explore)]))
                 changed = int(np.count_nonzero(old != self.critic.greedy()[0]))
             else:
                 changed = 0

@@ -31,7 +31,7 @@ def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
                 raise
             problems.append(str(exc))
             continue
-        critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards)]))
+        critic.update(np.array([0]), Steps.from_lists([(ep.states, ep.actions, ep.rewards, ep.explore)]))
     return critic, problems
 
 

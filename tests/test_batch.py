@@ -97,7 +97,7 @@ def test_episode_steps_follow_episode_log_rules(seed):
     crashed = np.array([bool(i % 2) for i in range(4)])
     steps, total = episode_steps(codes, zs, n, crashed, P)
     ref = [load_episode(lg, P) for lg, _, _ in logs]
-    want = Steps.from_lists([(e.states, e.actions, e.rewards) for e in ref], compress=True)
+    want = Steps.from_lists([(e.states, e.actions, e.rewards, e.explore) for e in ref], compress=True)
     for i, e in enumerate(ref):
         m = want.n_steps[i]
         assert steps.n_steps[i] == m
@@ -105,6 +105,7 @@ def test_episode_steps_follow_episode_log_rules(seed):
         np.testing.assert_array_equal(steps.actions[i, :m], want.actions[i, :m])
         np.testing.assert_array_equal(steps.rewards[i, :m], want.rewards[i, :m])
         np.testing.assert_array_equal(steps.repeat[i, :m], want.repeat[i, :m])
+        np.testing.assert_array_equal(steps.explore[i, :m], want.explore[i, :m])
         assert total[i] == pytest.approx(e.total_reward, abs=1e-9)
 
 
@@ -123,7 +124,7 @@ def test_per_agent_critic_equals_stock_critic_per_configuration():
             s = np.repeat(rng.integers(0, 27, 4), m // 4 + 1)[:m]
             a = np.where(rng.random(m) < 0.8, 0, rng.integers(0, 3, m))
             r = np.where(a == 0, 0.0, -rng.integers(1, 500, m).astype(float))
-            eps.append((s, a, r))
+            eps.append((s, a, r, np.where(rng.random(m) < 0.1, 2, 0)))
         steps = Steps.from_lists(eps, compress=True)
         mixed.update(np.arange(k), steps)
         for i in range(k):

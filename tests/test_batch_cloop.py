@@ -46,7 +46,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
     for tr in (py, c):
         tr._assign(np.arange(tr.n))
     rounds, waited = 0, False
-    for t in range(1, 4001):
+    for t in range(1, 5001):
         live = c.live.copy()  # outside an episode the noise is never used (and differs: the Python
         assert np.array_equal(py.live, live)     # chunk keeps the sigma of its last fill there)
         py.tick()                       # rounds itself every 40 ticks
@@ -59,7 +59,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
             w = max(int(c.ndec[ready].max()), 1)
             s_c, tot_c = c.cloop.steps(ready, w)
             s_py, tot_py = episode_steps(c.codes[ready, :w], c.zdec[ready, :w], c.ndec[ready], c.crashed[ready], P)
-            for f in ("states", "actions", "rewards", "n_steps", "repeat"):
+            for f in ("states", "actions", "rewards", "n_steps", "repeat", "explore"):
                 np.testing.assert_array_equal(getattr(s_c, f), getattr(s_py, f), err_msg=f)
             np.testing.assert_array_equal(tot_c, tot_py)
             rounds += 1

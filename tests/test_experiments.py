@@ -57,7 +57,10 @@ def test_correct_saves_rise_with_snr(tmp_path):
     corr = [np.mean(metrics.summarise({g: a for g, a in res.items() if g // 100 == i})["correct"])
             for i in range(len(pick))]
     assert corr[0] > corr[-1] + 20
-    assert corr[0] >= corr[1] - 10 and corr[1] >= corr[3]
+    # no order asserted between the two lowest noise levels: above about 6 dB the default stops
+    # improving (many noiseless episodes end in an early random save; REPORT.md judges Fig 13's
+    # "almost every episode saved from 12 dB" claim on the full study)
+    assert corr[1] >= corr[3]
 
 
 def test_same_results_for_workers_scheduler_split_and_resume(tmp_path):
@@ -134,6 +137,22 @@ def test_keep_logs_writes_every_episode_as_csv(tmp_path):
         critic, problems = replay(logs[:3], P, n_episodes=3)
         assert not problems
         np.testing.assert_allclose(critic.q[0], np.array(a["q"]), rtol=0, atol=1e-12)
+    # the logged state signal is the real one: re-binning f_ext_z (sim.actor.state_bin, the core's
+    # float32 rule) with the previous decision's action reproduces the state column of every decision
+    from codegen.logio import read_log
+    from codegen.protocol import ACTION_INDEX, Action
+    from sim.actor import state_bin
+    col = {int(k): v for k, v in ACTION_INDEX.items()}
+    n_dec = 0
+    for path in files:
+        log = read_log(path, ("f_ext_z", "state", "action"))
+        dec = log["state"] >= 0
+        assert np.all(np.isfinite(log["f_ext_z"])) and np.any(log["f_ext_z"] != 0)
+        prev = np.concatenate([[col[int(Action.NO_ACTION)]], [col[int(c)] for c in log["action"][dec][:-1]]])
+        want = state_bin(log["f_ext_z"][dec].astype(np.float32), P) * 3 + prev
+        np.testing.assert_array_equal(log["state"][dec].astype(np.int64), want)
+        n_dec += int(dec.sum())
+    assert n_dec > 100
 
 
 def test_paper_runs_every_part_into_one_report(tmp_path):
@@ -154,3 +173,22 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
     assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
     for d in ("train", "evaluate", "snr", "episodes", "grid", "variants/save_climb", "variants/eps_tick_snr"):
         assert (tmp_path / d / "REPORT.md").is_file(), d
+
+
+def test_never_acting_crashes_as_the_paper_says_but_not_under_the_removed_authors_guidance():
+    """Section V.B: always no-action scores -2000 (a crash). True of the default profile; the
+    authors' guidance replica stalls above z_term and times out with 0 instead, which is why it is
+    no longer one of the paper study's variants (harness/experiments/variants.py)."""
+    from codegen.protocol import Outcome
+    from harness.batch.trainer import BatchTrainer
+    from harness.experiments.evaluate import q_for_policy
+    from harness.experiments.variants import VARIANTS
+
+    assert "authors_guidance" not in VARIANTS
+    q0 = np.broadcast_to(q_for_policy([1] * 27), (3, 27, 3))           # greedy no-action everywhere
+    for changes, want in (({}, Outcome.CRASH), ({"guidance__variant": "authors"}, Outcome.TIMEOUT)):
+        p = P.replace(**changes) if changes else P
+        res = BatchTrainer(p, Agents.table1(np.arange(3), 0, 2, p, q0=q0), seed=5).run()
+        for r in res.values():
+            assert np.all(r.eval_outcome == int(want)), changes
+            assert np.all(r.eval_reward == (ALWAYS_CRASH if want == Outcome.CRASH else 0.0)), changes

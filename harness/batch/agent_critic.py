@@ -14,15 +14,17 @@ class AgentCritic(QLambdaCritic):
     element for element this is the arithmetic of a scalar configuration (tested).
     """
 
-    def __init__(self, n_agents: int, trace_min: float = 1e-4):
+    def __init__(self, n_agents: int, trace_min: float = 0.0, trace_cut: str = "explore"):
         super().__init__(n_agents, CriticConfig(), N_STATES)
         self.lambda_ = np.zeros(n_agents)
         self.alpha0 = np.zeros(n_agents)
         self.k = np.ones(n_agents)
         self.trace_min = trace_min
+        self.trace_cut = trace_cut
 
     def update(self, agents: np.ndarray, steps: Steps) -> np.ndarray:
         agents = np.asarray(agents, dtype=np.int64)
         self.config = CriticConfig(n_episodes=self.k[agents], lambda_=self.lambda_[agents], gamma=1.0,
-                                   alpha0=self.alpha0[agents], alpha_k="n_episodes", trace_min=self.trace_min)
+                                   alpha0=self.alpha0[agents], alpha_k="n_episodes", trace_min=self.trace_min,
+                                   trace_cut=self.trace_cut)
         return super().update(agents, steps)

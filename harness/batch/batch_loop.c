@@ -59,6 +59,9 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
       }
       if (b->ztick && b->live[i] && mi->phase != b->phase_end) {
         b->ztick[i * b->cap + (long)mi->ep_tick - 1] = si->z;
+        if (b->fext) {
+          b->fext[i * b->cap + (long)mi->ep_tick - 1] = (float)mi->f_ext_z;
+        }
       }
       if (b->live[i] && mi->phase == b->phase_end) {
         b->live[i] = 0;
@@ -66,6 +69,9 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
         b->crashed[i] = mi->action == b->action_aborted;
         b->ep_ticks[i] = mi->ep_tick;
         b->z_end[i] = si->z;
+        if (b->fext_end) {
+          b->fext_end[i] = (float)mi->f_ext_z;
+        }
         b->agent_ticks += mi->ep_tick;
       }
       cplant_step_one(pl, i, b->cmd_to_plant[ci->mode], ci->vz_sp, &thr);
@@ -101,31 +107,34 @@ static inline void decision(const aoa_batch_t *b, const aoa_rewards_t *rw, long 
 }
 
 void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_t *slots, long k, long w,
-                     int64_t *S, int64_t *A, double *R, int64_t *rep, int64_t *ng)
+                     int64_t *S, int64_t *A, double *R, int64_t *rep, int64_t *ng, int64_t *X)
 {
   long row, c;
   for (row = 0; row < k; row++) {
     const long i = (long)slots[row];
     const int64_t n = b->ndec[i];
-    int64_t *Sr = S + row * w, *Ar = A + row * w, *repr = rep + row * w;
+    int64_t *Sr = S + row * w, *Ar = A + row * w, *repr = rep + row * w, *Xr = X + row * w;
     double *Rr = R + row * w;
-    int64_t j, g = -1, s = 0, a = 0, s1 = 0, a1 = 0;
+    int64_t j, g = -1, s = 0, a = 0, s1 = 0, a1 = 0, x = 0, x1 = 0;
     double r = 0.0, r1 = 0.0;
     int self_prev = 0;
     if (n > 0) {
       decision(b, rw, i, 0, n, &s, &a, &r);
+      x = b->codes[i * b->cap] % 3;
     }
     for (j = 0; j < n; j++) {
       int self = 0;
       if (j + 1 < n) {
         decision(b, rw, i, j + 1, n, &s1, &a1, &r1);
-        self = s1 == s && a1 == a && r == 0.0;   /* (s, a, 0) -> s: a self-transition */
+        x1 = b->codes[i * b->cap + (long)(j + 1)] % 3;         /* exploration flag */
+        self = s1 == s && a1 == a && x1 == x && r == 0.0;   /* (s, a, 0) -> s, same flag: a self-transition */
       }
       if (!(j >= 1 && self && self_prev)) {      /* a new step, else one more repeat */
         g++;
         Sr[g] = s;
         Ar[g] = a;
         Rr[g] = r;
+        Xr[g] = x;
         repr[g] = 1;
       } else {
         repr[g]++;
@@ -134,12 +143,14 @@ void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_
       s = s1;
       a = a1;
       r = r1;
+      x = x1;
     }
     ng[row] = g + 1;
     for (c = (long)(g + 1); c < w; c++) {
       Sr[c] = 0;
       Ar[c] = 0;
       Rr[c] = 0.0;
+      Xr[c] = 0;
       repr[c] = 1;
     }
   }

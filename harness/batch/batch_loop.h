@@ -48,6 +48,8 @@ typedef struct {
   float *zdec;             /* n x cap: sensor height at each decision */
   int32_t *tdec;           /* n x cap: episode tick of each decision, or NULL */
   float *ztick;            /* n x cap: sensor height of each episode tick, or NULL */
+  float *fext;             /* n x cap: the core's state signal f_ext_z of each episode tick, or NULL */
+  float *fext_end;         /* n: f_ext_z at the tick that ended the episode, or NULL (with fext) */
   int64_t *ep_ticks;       /* ticks of the episode that ended */
   float *z_end;            /* n: sensor height at its last tick */
   int64_t agent_ticks;     /* += ticks of every episode that ends */
@@ -67,9 +69,9 @@ typedef struct {
 } aoa_rewards_t;
 
 /* the semi-Markov steps of the episodes just ended in slots[0..k-1], compressed
-   (harness.batch.episode_steps with compress): row j of width w gets S, A (Q column), R, rep
-   (padding 0, 0, 0.0, 1) and ng[j] steps; w >= the slots' decision counts */
+   (harness.batch.episode_steps with compress): row j of width w gets S, A (Q column), R, rep,
+   X (exploration flag) (padding 0, 0, 0.0, 1, 0) and ng[j] steps; w >= the slots' decision counts */
 void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_t *slots, long k, long w,
-                     int64_t *S, int64_t *A, double *R, int64_t *rep, int64_t *ng);
+                     int64_t *S, int64_t *A, double *R, int64_t *rep, int64_t *ng, int64_t *X);
 
 #endif /* AOA_BATCH_LOOP_H */

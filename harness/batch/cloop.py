@@ -101,6 +101,8 @@ class CLoop:
         b.codes, b.zdec = ptr("int16_t *", tr.codes), ptr("float *", tr.zdec)
         b.tdec = ffi.NULL if tr.tdec is None else ptr("int32_t *", tr.tdec)
         b.ztick = ffi.NULL if tr.ztick is None else ptr("float *", tr.ztick)
+        b.fext = ffi.NULL if tr.fext is None else ptr("float *", tr.fext)
+        b.fext_end = ffi.NULL if tr.fext is None else ptr("float *", tr.fext_end)
         self.args = (tr.core.c_cores, tr.core.c_sensors, tr.core.c_commands, tr.plant.c_plant, b)
         rw = self.rewards = ffi.new("aoa_rewards_t *")
         ep, r = tr.params.episode, tr.params.rewards
@@ -135,14 +137,14 @@ class CLoop:
         ffi = self.ffi
         k = len(slots)
         slots = np.ascontiguousarray(slots, np.int64)
-        S, A, rep = (np.empty((k, w), np.int64) for _ in range(3))
+        S, A, rep, X = (np.empty((k, w), np.int64) for _ in range(4))
         R = np.empty((k, w))
         ng = np.empty(k, np.int64)
 
         def i64(a):
             return ffi.cast("int64_t *", a.ctypes.data)
         self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, w, i64(S), i64(A),
-                                 ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng))
+                                 ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng), i64(X))
         wc = max(int(ng.max()), 1)
-        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc])
+        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc], X[:, :wc])
         return steps, episode_totals(steps, self.tr.crashed[slots], self.tr.params)

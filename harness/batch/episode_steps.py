@@ -34,7 +34,8 @@ def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.n
     r[rows[crash], last[crash]] += params.rewards.crash
     s = np.where(valid, s, 0)
     a = np.where(valid, a, 0)
-    steps = Steps.from_padded(s, a, r, n, compress)
+    x = np.where(valid, codes % 3, 0)   # the logged exploration flag (the default trace cut reads it)
+    steps = Steps.from_padded(s, a, r, n, compress, x)
     return steps, episode_totals(steps, crashed, params)
 
 

@@ -84,9 +84,9 @@ class BatchTrainer:
     """n_slots agents at a time; slots are refilled from the queue of ``agents``.
 
     ``run()`` returns {gid: AgentResult}. ``keep_logs`` (a folder) writes each episode's
-    log as CSV (codegen.logio.write_log, codegen.columns names: tick, episode, z, state, action,
-    explore; one row per episode tick, as the core logs on board, so harness.episode_log reads
-    it) to ``<keep_logs>/agent<gid>/ep<k>.csv``.
+    log as CSV (codegen.logio.write_log, codegen.columns names: tick, episode, z, f_ext_z (the
+    core's state signal), state, action, explore; one row per episode tick, as the core logs on
+    board, so harness.episode_log reads it) to ``<keep_logs>/agent<gid>/ep<k>.csv``.
     """
 
     def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
@@ -135,7 +135,7 @@ class BatchTrainer:
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
         if loop == "python":   # every slot has a stream from the start (the C loop: CLoop.__init__)
             self.noise.reset(np.arange(n), np.zeros(n, np.int64))
-        self.critic = AgentCritic(n, params.learning.trace_min)
+        self.critic = AgentCritic(n, params.learning.trace_min, params.learning.trace_cut)
         self.stream = XorShift32(np.ones(n, np.uint32))
         # per-slot bookkeeping
         self.slot_agent = np.full(n, -1, np.int64)      # index into agents, -1 free
@@ -147,9 +147,11 @@ class BatchTrainer:
         self.ndec = np.zeros(n, np.int64)
         self.codes = np.zeros((n, self.cap), np.int16)
         self.zdec = np.zeros((n, self.cap), np.float32)
-        # with keep_logs: the episode tick of each decision and the height of every episode tick
+        # with keep_logs: the episode tick of each decision, the height and the state signal of every episode tick
         self.tdec = np.zeros((n, self.cap), np.int32) if keep_logs is not None else None
         self.ztick = np.zeros((n, self.cap), np.float32) if keep_logs is not None else None
+        self.fext = np.zeros((n, self.cap), np.float32) if keep_logs is not None else None
+        self.fext_end = np.zeros(n, np.float32)
         self._cflat, self._zflat = self.codes.reshape(-1), self.zdec.reshape(-1)
         self._row = np.arange(n, dtype=np.int64) * self.cap
         self.ep_ticks = np.zeros(n, np.int64)
@@ -160,6 +162,7 @@ class BatchTrainer:
         core = self.core
         self._sz, self._svz, self._sf = core.sensors["z"], core.sensors["vz"], core.sensors["f_ext_inject"]
         self._state, self._action, self._explore = core.out["state"], core.out["action"], core.out["explore"]
+        self._fz = core.out["f_ext_z"]
         self._phase, self._ep_tick = core.out["phase"], core.out["ep_tick"]
         self._cmode, self._cvz, self._cthr = core.cmd["mode"], core.cmd["vz_sp"], core.cmd["throttle"]
         self._zbuf = np.zeros(n)
@@ -281,7 +284,7 @@ class BatchTrainer:
             ts = slots[train]
             before = self.critic.greedy(ts)
             st = Steps(steps.states[train], steps.actions[train], steps.rewards[train], steps.n_steps[train],
-                       steps.repeat[train])
+                       steps.repeat[train], steps.explore[train])
             after = self.critic.update(ts, st)
             changes = (after != before).sum(axis=1)
             meanq = self.critic.q[ts].mean(axis=(1, 2))
@@ -358,6 +361,7 @@ class BatchTrainer:
             write_log(d / f"ep{int(self.episode[s])}.csv", {
                 "tick": np.arange(t_end + 1), "episode": np.full(t_end + 1, int(self.episode[s]), np.int64),
                 "z": np.append(self.ztick[s, :t_end], self.z_end[s]).astype(np.float64),
+                "f_ext_z": np.append(self.fext[s, :t_end], self.fext_end[s]).astype(np.float64),
                 "state": state, "action": action, "explore": explore})
 
     # --- the tick -------------------------------------------------------------------
@@ -389,6 +393,7 @@ class BatchTrainer:
         if self.ztick is not None:
             inep = np.flatnonzero(self.live & (self._phase != Phase.RETURN))
             self.ztick[inep, self._ep_tick[inep] - 1] = self._sz[inep]
+            self.fext[inep, self._ep_tick[inep] - 1] = self._fz[inep]
         np.take(MODE_OF_COMMAND, self._cmode, out=self._mode)
         plant.step(self._mode, self._cvz, self._cthr)
         self.noise.advance()
@@ -398,6 +403,7 @@ class BatchTrainer:
             self.crashed[ended] = self._action[ended] == int(Action.ABORTED)
             self.ep_ticks[ended] = self._ep_tick[ended]
             self.z_end[ended] = self._sz[ended]
+            self.fext_end[ended] = self._fz[ended]
             self.agent_ticks += int(self.ep_ticks[ended].sum())
         self.ticks += 1
         if self.ticks % self.round_ticks == 0:

@@ -1,11 +1,17 @@
 """The modelling variants the `paper` study trains besides the paper's text.
 
 name -> (profile changes section__key, K of Eq 21 or None for the default, what it is)
+
+Removed: ``authors_guidance`` (guidance__variant = authors, the authors' Python replica of the
+vertical loop). Its D-only loop cannot hold the 0.3 m/s descent against the ground effect: a
+vehicle that never acts stalls at about 0.053 m, above z_term, and times out with reward 0,
+where the paper's reference level for never acting is a crash, -2000 (section V.B). Judged
+against the paper it would reward doing nothing, so it is not one of the study's variants; the
+replica stays in sim.vertical_loop for the plant tests.
 """
 from __future__ import annotations
 
 VARIANTS = {
-    "authors_guidance": ({"guidance__variant": "authors"}, None, "the authors' Python replica of the vertical loop"),
     "authors_z_expl": ({"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45}, None,
                        "exploring start z_expl ~ U(0.1, 0.45) as in the authors' module"),
     "k_half": ({}, "half", "Eq 21 with K = N/2 (the authors' critic)"),
@@ -14,4 +20,7 @@ VARIANTS = {
                  "eps_step 0.001 per tick: Table 1's 0.01 per decision at ~51 decisions/s instead of 512"),
     "eps_state": ({"learning__eps_draw": "state_change"}, None,
                   "eps-greedy (0.01) drawn only when the state changes, not at every tick"),
+    "q_cut": ({"learning__trace_cut": "greedy"}, None,
+              "critic cuts traces after actions not greedy by Q at update time, not by the logged flags"),
+    "prune_traces": ({"learning__trace_min": 1e-4}, None, "critic prunes traces below 1e-4 (the authors' code)"),
 }
