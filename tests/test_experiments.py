@@ -95,7 +95,7 @@ def test_cli_writes_a_report(tmp_path):
     assert main(["train", "--agents", "3", "--episodes", "4", "--eval-episodes", "3", "--out", str(tmp_path),
                  "--workers", "1", "--no-progress"]) == 0
     rep = (tmp_path / "train" / "REPORT.md").read_text()
-    assert "| share with the optimal policy [%] |" in rep and "22 (range 10..35)" in rep
+    assert "| share with the optimal policy [%] |" in rep and "22 (15..31.07)" in rep
     for f in ("fig9.png", "fig10.png", "fig11.png", "agents.csv", "summary.json", "top_policy.json"):
         assert (tmp_path / "train" / f).is_file()
 
@@ -166,8 +166,18 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
                  "--no-progress"]) == 0
     rep = (tmp_path / "paper" / "REPORT.md").read_text()
     for part in ("| top policy: average reward (4 episodes) |", "## Table 1 from the grid",
-                 "| save_climb |", "## Noise study of the variants (1 agents per level)", "| eps_tick |"):
+                 "| save_climb |", "## Noise study of the variants (1 agents per level", "| eps_tick |"):
         assert part in rep, part
+    # every claim of sections V and VI is in the report: judged, or NOT RUN with its reason
+    from harness.experiments.published import CLAIMS, tolerance_markdown
+    summary_claims = json.loads((tmp_path / "paper" / "summary.json").read_text())
+    judged = {r["key"] for r in summary_claims["claims"]}
+    for c in CLAIMS:
+        assert c.text in rep, c.key
+        assert (c.key in judged) != (c.key in summary_claims["not_judged"]), c.key
+    assert "flight_top_agent" in summary_claims["not_judged"] and "| NOT RUN |" in rep
+    assert tolerance_markdown() in rep
+    assert (tmp_path / "paper" / "TOLERANCES.md").read_text().endswith(tolerance_markdown() + "\n")
     summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
     assert summary["variants"]["save_climb"]["evaluate"]["blocks"] == 2
     assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
@@ -192,3 +202,103 @@ def test_never_acting_crashes_as_the_paper_says_but_not_under_the_removed_author
         for r in res.values():
             assert np.all(r.eval_outcome == int(want)), changes
             assert np.all(r.eval_reward == (ALWAYS_CRASH if want == Outcome.CRASH else 0.0)), changes
+
+
+def test_a_criterion_never_met_is_a_miss_never_n_a():
+    """A threshold met at no SNR level (None), or in only some seeds, is judged MISS."""
+    from harness.experiments.published import judge
+    from harness.experiments.report import comparison_table, seeded_verdict
+    from harness.experiments.snr import thresholds
+
+    db = np.array([np.inf, -10, -8, -6, -4])
+    th = thresholds(db, beat=np.zeros(5), saves0=np.zeros(5), correct=np.zeros(5))   # nobody ever beats -500
+    assert th["snr_some_beat"] is None and th["snr_most_beat"] is None
+    assert judge("snr_most_beat", th["snr_most_beat"])[1] == "MISS"
+    assert judge("snr_most_beat", float("nan"))[1] == "MISS"
+    assert judge("snr_most_beat", 6.5)[1] == "PASS"
+    table = comparison_table([("most beat", "snr_most_beat", th["snr_most_beat"])])
+    assert "| MISS |" in table and "n/a" not in table and "never met" in table
+    # met in 4 of 5 seeds, each inside the range: still a MISS
+    ours, _, verdict = seeded_verdict("snr_most_beat", [6.0, 6.0, None, 6.0, 6.0])
+    assert verdict == "MISS" and "never met in 1 of 5 seeds" in ours
+    assert seeded_verdict("snr_most_beat", [6.0, 4.5, 7.0])[2] == "PASS"
+    # a categorical claim must hold in every seed
+    assert seeded_verdict("key_state", [12, 12, 9])[2] == "MISS"
+
+
+def test_tolerance_table_comes_from_published_py_alone_and_the_papers_spread():
+    """The table is computed by importing published.py only (no other part of the harness, no
+    result file), and its ranges are the paper's spread: Wilson intervals of shares of 100
+    (scipy's binomtest as the second implementation), 1.96 sigma / sqrt(100) for the block means,
+    the chi-square interval of a sigma from 100 blocks (tabulated chi2(99) quantiles 73.361 and
+    128.422), one 2 dB level around the SNR thresholds."""
+    import json
+    import subprocess
+    import sys
+
+    from scipy.stats import binomtest
+
+    code = ("import sys, json; from harness.experiments.published import tolerance_table; t = tolerance_table(); "
+            "print(json.dumps({'mods': sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('harness', 'sim', 'codegen')), 'table': t}, default=str))")
+    out = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    assert out["mods"] == ["harness", "harness.experiments", "harness.experiments.published"]
+    tol = {r["key"]: (float(r["low"]), float(r["high"])) for r in out["table"]}
+    for key, k in (("share_optimal", 22), ("share_80pct_saves", 85), ("optimal_after_50", 25),
+                   ("optimal_after_100", 19), ("optimal_after_500", 22)):
+        ci = binomtest(k, 100).proportion_ci(0.95, method="wilson")
+        assert tol[key] == pytest.approx((100 * ci.low, 100 * ci.high), abs=1e-6), key
+    ci = binomtest(16, 20).proportion_ci(0.95, method="wilson")
+    assert tol["flight_top_agent"] == pytest.approx((100 * ci.low, 100 * ci.high), abs=1e-6)
+    assert tol["optimal_reward"] == pytest.approx((-86.5 - 1.96 * 3.21, -86.5 + 1.96 * 3.21), abs=0.01)
+    assert tol["optimal_correct"] == pytest.approx((96.4 - 0.392, 96.4 + 0.392), abs=0.001)
+    assert tol["optimal_reward_sigma"] == pytest.approx((32.1 * (99 / 128.422) ** 0.5, 32.1 * (99 / 73.361) ** 0.5),
+                                                        abs=0.01)
+    assert tol["snr_all_save"] == (-11.0, -7.0) and tol["snr_some_beat"] == (-3.0, 4.0)
+    assert tol["snr_most_beat"] == (4.0, 8.0)
+    d = 1.96 * (0.19 * 0.81 / 100 + 0.22 * 0.78 / 100) ** 0.5 * 100
+    assert tol["like_100_500"] == pytest.approx((3 - d, 3 + d), abs=0.01)
+
+
+def test_paper_writes_the_tolerances_before_any_experiment(tmp_path, monkeypatch):
+    """results/paper/TOLERANCES.md exists, complete, when the first experiment starts."""
+    import argparse
+
+    from harness.experiments import paper
+    from harness.experiments.published import tolerance_markdown
+
+    seen = []
+
+    def first_experiment(a, only, timed):
+        seen.append((tmp_path / "paper" / "TOLERANCES.md").read_text())
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(paper, "headline", first_experiment)
+    args = argparse.Namespace(only=None, out=str(tmp_path), seeds=None, seed=1)
+    with pytest.raises(RuntimeError, match="stop here"):
+        paper.run(args)
+    assert len(seen) == 1 and tolerance_markdown() in seen[0]
+
+
+def test_results_depend_only_on_the_seed(tmp_path):
+    """--seeds 2 3: seed 3's results equal a run of --seed 3 alone (on another worker count),
+    and differ from seed 2's; the over-seeds summary lists both."""
+    from harness.experiments.cli import main
+
+    common = ["train", "--agents", "3", "--episodes", "4", "--eval-episodes", "3", "--no-progress"]
+    assert main(common + ["--seeds", "2", "3", "--out", str(tmp_path / "many"), "--workers", "2"]) == 0
+    assert main(common + ["--seed", "3", "--out", str(tmp_path / "one"), "--workers", "1"]) == 0
+    import json
+
+    def agents(d):
+        return merge_agents([json.loads(p.read_text()) for p in (d / "train" / "tasks").glob("*.json")])
+    two, three, alone = agents(tmp_path / "many" / "seed2"), agents(tmp_path / "many" / "seed3"), agents(tmp_path / "one")
+    assert three.keys() == alone.keys() == two.keys()
+    for g in three:
+        for f in ("q", "train_reward", "eval_reward", "eval_outcome", "ticks"):
+            assert three[g][f] == alone[g][f], (g, f)
+    assert any(two[g]["q"] != three[g]["q"] or two[g]["ticks"] != three[g]["ticks"] for g in two)
+    assert (tmp_path / "many" / "seed3" / "train" / "agents.csv").read_text() == \
+        (tmp_path / "one" / "train" / "agents.csv").read_text()
+    md = (tmp_path / "many" / "train_seeds.md").read_text()
+    assert "seeds 2, 3" in md and "| share with the optimal policy [%] |" in md

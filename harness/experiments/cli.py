@@ -26,6 +26,9 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     g.add_argument("--eval-episodes", type=int, default=eval_episodes,
                    help=f"greedy evaluation episodes per agent (default {eval_episodes})")
     g.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
+    g.add_argument("--seeds", type=int, nargs="+", default=None, metavar="N",
+                   help="independent seeds instead of --seed: N (= 1..N) or a list S1 S2 ...; each seed's "
+                        "results in OUT/seed<s>/ and the headlines as mean and spread over them")
     m = p.add_argument_group("model")
     m.add_argument("--profile", default="bebop1", help="vehicle profile in params/ (default bebop1)")
     m.add_argument("--set", dest="set_", action="append", metavar="SECTION__KEY=VALUE",
@@ -93,10 +96,17 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"--{k.replace('_', '-')} must be positive")
     if args.cmd != "evaluate" and args.eval_episodes < 1:
         raise SystemExit("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
+    if args.seeds is not None and (any(s < 0 or s >= 1 << 32 for s in args.seeds) or args.seeds == [0]):
+        raise SystemExit("--seeds: N >= 1, or a list of seeds in 0 .. 2**32-1")
     if args.workers is None:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
-    importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}").run(args)
-    print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {args.out}/"
-          f"{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md")
+    mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
+    if args.cmd != "paper" and args.seeds:
+        from harness.experiments.paper import over_seeds_report
+        where = over_seeds_report(args, mod)
+    else:
+        mod.run(args)
+        where = f"{args.out}/{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md"
+    print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {where}")
     return 0

@@ -1,4 +1,13 @@
-"""`paper`: every experiment of section V.B, then results/paper/REPORT.md side by side with the paper."""
+"""`paper`: every experiment of section V.B, then results/paper/REPORT.md with every claim of
+sections V and VI judged against the tolerances of published.py.
+
+Order: results/paper/TOLERANCES.md is written first, from published.py alone, before any
+experiment runs or any result is read. Then, per seed (``--seeds``), the headline experiments
+(train, evaluate, snr, episodes; results/seed<s>/<part>/ when there are several seeds), then
+once (the first seed) the grid and the modelling variants. Every headline is reported as mean,
+spread and range over the seeds, and judged on the mean; a criterion never met in some seed is
+a MISS. An experiment's numbers depend only on its seed (harness.batch: per-agent streams).
+"""
 from __future__ import annotations
 
 import copy
@@ -6,56 +15,119 @@ import time
 from pathlib import Path
 
 from harness.experiments import evaluate, grid, snr, train, training_length
-from harness.experiments.published import TABLE1
-from harness.experiments.report import comparison_table, fmt, write_json
+from harness.experiments.published import CLAIMS, TABLE1, tolerance_markdown
+from harness.experiments.report import fmt, over_seeds, seeded_verdict, write_json
 from harness.experiments.tasks import runner_of
 from harness.experiments.variants import VARIANTS
 
+HEADLINE = ("train", "evaluate", "snr", "episodes")
+PARTS = HEADLINE + ("grid", "variants")
+#: why a claim of the paper cannot be judged by this study
+FLIGHT_NOT_RUN = ("not yet run: needs the full chain (simulated drone, Ivy bus, ground critic, and the "
+                  "flight experiment command), which is built separately (issue 9)")
+
+
+def seeds_of(args) -> list[int]:
+    """--seeds N -> 1..N; --seeds a b c -> those; absent -> [--seed]."""
+    s = getattr(args, "seeds", None)
+    if not s:
+        return [args.seed]
+    return list(range(1, s[0] + 1)) if len(s) == 1 else list(dict.fromkeys(s))
+
+
+def seed_args(args, seed: int, several: bool):
+    a = copy.copy(args)
+    a.seed = seed
+    if several:
+        a.out = str(Path(args.out) / f"seed{seed}")
+    return a
+
 
 def run(args) -> dict:
-    only = set(args.only) if args.only else {"train", "evaluate", "snr", "episodes", "grid", "variants"}
-    out: dict = {}
+    only = set(args.only) if args.only else set(PARTS)
+    d = Path(args.out) / "paper"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "TOLERANCES.md").write_text(TOLERANCES_HEAD + tolerance_markdown() + "\n")   # before any result
+    seeds = seeds_of(args)
     times: dict = {}
 
     def timed(name, fn):
         t = time.perf_counter()
         r = fn()
-        times[name] = time.perf_counter() - t
+        times[name] = times.get(name, 0.0) + time.perf_counter() - t
         return r
 
-    if "train" in only or "evaluate" in only:
-        out["train"] = timed("train", lambda: train.run(args))
-    if "evaluate" in only:
-        a = copy.copy(args)
-        a.policy = str(Path(args.out) / "train" / "top_policy.json")
-        out["evaluate"] = timed("evaluate", lambda: evaluate.run(a))
-    if "snr" in only:
-        out["snr"] = timed("snr", lambda: snr.run(args))
-    if "episodes" in only:
-        out["episodes"] = timed("episodes", lambda: training_length.run(args))
+    per_seed = {s: headline(seed_args(args, s, len(seeds) > 1), only, timed) for s in seeds}
+    first = seed_args(args, seeds[0], False)
+    out: dict = {"seeds": seeds, "per_seed": per_seed}
     if "grid" in only:
-        a = copy.copy(args)
+        a = copy.copy(first)
         a.agents = args.grid_agents
         out["grid"] = timed("grid", lambda: grid.run(a))
     if "variants" in only:
-        out["variants"], out["snr_variants"] = {}, {}
-        for v in args.variants:
-            a, ch = _variant_args(args, v)
-            r = out["variants"][v] = timed(f"variant {v}", lambda: train.run(
-                a, name=f"variants/{v}", extra_changes=ch, title=f"Variant {v}"))
-            # its top policy over blocks x per_block greedy episodes in the variant's own simulator
-            r["evaluate"] = timed(f"evaluate {v}", lambda: evaluate.evaluate_policy(
-                a, runner_of(a), r["top_policy"], args.blocks, args.per_block, study=f"variants/{v}_evaluate",
-                extra_changes=ch))
-        for v in args.snr_variants:
-            a, ch = _variant_args(args, v, agents=args.snr_variant_agents)
-            out["snr_variants"][v] = timed(f"snr variant {v}", lambda: snr.run(
-                a, name=f"variants/{v}_snr", extra_changes=ch, title=f"Noise study, variant {v}"))
-    d = Path(args.out) / "paper"
-    d.mkdir(parents=True, exist_ok=True)
-    write_json(d / "summary.json", {k: v for k, v in out.items()}, )
+        out["variants"], out["snr_variants"] = run_variants(first, timed)
+    out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"), only)
+    write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
     return out
+
+
+def headline(a, only: set, timed) -> dict:
+    """The headline experiments of one seed."""
+    r: dict = {}
+    if "train" in only or "evaluate" in only:
+        r["train"] = timed("train", lambda: train.run(a))
+    if "evaluate" in only:
+        e = copy.copy(a)
+        e.policy = str(Path(a.out) / "train" / "top_policy.json")
+        r["evaluate"] = timed("evaluate", lambda: evaluate.run(e))
+    if "snr" in only:
+        r["snr"] = timed("snr", lambda: snr.run(a))
+    if "episodes" in only:
+        r["episodes"] = timed("episodes", lambda: training_length.run(a))
+    return r
+
+
+def over_seeds_report(args, mod) -> str:
+    """One experiment command (train, evaluate, snr, episodes) over --seeds: each seed into
+    OUT/seed<s>/ (one seed: OUT/ as usual), then OUT/<cmd>_seeds.md with its claims over the seeds."""
+    seeds = seeds_of(args)
+    key = "episodes" if args.cmd == "episodes" else args.cmd
+    per_seed = {}
+    for s in seeds:
+        a = seed_args(args, s, len(seeds) > 1)
+        if args.cmd == "evaluate" and not args.policy and len(seeds) > 1:
+            a.policy = str(Path(a.out) / "train" / "top_policy.json")
+        per_seed[s] = {key: mod.run(a)}
+    rows, _ = claims(per_seed, None, {key})
+    tab = ["| quantity | ours (mean ± sd (min..max)) | paper (accepted range) | verdict | per seed |",
+           "|---|---|---|---|---|"]
+    for r in rows:
+        tab.append(f"| {r['label']} | {r['ours']} | {r['paper']} | {r['verdict']} | "
+                   + ", ".join("never met" if v is None else fmt(v) for v in r["values"]) + " |")
+    p = Path(args.out) / f"{args.cmd}_seeds.md"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(f"# `{args.cmd}` over seeds {', '.join(map(str, seeds))}\n\nEach seed's report: "
+                 f"{'seed<s>/' if len(seeds) > 1 else ''}{args.cmd}/REPORT.md. Tolerances: published.py.\n\n"
+                 + "\n".join(tab) + "\n")
+    return str(p)
+
+
+def run_variants(args, timed) -> tuple[dict, dict]:
+    va, sv = {}, {}
+    for v in args.variants:
+        a, ch = _variant_args(args, v)
+        r = va[v] = timed(f"variant {v}", lambda: train.run(a, name=f"variants/{v}", extra_changes=ch,
+                                                           title=f"Variant {v}"))
+        # its top policy over blocks x per_block greedy episodes in the variant's own simulator
+        r["evaluate"] = timed(f"evaluate {v}", lambda: evaluate.evaluate_policy(
+            a, runner_of(a), r["top_policy"], args.blocks, args.per_block, study=f"variants/{v}_evaluate",
+            extra_changes=ch))
+    for v in args.snr_variants:
+        a, ch = _variant_args(args, v, agents=args.snr_variant_agents)
+        sv[v] = timed(f"snr variant {v}", lambda: snr.run(a, name=f"variants/{v}_snr", extra_changes=ch,
+                                                          title=f"Noise study, variant {v}"))
+    return va, sv
 
 
 def _variant_args(args, v: str, agents: int | None = None):
@@ -69,55 +141,136 @@ def _variant_args(args, v: str, agents: int | None = None):
     return a, ch
 
 
-def report(out: dict, args, times: dict) -> str:
+def seed_rows(r: dict, blocks: int | None = None) -> list[tuple[str, str, object]]:
+    """(label, claim key, value) of one seed's headline experiments, in report order."""
     rows = []
-    tr = out.get("train")
-    if tr:
-        rows += [("share with the optimal policy [%]", "share_optimal", tr["share_optimal"]),
-                 ("share with >= 80% correct saves [%]", "share_80pct_saves", tr["share_80pct_saves"])]
-    ev = out.get("evaluate")
-    if ev:
-        n_ev = f"{args.blocks * args.per_block:,}"
-        rows += [(f"top policy: average reward ({n_ev} episodes)", "optimal_reward", ev["reward"]),
+    if "train" in r:
+        rows += train.claim_rows(r["train"])
+    if "evaluate" in r:
+        ev = r["evaluate"]
+        n = f"{ev['episodes']:,}"
+        rows += [(f"top policy: average reward ({n} episodes)", "optimal_reward", ev["reward"]),
                  ("top policy: sigma across blocks", "optimal_reward_sigma", ev["reward_sigma"]),
                  ("top policy: correct saves [%]", "optimal_correct", ev["correct"]),
                  ("top policy: sigma of correct saves [%]", "optimal_correct_sigma", ev["correct_sigma"])]
-    sn = out.get("snr")
-    if sn:
-        th = sn["thresholds"]
-        rows += [("SNR: all agents always save below [dB]", "snr_all_save", th["snr_all_save"]),
-                 ("SNR: some agents beat always-save from [dB]", "snr_some_beat", th["snr_some_beat"]),
-                 ("SNR: almost all beat it, >= 70% saves, from [dB]", "snr_most_beat", th["snr_most_beat"])]
-    ep = out.get("episodes")
-    if ep:
-        for n, k in training_length.PAPER_KEYS.items():
-            if n in ep["per_n"]:
-                rows.append((f"% optimal after {n} episodes", k, ep["per_n"][n]["share_optimal"]))
-    parts = [f"""# The simulation study of van Dam & van Kampen (AIAA SciTech 2020), reproduced
+    if "snr" in r:
+        rows += snr.claim_rows(r["snr"])
+    if "episodes" in r:
+        rows += training_length.claim_rows(r["episodes"])
+    return rows
+
+
+def claims(per_seed: dict, gr: dict | None, only: set) -> tuple[list[dict], dict]:
+    """Every judged row (values per seed) and, for each claim of published.CLAIMS not judged,
+    the reason."""
+    rows: dict[tuple, dict] = {}
+    for s, r in per_seed.items():
+        for label, key, v in seed_rows(r):
+            rows.setdefault((label, key), {"label": label, "key": key, "values": []})["values"].append(v)
+    if gr:
+        for ph in ("initial", "continued"):
+            rk = gr["table1_rank"][ph]
+            if rk.get("rank") is not None:
+                rows[("rank", ph)] = {
+                    "label": f"rank of Table 1's {ph} set (of {rk['of']} sets)", "key": f"table1_rank_{ph}",
+                    "values": [rk["rank"]]}
+    judged = {r["key"] for r in rows.values()}
+    why: dict[str, str] = {}
+    for s, r in per_seed.items():
+        why.update(r.get("snr", {}).get("not_judged", {}))
+    for c in CLAIMS:
+        if c.key in judged or c.key in why:
+            continue
+        if c.part == "flight":
+            why[c.key] = FLIGHT_NOT_RUN
+        elif c.part == "grid" and gr:
+            why[c.key] = "Table 1's set is not among the grid sets run (--sets below 216)"
+        elif c.part == "episodes" and any("episodes" in r for r in per_seed.values()):
+            why[c.key] = "the training lengths it compares (50, 100, 500) are not all among --ns"
+        else:
+            why[c.key] = f"the {c.part} experiment was not run (--only)"
+    out = []
+    for r in rows.values():
+        ours, paper, verdict = seeded_verdict(r["key"], r["values"])
+        out.append({**r, "ours": ours, "paper": paper, "verdict": verdict, "stats": over_seeds(r["values"])})
+    return out, why
+
+
+TOLERANCES_HEAD = """# Tolerances, fixed before the run
+
+Written by `python -m harness experiments paper` from harness/experiments/published.py alone,
+before any experiment runs: each claim of the paper with the range accepted as reproducing it,
+derived from the paper's own spread (see published.py for the rules).
+
+"""
+
+
+def report(out: dict, args, times: dict) -> str:
+    seeds = out["seeds"]
+    by_key = {c.key: c for c in CLAIMS}
+    tab = ["| claim | quantity | ours | paper (accepted range) | verdict | source |", "|---|---|---|---|---|---|"]
+    for r in out["claims"]:
+        tab.append(f"| {by_key[r['key']].text} | {r['label']} | {r['ours']} | {r['paper']} | {r['verdict']} | "
+                   f"{by_key[r['key']].source} |")
+    for k, why in out["not_judged"].items():
+        tab.append(f"| {by_key[k].text} | `{k}` | - | {by_key[k].value:g} | NOT RUN | {by_key[k].source}: {why} |")
+    n_pass = sum(r["verdict"] == "PASS" for r in out["claims"])
+    where = "results/seed<s>/<part>" if len(seeds) > 1 else "results/<part>"
+    parts = [f"""# The paper's results (van Dam & van Kampen, AIAA SciTech 2020), judged
 
 Batch mode: the generated C core (paper mode) against sim.plant, the Q(lambda) critic of
-harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {args.agents} agents x
-{args.episodes} training episodes x {args.eval_episodes} evaluation episodes (train, snr, episodes per N),
-{args.grid_agents} agents per grid set. Per-experiment details: ../train, ../evaluate, ../snr,
-../episodes, ../grid, ../variants (each has its own REPORT.md and figures).
+harness.critic (traces cut by the logged exploration flags, section VI.A.1); profile
+{args.profile} {args.changes or ""}; seeds {", ".join(map(str, seeds))}; {args.agents} agents x {args.episodes}
+training episodes x {args.eval_episodes} evaluation episodes (train, snr, episodes per N); {args.grid_agents} agents
+per grid set (grid and variants: seed {seeds[0]} only). Per-experiment details: {where}, results/grid,
+results/variants (each with its own REPORT.md, figures and data).
 
-{comparison_table(rows)}
+## Every claim of sections V and VI
+
+With several seeds, "ours" is the mean ± sample sd (min..max) over the seeds and the mean is
+judged; a criterion that some seed never meets is a MISS. The accepted ranges were fixed before
+the run (TOLERANCES.md, and the last section). {n_pass} of {len(out["claims"])} judged rows pass;
+{len(out["not_judged"])} claims cannot be judged by this study (NOT RUN, with the reason).
+
+{chr(10).join(tab)}
 """]
+    if len(seeds) > 1:
+        st = ["| quantity | " + " | ".join(f"seed {s}" for s in seeds) + " |", "|---" * (len(seeds) + 1) + "|"]
+        for r in out["claims"]:
+            if len(r["values"]) == len(seeds):
+                st.append(f"| {r['label']} | " + " | ".join("never met" if v is None else fmt(v)
+                                                            for v in r["values"]) + " |")
+        parts.append("## Per seed\n\n" + "\n".join(st) + "\n")
+    tr = out["per_seed"][seeds[0]].get("train")
     if tr:
-        parts.append(f"Top agent's key intervention state: {tr['key_state']} = {tr['key_state_label']} "
-                     "(paper: -0.65 < F <= -0.55 after no-action, our state 12).\n")
-    gr = out.get("grid")
-    if gr:
-        parts.append("## Table 1 from the grid\n\n| | lambda | eps_step | alpha0 | eps_episode0 | score |\n|---|---|---|---|---|---|")
-        for ph in ("initial", "continued"):
-            t = TABLE1[ph]
-            parts.append(f"| paper, {ph} | {t['lambda_']} | {t['eps_step']} | {t['alpha0']} | {t['eps_episode0']} | "
-                         f"rank {gr['table1_rank'][ph].get('rank')} of {gr['table1_rank'][ph]['of']} |")
-            b = gr[ph][0]
-            parts.append(f"| ours, {ph} | {b['lambda_']} | {b['eps_step']} | {b['alpha0']} | {b['eps_episode0']} | "
-                         f"{fmt(b['mean_reward'])} |")
-        parts.append("")
-    va = out.get("variants")
+        parts.append(f"Top agent's key intervention state (seed {seeds[0]}): {tr['key_state']} = "
+                     f"{tr['key_state_label']} (paper: -0.65 < F <= -0.55 after no-action, our state 12).\n")
+    parts += _grid_part(out.get("grid")) + _variant_parts(out, args)
+    parts.append("## Tolerances (fixed before the run, from published.py alone)\n\n" + tolerance_markdown() + "\n")
+    parts.append("Wall time per part [s] (summed over seeds): " +
+                 ", ".join(f"{k} {v:.0f}" for k, v in times.items()) + ".\n")
+    return "\n".join(parts)
+
+
+def _grid_part(gr: dict | None) -> list[str]:
+    if not gr:
+        return []
+    p = ["## Table 1 from the grid\n\n| | lambda | eps_step | alpha0 | eps_episode0 | score |\n|---|---|---|---|---|---|"]
+    for ph in ("initial", "continued"):
+        t = TABLE1[ph]
+        p.append(f"| paper, {ph} | {t['lambda_']} | {t['eps_step']} | {t['alpha0']} | {t['eps_episode0']} | "
+                 f"rank {gr['table1_rank'][ph].get('rank')} of {gr['table1_rank'][ph]['of']} |")
+        b = gr[ph][0]
+        p.append(f"| ours, {ph} | {b['lambda_']} | {b['eps_step']} | {b['alpha0']} | {b['eps_episode0']} | "
+                 f"{fmt(b['mean_reward'])} |")
+    return p + [""]
+
+
+def _variant_parts(out: dict, args) -> list[str]:
+    parts = []
+    va, sv = out.get("variants"), out.get("snr_variants")
+    s0 = out["per_seed"][out["seeds"][0]]
+    tr, ev = s0.get("train"), s0.get("evaluate")
     if va:
         n_ev = args.blocks * args.per_block
         parts.append("## Modelling variants (same scale as train)\n\n| variant | what | % optimal | % >= 80% saves | "
@@ -135,19 +288,14 @@ harness.critic; profile {args.profile} {args.changes or ""}, seed {args.seed}; {
                          f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
                          f"{r['key_state']} | {ev_cell(r.get('evaluate'))} |")
         parts.append("")
-    sv = out.get("snr_variants")
     if sv:
-        parts.append(f"## Noise study of the variants ({args.snr_variant_agents} agents per level)\n\n"
+        parts.append(f"## Noise study of the variants ({args.snr_variant_agents} agents per level; beating = > -500)\n\n"
                      "| variant | all always save below [dB] | some beat always-save from [dB] | "
                      "almost all beat it, >= 70% saves, from [dB] |\n|---|---|---|---|")
-        if sn:
-            th = sn["thresholds"]
-            parts.append(f"| default | {fmt(th['snr_all_save'])} | {fmt(th['snr_some_beat'])} | "
-                         f"{fmt(th['snr_most_beat'])} |")
-        for v, r in sv.items():
+        rows = ([("default", s0["snr"])] if "snr" in s0 else []) + list(sv.items())
+        for v, r in rows:
             th = r["thresholds"]
-            parts.append(f"| {v} | {fmt(th['snr_all_save'])} | {fmt(th['snr_some_beat'])} | "
-                         f"{fmt(th['snr_most_beat'])} |")
+            parts.append(f"| {v} | " + " | ".join("never" if th[k] is None else fmt(th[k])
+                                                  for k in ("snr_all_save", "snr_some_beat", "snr_most_beat")) + " |")
         parts.append("| paper | -9 | -1..2 | 6 |\n")
-    parts.append("Wall time per part [s]: " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()) + ".\n")
-    return "\n".join(parts)
+    return parts

@@ -8,7 +8,7 @@ from harness.batch.agents import Agents
 from harness.experiments import figures, metrics
 from harness.experiments.report import out_dir
 from harness.experiments.tasks import params_of, runner_of, tasks_for
-from harness.experiments.published import ALWAYS_SAVE_START
+from harness.experiments.published import BEAT_LEVEL
 from harness.experiments.report import comparison_table, fmt, scale_note, write_csv, write_json
 from harness.experiments.tasks import merge_agents
 
@@ -34,7 +34,7 @@ def analyse(agents: dict, params) -> dict:
         "n_agents": int(len(s["gid"])),
         "mean_reward": float(np.nanmean(s["reward"])),
         "median_reward": float(np.nanmedian(s["reward"])),
-        "share_beat_always_save": float(100 * np.mean(s["reward"] > ALWAYS_SAVE_START)),
+        "share_beat_always_save": float(100 * np.mean(s["reward"] > BEAT_LEVEL)),
         "share_optimal": float(100 * opt.mean()),
         "share_80pct_saves": float(100 * np.mean(s["correct"] >= 80.0)),
         "top_gid": int(s["gid"][top]), "top_reward": float(s["reward"][top]),
@@ -44,8 +44,22 @@ def analyse(agents: dict, params) -> dict:
         "key_state_bin_low": (params.state.bin_first_centre + (b - 0.5) * params.state.bin_width) if b > 0 else None,
         "key_state_in_paper_bin_share": float(100 * np.mean(keys_opt == 12)) if len(keys_opt) else float("nan"),
         "optimal_gids": s["gid"][opt].tolist(),
+        **convergence(agents[int(s["gid"][top])], int(s["since_change"][top])),
         "_s": s,
     }
+
+
+def convergence(agent: dict, since_change: int, last: float = 0.2) -> dict:
+    """Fig 11 as numbers: the share of training after the last greedy-policy change, and how much
+    the mean Q moved during the last 20 % of training, in % of its range over the whole training."""
+    mq = np.asarray(agent["mean_q"], dtype=np.float64)
+    n = len(mq)
+    if n == 0:
+        return {"top_stable_pct": None, "top_q_drift_pct": None}
+    tail = mq[int(np.floor((1 - last) * n)):]
+    span = float(mq.max() - mq.min())
+    return {"top_stable_pct": 100.0 * since_change / n,
+            "top_q_drift_pct": 100.0 * float(tail.max() - tail.min()) / span if span > 0 else 0.0}
 
 
 def run(args, name: str = "train", extra_changes: dict | None = None, title: str | None = None) -> dict:
@@ -75,9 +89,17 @@ def vars_of(args) -> dict:
                                                           "changes", "alpha_k")}
 
 
+def claim_rows(a: dict) -> list[tuple[str, str, object]]:
+    """The training study's judged claims (published.CLAIMS)."""
+    return [("share with the optimal policy [%]", "share_optimal", a["share_optimal"]),
+            ("share with >= 80% correct saves [%]", "share_80pct_saves", a["share_80pct_saves"]),
+            ("top agent's key intervention state", "key_state", a["key_state"]),
+            ("top agent: training after its last policy change [%]", "top_stable_pct", a["top_stable_pct"]),
+            ("top agent: mean-Q drift over the last 20% [% of range]", "top_q_drift_pct", a["top_q_drift_pct"])]
+
+
 def report(a: dict, args, title: str = "Training study (Fig 9, 10, 11)") -> str:
-    rows = [("share with the optimal policy [%]", "share_optimal", a["share_optimal"]),
-            ("share with >= 80% correct saves [%]", "share_80pct_saves", a["share_80pct_saves"])]
+    rows = claim_rows(a)
     return f"""# {title}
 
 {scale_note(args)} Eq 21 K = {"N" if args.alpha_k == "n_episodes" else "N/2"}.

@@ -44,9 +44,20 @@ def run(args) -> dict:
     return out
 
 
+def claim_rows(out: dict) -> list[tuple[str, str, object]]:
+    """Fig 14's judged claims (published.CLAIMS): the shares, and "100 episodes perform like 500"."""
+    per = out["per_n"]
+    rows = [(f"% optimal after {n} episodes", k, per[n]["share_optimal"]) for n, k in PAPER_KEYS.items() if n in per]
+    if 100 in per and 500 in per:
+        rows += [("% optimal after 500 minus after 100 [points]", "like_100_500",
+                  per[500]["share_optimal"] - per[100]["share_optimal"]),
+                 ("median reward after 500 minus after 100", "median_gap_100_500",
+                  per[500]["median_reward"] - per[100]["median_reward"])]
+    return rows
+
+
 def report(out: dict, args) -> str:
-    rows = [(f"% optimal after {n} episodes", k, out["per_n"][n]["share_optimal"])
-            for n, k in PAPER_KEYS.items() if n in out["per_n"]]
+    rows = claim_rows(out)
     tab = ["| training episodes | % optimal | median reward | mean reward | mean % correct |", "|---|---|---|---|---|"]
     for n, v in out["per_n"].items():
         tab.append(f"| {n} | {fmt(v['share_optimal'])} | {fmt(v['median_reward'])} | {fmt(v['mean_reward'])} | "
