@@ -302,3 +302,30 @@ def test_results_depend_only_on_the_seed(tmp_path):
         (tmp_path / "one" / "train" / "agents.csv").read_text()
     md = (tmp_path / "many" / "train_seeds.md").read_text()
     assert "seeds 2, 3" in md and "| share with the optimal policy [%] |" in md
+
+
+def test_reconcile_searches_every_combination_and_names_the_conflicts():
+    """24 combinations of the open choices, the paper-literal one first (no profile change); the
+    report puts it beside the best and lists the claims no single combination meets together."""
+    import argparse
+
+    from harness.experiments.reconcile import best, configurations, report
+
+    confs = configurations()
+    assert len(confs) == 3 * 2 * 2 * 2 and len({n for n, _ in confs}) == 24
+    assert confs[0] == ("per_tick+paper+full_thrust+flags", {})
+    for _, ch in confs:
+        P.replace(**ch)                                    # every combination is a valid profile
+    with pytest.raises(SystemExit, match="unknown"):
+        configurations(["no+such+thing+here"])
+
+    def row(label, verdict):
+        return {"label": label, "key": "share_optimal", "ours": "1", "paper": "22", "verdict": verdict}
+    res = {"lit": {"rows": [row("A", "PASS"), row("B", "MISS"), row("C", "MISS")], "passes": 1, "judged": 3,
+                   "learn": {"share_80": 40.0}, "changes": {}},
+           "x": {"rows": [row("A", "MISS"), row("B", "PASS"), row("C", "MISS")], "passes": 1, "judged": 3,
+                 "learn": {"share_80": 90.0}, "changes": {"learning__eps_draw": "state_change"}}}
+    assert best(res) == "x"                                 # tie on claims: the main job's reliability
+    md = report(res, argparse.Namespace(agents=1, episodes=1, levels=1, learn_seeds=20), [1])
+    assert "Claims no configuration meets: C." in md
+    assert "- A / B" in md                                  # each met, never together

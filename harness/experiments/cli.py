@@ -16,7 +16,7 @@ from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
 MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
-           "paper": "paper"}
+           "paper": "paper", "reconcile": "reconcile"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
@@ -83,6 +83,16 @@ def parser() -> argparse.ArgumentParser:
                    help="agents per noise level in a variant's noise study (default 25)")
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
+    p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")
+    _common(p, 100, 500, 100)
+    p.add_argument("--levels", type=int, default=26)
+    p.add_argument("--blocks", type=int, default=100)
+    p.add_argument("--per-block", type=int, default=100)
+    p.add_argument("--ns", nargs="+", default=["25", "50", "100", "500", "1000"])
+    p.add_argument("--configs", nargs="*", default=None, metavar="NAME",
+                   help="only these combinations (names as in the report, e.g. per_tick+paper+full_thrust+flags)")
+    p.add_argument("--learn-seeds", type=int, default=20,
+                   help="seeds of the make-episodes-style learning check per combination (default 20)")
     return ap
 
 
@@ -102,11 +112,11 @@ def main(argv: list[str] | None = None) -> int:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
     mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
-    if args.cmd != "paper" and args.seeds:
+    if args.cmd not in ("paper", "reconcile") and args.seeds:
         from harness.experiments.paper import over_seeds_report
         where = over_seeds_report(args, mod)
     else:
         mod.run(args)
-        where = f"{args.out}/{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md"
+        where = f"{args.out}/{args.cmd}/REPORT.md"
     print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {where}")
     return 0

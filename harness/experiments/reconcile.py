@@ -1,0 +1,156 @@
+"""`reconcile`: one configuration for all of the paper's claims at once.
+
+The paper leaves some choices open or states them ambiguously; the authors' code chose
+differently in places. This searches every combination of those choices (CHOICES), runs the
+headline experiments of `paper` (train, evaluate, snr, episodes) for each, and judges each
+combination on all claims together (published.CLAIMS, the tolerances fixed before the run),
+never claim by claim. It also measures how reliably the main job learns with it: the share of
+`make episodes`-style agents (50 training, 20 greedy episodes, seeds 1..N) reaching >= 80 %
+correct saves (the paper learned from scratch in flight to 80 % in 50 episodes).
+
+results/reconcile/REPORT.md: every combination's verdicts side by side, the paper-literal
+combination next to the best one, and the claims no combination meets together.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+
+from harness.experiments import paper
+from harness.experiments.report import fmt, write_json
+
+#: choice -> options (name, profile changes); the first option is the paper's text
+CHOICES = {
+    "exploration": (("per_tick", {}),                                   # eps 0.01 at every 512 Hz tick (IV.D)
+                    ("tenth_rate", {"learning__eps_step": 0.001}),     # 0.01 per decision at ~51 Hz
+                    ("on_state_change", {"learning__eps_draw": "state_change"})),
+    "exploring_start": (("paper", {}),                                  # U(0.45, 1.0) m (IV.D)
+                        ("authors", {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45})),
+    "save": (("full_thrust", {}), ("climb", {"episode__save_form": "climb"})),
+    "trace_cut": (("flags", {}), ("q", {"learning__trace_cut": "greedy"})),
+}
+LEARN_TRAIN, LEARN_EVAL = 50, 20
+
+
+def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
+    """Every combination of CHOICES as (name, profile changes); the paper-literal one first."""
+    out = []
+    for combo in itertools.product(*CHOICES.values()):
+        name = "+".join(o[0] for o in combo)
+        ch = {}
+        for _, c in combo:
+            ch.update(c)
+        out.append((name, ch))
+    if names:
+        known = {n for n, _ in out}
+        bad = [n for n in names if n not in known]
+        if bad:
+            raise SystemExit(f"--configs: unknown {bad}; names join one option per choice with '+', "
+                             f"e.g. {out[0][0]}")
+        out = [c for c in out if c[0] in names]
+    return out
+
+
+def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
+    """`make episodes`-style agents in batch, seeds 1..N: % correct saves of each, and the share
+    of seeds with >= 80 %."""
+    from codegen.protocol import Outcome
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
+
+    c = []
+    for s in range(1, seeds + 1):
+        r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=s).run()[0]
+        c.append(float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))))
+    c = np.array(c)
+    return {"correct_pct": c.tolist(), "share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean())}
+
+
+def run(args) -> dict:
+    from harness.experiments.tasks import params_of
+
+    base = dict(args.changes or {})
+    seeds = paper.seeds_of(args)
+    only = set(paper.HEADLINE)
+    results = {}
+    for name, ch in configurations(args.configs):
+        t = time.perf_counter()
+        per_seed = {}
+        for s in seeds:
+            a = copy.copy(args)
+            a.changes = {**base, **ch}
+            a.seed = s
+            a.out = str(Path(args.out) / "reconcile" / name / (f"seed{s}" if len(seeds) > 1 else ""))
+            per_seed[s] = paper.headline(a, only, lambda _n, fn: fn())
+        rows, why = paper.claims(per_seed, None, only)
+        p, _ = params_of(args, ch)
+        results[name] = {"changes": ch, "rows": rows, "not_judged": why, "learn": learn_share(p, args.learn_seeds),
+                         "passes": sum(r["verdict"] == "PASS" for r in rows), "judged": len(rows),
+                         "wall_s": time.perf_counter() - t}
+    d = Path(args.out) / "reconcile"
+    d.mkdir(parents=True, exist_ok=True)
+    write_json(d / "summary.json", results)
+    (d / "REPORT.md").write_text(report(results, args, seeds))
+    return results
+
+
+def best(results: dict) -> str:
+    """Most claims passed; ties: more seeds learning the main job, then the order of CHOICES."""
+    names = list(results)
+    return max(names, key=lambda n: (results[n]["passes"], results[n]["learn"]["share_80"], -names.index(n)))
+
+
+def report(results: dict, args, seeds: list[int]) -> str:
+    names = list(results)
+    literal, top = names[0], best(results)
+    labels = [(r["label"], r["key"]) for r in results[literal]["rows"]]
+    cols = [literal] + ([top] if top != literal else [])
+    tab = ["| claim row | paper (accepted) | " + " | ".join(f"{n}" for n in cols) + " |", "|---|---|" + "---|" * len(cols)]
+    for lab in labels:
+        cells = []
+        for n in cols:
+            r = next((x for x in results[n]["rows"] if (x["label"], x["key"]) == lab), None)
+            cells.append("-" if r is None else f"{r['ours']} **{r['verdict']}**")
+        paper_txt = next(x["paper"] for x in results[literal]["rows"] if (x["label"], x["key"]) == lab)
+        tab.append(f"| {lab[0]} | {paper_txt} | " + " | ".join(cells) + " |")
+    tab.append(f"| main job: % of {args.learn_seeds} seeds >= 80 % correct saves after {LEARN_TRAIN} episodes | >= 80 | "
+               + " | ".join(fmt(results[n]["learn"]["share_80"]) for n in cols) + " |")
+    allc = ["| configuration | claims passed | main job: % seeds >= 80 % | changes |", "|---|---|---|---|"]
+    for n in sorted(names, key=lambda n: (-results[n]["passes"], -results[n]["learn"]["share_80"])):
+        r = results[n]
+        allc.append(f"| {n} | {r['passes']} of {r['judged']} | {fmt(r['learn']['share_80'])} | {r['changes'] or '-'} |")
+    # claims no configuration meets, and pairs of claims never met together
+    keyset = [lab for lab in labels]
+    passed = {n: {(x["label"], x["key"]) for x in results[n]["rows"] if x["verdict"] == "PASS"} for n in names}
+    never = [lab[0] for lab in keyset if not any(lab in passed[n] for n in names)]
+    met = [lab for lab in keyset if lab[0] not in never]
+    conflicts = [f"{a[0]} / {b[0]}" for a, b in itertools.combinations(met, 2)
+                 if not any(a in passed[n] and b in passed[n] for n in names)]
+    choices = "; ".join(f"{k}: " + ", ".join(o[0] for o in v) + f" (paper: {v[0][0]})" for k, v in CHOICES.items())
+    return f"""# One configuration for all claims (reconcile)
+
+Choices searched, every combination ({len(names)} run): {choices}. Each combination runs the
+headline experiments ({args.agents} agents x {args.episodes} episodes, {args.levels} noise levels,
+seeds {", ".join(map(str, seeds))}) and is judged on all claims at once with the tolerances of
+published.py. Best = most claims passed, then the main job's reliability ({args.learn_seeds} seeds of
+`make episodes`-style learning in batch), then the paper's option.
+
+## The paper-literal configuration ({literal}) and the best ({top})
+
+{chr(10).join(tab)}
+
+## Every configuration
+
+{chr(10).join(allc)}
+
+## What no configuration reconciles
+
+Claims no configuration meets: {", ".join(never) if never else "none"}.
+
+Pairs of claims each met by some configuration but never by the same one:
+{chr(10).join("- " + c for c in conflicts) if conflicts else "none"}.
+"""
