@@ -31,7 +31,8 @@ def main(argv=None) -> int:
     from harness.replay import replay
 
     P = load_params("bebop1")
-    readings = {"default": {}, "q_cut": {"learning__trace_cut": "greedy"}, "prune_traces": {"learning__trace_min": 1e-4}}
+    readings = {"default": {}, "q_cut": {"learning__trace_cut": "greedy"},
+                "prune_traces": {"learning__trace_min": 1e-4}}
     out = {k: {"max_abs_dq": 0.0, "max_greedy_diff": 0} for k in readings if k != "default"}
     with tempfile.TemporaryDirectory() as d:
         res = BatchTrainer(P, Agents.table1(np.arange(args.agents), args.episodes, 0, P), seed=1,

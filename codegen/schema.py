@@ -128,7 +128,8 @@ FIELDS: tuple[Field, ...] = (
     _f("learning", "alpha0", "", 0.0, 1.0, "initial learning rate (Eq 21)"),
     _f("learning", "eps_episode0", "", 0.0, 1.0, "initial episode-long exploration probability"),
     _s("learning", "alpha_k", ("n_episodes", "half"), "K of Eq 21: N_episodes (paper) or N/2 (authors)"),
-    _f("learning", "trace_min", "", 0.0, 1.0, "traces below this are pruned (0: none, the paper; 1e-4: the authors' code)"),
+    _f("learning", "trace_min", "", 0.0, 1.0,
+       "traces below this are pruned (0: none, the paper; 1e-4: the authors' code)"),
     _s("learning", "trace_cut", ("explore", "greedy"),
        "the critic cuts traces after a logged exploratory action (paper, VI.A.1) or after an action not greedy "
        "by Q at update time"),

@@ -239,20 +239,16 @@ class QLambdaCritic:
         ss, aa, m = s[sel], a[sel], extra[sel]
         best = q[sel, ss].max(axis=1)
         greedy = q[sel, ss, aa] == best
-        if kept is not None:
-            keep = kept[sel]
-            slow = keep & ~greedy       # kept trace, action no longer greedy by Q: step by step
-            if slow.any():
-                QLambdaCritic._step_self_loops(q, e, sel[slow], ss[slow], aa[slow], m[slow], alpha, gl, trace_min)
-            greedy = keep & greedy      # the rest: kept and greedy (decay) or cut (indicator)
-            ng_mask = ~keep
-        else:
-            ng_mask = ~greedy
+        keep = greedy if kept is None else kept[sel]
+        slow = keep & ~greedy           # kept trace, action no longer greedy by Q: step by step
+        if slow.any():
+            QLambdaCritic._step_self_loops(q, e, sel[slow], ss[slow], aa[slow], m[slow], alpha, gl, trace_min)
+        greedy = keep & greedy          # the rest: kept and greedy (decay) or cut (indicator)
         g = sel[greedy]
         if g.size:  # delta = 0: Q unchanged, traces decay m times, E(s, a) stays 1
             e[g] *= (gl[g] ** m[greedy].astype(np.float64))[:, None, None]
             e[g, ss[greedy], aa[greedy]] = 1.0
-        ng = ng_mask
+        ng = ~keep
         if ng.any():  # trace = indicator; the gap to the best value shrinks by (1 - alpha) each time
             b = sel[ng]
             e[b] = 0.0

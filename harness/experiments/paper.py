@@ -255,7 +255,8 @@ the run (TOLERANCES.md, and the last section). {n_pass} of {len(out["claims"])} 
 def _grid_part(gr: dict | None) -> list[str]:
     if not gr:
         return []
-    p = ["## Table 1 from the grid\n\n| | lambda | eps_step | alpha0 | eps_episode0 | score |\n|---|---|---|---|---|---|"]
+    p = ["## Table 1 from the grid\n\n| | lambda | eps_step | alpha0 | eps_episode0 | score |\n"
+         "|---|---|---|---|---|---|"]
     for ph in ("initial", "continued"):
         t = TABLE1[ph]
         p.append(f"| paper, {ph} | {t['lambda_']} | {t['eps_step']} | {t['alpha0']} | {t['eps_episode0']} | "
@@ -289,7 +290,8 @@ def _variant_parts(out: dict, args) -> list[str]:
                          f"{r['key_state']} | {ev_cell(r.get('evaluate'))} |")
         parts.append("")
     if sv:
-        parts.append(f"## Noise study of the variants ({args.snr_variant_agents} agents per level; beating = > -500)\n\n"
+        parts.append(f"## Noise study of the variants ({args.snr_variant_agents} agents per level; "
+                     "beating = > -500)\n\n"
                      "| variant | all always save below [dB] | some beat always-save from [dB] | "
                      "almost all beat it, >= 70% saves, from [dB] |\n|---|---|---|---|")
         rows = ([("default", s0["snr"])] if "snr" in s0 else []) + list(sv.items())

@@ -109,7 +109,7 @@ def report(results: dict, args, seeds: list[int]) -> str:
     literal, top = names[0], best(results)
     labels = [(r["label"], r["key"]) for r in results[literal]["rows"]]
     cols = [literal] + ([top] if top != literal else [])
-    tab = ["| claim row | paper (accepted) | " + " | ".join(f"{n}" for n in cols) + " |", "|---|---|" + "---|" * len(cols)]
+    tab = ["| claim row | paper (accepted) | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
     for lab in labels:
         cells = []
         for n in cols:
@@ -117,7 +117,8 @@ def report(results: dict, args, seeds: list[int]) -> str:
             cells.append("-" if r is None else f"{r['ours']} **{r['verdict']}**")
         paper_txt = next(x["paper"] for x in results[literal]["rows"] if (x["label"], x["key"]) == lab)
         tab.append(f"| {lab[0]} | {paper_txt} | " + " | ".join(cells) + " |")
-    tab.append(f"| main job: % of {args.learn_seeds} seeds >= 80 % correct saves after {LEARN_TRAIN} episodes | >= 80 | "
+    tab.append(f"| main job: % of {args.learn_seeds} seeds >= 80 % correct saves after {LEARN_TRAIN} episodes "
+               "| >= 80 | "
                + " | ".join(fmt(results[n]["learn"]["share_80"]) for n in cols) + " |")
     allc = ["| configuration | claims passed | main job: % seeds >= 80 % | changes |", "|---|---|---|---|"]
     for n in sorted(names, key=lambda n: (-results[n]["passes"], -results[n]["learn"]["share_80"])):
