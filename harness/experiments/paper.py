@@ -66,7 +66,7 @@ def run(args) -> dict:
         out["grid"] = timed("grid", lambda: grid.run(a))
     if "variants" in only:
         out["variants"], out["snr_variants"] = run_variants(first, timed)
-    out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"), only)
+    out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"))
     write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
     return out
@@ -99,7 +99,7 @@ def over_seeds_report(args, mod) -> str:
         if args.cmd == "evaluate" and not args.policy and len(seeds) > 1:
             a.policy = str(Path(a.out) / "train" / "top_policy.json")
         per_seed[s] = {key: mod.run(a)}
-    rows, _ = claims(per_seed, None, {key})
+    rows, _ = claims(per_seed, None)
     tab = ["| quantity | ours (mean ± sd (min..max)) | paper (accepted range) | verdict | per seed |",
            "|---|---|---|---|---|"]
     for r in rows:
@@ -141,7 +141,7 @@ def _variant_args(args, v: str, agents: int | None = None):
     return a, ch
 
 
-def seed_rows(r: dict, blocks: int | None = None) -> list[tuple[str, str, object]]:
+def seed_rows(r: dict) -> list[tuple[str, str, object]]:
     """(label, claim key, value) of one seed's headline experiments, in report order."""
     rows = []
     if "train" in r:
@@ -160,7 +160,7 @@ def seed_rows(r: dict, blocks: int | None = None) -> list[tuple[str, str, object
     return rows
 
 
-def claims(per_seed: dict, gr: dict | None, only: set) -> tuple[list[dict], dict]:
+def claims(per_seed: dict, gr: dict | None) -> tuple[list[dict], dict]:
     """Every judged row (values per seed) and, for each claim of published.CLAIMS not judged,
     the reason."""
     rows: dict[tuple, dict] = {}

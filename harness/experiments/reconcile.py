@@ -86,7 +86,7 @@ def run(args) -> dict:
             a.seed = s
             a.out = str(Path(args.out) / "reconcile" / name / (f"seed{s}" if len(seeds) > 1 else ""))
             per_seed[s] = paper.headline(a, only, lambda _n, fn: fn())
-        rows, why = paper.claims(per_seed, None, only)
+        rows, why = paper.claims(per_seed, None)
         p, _ = params_of(args, ch)
         results[name] = {"changes": ch, "rows": rows, "not_judged": why, "learn": learn_share(p, args.learn_seeds),
                          "passes": sum(r["verdict"] == "PASS" for r in rows), "judged": len(rows),
