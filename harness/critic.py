@@ -171,6 +171,25 @@ class Steps:
         return cls(S, A, R, ng.astype(np.int64), rep.astype(np.int64), X)
 
 
+def _step_self_loops(q, e, rows, ss, aa, m, alpha, gl, trace_min) -> None:
+    """m more self-transitions (s, a, 0) -> s with a kept trace, one at a time (Eq 3, 4),
+    each followed by the pruning (the step before them included)."""
+    def prune(b):
+        if trace_min > 0:
+            eb = e[b]
+            eb[eb < trace_min] = 0.0
+            e[b] = eb
+    prune(rows)
+    for i in range(int(m.max())):
+        r = m > i
+        b, s_, a_ = rows[r], ss[r], aa[r]
+        e[b] *= gl[b][:, None, None]
+        e[b, s_, a_] = 1.0
+        delta = q[b, s_].max(axis=1) - q[b, s_, a_]
+        q[b] += (alpha[b] * delta)[:, None, None] * e[b]
+        prune(b)
+
+
 class QLambdaCritic:
     """Watkins's Q(lambda) over A agents, each with its own Q table and episode count."""
 
@@ -242,7 +261,7 @@ class QLambdaCritic:
         keep = greedy if kept is None else kept[sel]
         slow = keep & ~greedy           # kept trace, action no longer greedy by Q: step by step
         if slow.any():
-            QLambdaCritic._step_self_loops(q, e, sel[slow], ss[slow], aa[slow], m[slow], alpha, gl, trace_min)
+            _step_self_loops(q, e, sel[slow], ss[slow], aa[slow], m[slow], alpha, gl, trace_min)
         greedy = keep & greedy          # the rest: kept and greedy (decay) or cut (indicator)
         g = sel[greedy]
         if g.size:  # delta = 0: Q unchanged, traces decay m times, E(s, a) stays 1
@@ -255,25 +274,6 @@ class QLambdaCritic:
             e[b, ss[ng], aa[ng]] = 1.0
             gap = best[ng] - q[b, ss[ng], aa[ng]]
             q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
-
-    @staticmethod
-    def _step_self_loops(q, e, rows, ss, aa, m, alpha, gl, trace_min) -> None:
-        """m more self-transitions (s, a, 0) -> s with a kept trace, one at a time (Eq 3, 4),
-        each followed by the pruning (the step before them included)."""
-        def prune(b):
-            if trace_min > 0:
-                eb = e[b]
-                eb[eb < trace_min] = 0.0
-                e[b] = eb
-        prune(rows)
-        for i in range(int(m.max())):
-            r = m > i
-            b, s_, a_ = rows[r], ss[r], aa[r]
-            e[b] *= gl[b][:, None, None]
-            e[b, s_, a_] = 1.0
-            delta = q[b, s_].max(axis=1) - q[b, s_, a_]
-            q[b] += (alpha[b] * delta)[:, None, None] * e[b]
-            prune(b)
 
     def state_dict(self) -> dict:
         return {"config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),
