@@ -138,9 +138,9 @@ def claim_rows(out: dict) -> list[tuple[str, str, float | None]]:
     th, t4, b = out["thresholds"], out["thresholds_450"], out["bands"]
     rows = [("SNR below which almost all agents always save [dB]", "snr_all_save", th["snr_all_save"]),
             ("SNR from which some agents beat always-save (> -500) [dB]", "snr_some_beat", th["snr_some_beat"]),
-            ("  variant: beating meaning > -450", "snr_some_beat", t4["snr_some_beat"]),
+            ("  variant, beating = > -450: some beat from [dB]", "snr_some_beat", t4["snr_some_beat"]),
             ("SNR from which almost all beat it (> -500), >= 70% saves [dB]", "snr_most_beat", th["snr_most_beat"]),
-            ("  variant: beating meaning > -450", "snr_most_beat", t4["snr_most_beat"])]
+            ("  variant, beating = > -450: almost all beat from [dB]", "snr_most_beat", t4["snr_most_beat"])]
     if "snr_worse_band" in b:
         rows.append(("largest % of agents above -500 in [-9, -1] dB", "snr_worse_band", b["snr_worse_band"]))
     if "snr_saved_from_12" in b:
