@@ -1,4 +1,4 @@
-"""The paper's simulation study in batch mode: train, evaluate, snr, episodes, grid, paper.
+"""The paper's simulation study in batch mode: train, evaluate, snr, episodes, grid, paper, reconcile.
 
 See docs/experiments.md; entry point ``harness.experiments.cli.main(argv)``.
 """

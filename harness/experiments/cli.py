@@ -1,4 +1,4 @@
-"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper}`: the paper's
+"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper,reconcile}`: the paper's
 simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch).
 
 Every command writes results/<name>/ (REPORT.md with our numbers next to the paper's, JSON/CSV
