@@ -15,13 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from codegen.butterworth import Q_BUTTER2, Q_BUTTER4, butter_section
 from codegen.columns import COLUMNS
 from codegen.messages import ACK_REASONS, HEADER_BYTES, MESSAGES, PPRZ_TYPES
-from codegen.protocol import ACTION_INDEX, INDEX_ACTION, N_ACTIONS, N_PREV, Action, CommandMode, Outcome, Phase
-
-#: Paparazzi filters/low_pass_filter.h quality factors (SPEC 2)
-Q_BUTTER2 = 0.7071
-Q_BUTTER4 = (1.30651, 0.51184)
+from codegen.crc32 import crc32_table
+from codegen.protocol import (ACTION_INDEX, INDEX_ACTION, LOG_INDEX_NONE, N_ACTIONS, N_PREV, SIGNAL_MAX, Action,
+                              CommandMode, Outcome, Phase, StatusFlag, save_command)
 
 
 def flit(x: float) -> str:
@@ -33,16 +32,6 @@ def flit(x: float) -> str:
     if not any(ch in s for ch in ".en"):
         s += ".0"
     return s + "f"
-
-
-def butter_section(cutoff_hz: float, freq_hz: float, q: float) -> dict[str, float]:
-    """One Paparazzi second-order low-pass section (SPEC 2), in double precision."""
-    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
-    k = math.tan((1.0 / freq_hz) / (2.0 * tau))
-    poly = k * k + k / q + 1.0
-    b0 = k * k / poly
-    return {"a0": 2.0 * (k * k - 1.0) / poly, "a1": (k * k - k / q + 1.0) / poly,
-            "b0": b0, "b1": 2.0 * b0, "K": k}
 
 
 def f32(x: float) -> float:
@@ -61,8 +50,7 @@ def derived(params) -> dict[str, Any]:
     inv_w = 1.0 / st.bin_width
     lp4 = [butter_section(fl.imu_cutoff, freq, q) for q in Q_BUTTER4]
     lp2 = butter_section(fl.noise_cutoff, freq, Q_BUTTER2)
-    save_form = "AOA_CMD_" + (CommandMode.CLIMB if ep.save_form == "climb" else CommandMode.THROTTLE).name
-    save_throttle = 1.0 if ep.save_form == "full_thrust" else ep.save_throttle
+    save_mode, save_climb_speed, save_throttle = save_command(ep)
     d = {
         "freq": freq,
         "n_bins": st.n_bins,
@@ -80,11 +68,11 @@ def derived(params) -> dict[str, Any]:
         "e0": e0, "inv_w": inv_w,
         "lp4": lp4, "lp2": lp2,
         "rpm_to_rad": 2.0 * math.pi / 60.0,
-        "signal_max": 1.0e6,
-        "save_mode": save_form,
+        "signal_max": SIGNAL_MAX,
+        "save_mode": "AOA_CMD_" + save_mode.name,
         "eps_on_change": int(params.learning.eps_draw == "state_change"),
         "save_throttle": save_throttle,
-        "save_climb_speed": ep.save_climb_speed if ep.save_form == "climb" else 0.0,
+        "save_climb_speed": save_climb_speed,
         "log_ring": 1024,
         "inv_init_ticks": 1.0 / max(1, int(round(ep.init_hover_time * freq))),
     }
@@ -151,15 +139,17 @@ RECORD_EXPR: dict[str, str] = {
 }
 
 
-def build_context(params) -> dict[str, Any]:
+def build_context(params, messages=MESSAGES, paparazzi: str = "master") -> dict[str, Any]:
+    """messages: codegen.messages.MESSAGES, or with_ids(...) of it; paparazzi: the target tree
+    (codegen.paparazzi_context.TARGETS)."""
     d = derived(params)
-    policy = _message_layout(next(m for m in MESSAGES if m.name == "RL_POLICY"))
+    policy = _message_layout(next(m for m in messages if m.name == "RL_POLICY"))
     policy["total_bytes"] = policy["fixed_bytes"] + d["n_states"]
     ctx: dict[str, Any] = {
         "params": params,
         "columns": COLUMNS,
-        "messages": {m.name: m for m in MESSAGES},
-        "message_list": MESSAGES,
+        "messages": {m.name: m for m in messages},
+        "message_list": messages,
         "policy_layout": policy,
         "ack_reasons": ACK_REASONS,
         "actions": list(Action),
@@ -168,6 +158,9 @@ def build_context(params) -> dict[str, Any]:
         "phases": list(Phase),
         "outcomes": list(Outcome),
         "command_modes": list(CommandMode),
+        "status_flags": list(StatusFlag),
+        "log_index_none": LOG_INDEX_NONE,
+        "crc32_table": crc32_table(),
         "d": d,
         "lit": d["lit"],
         "ctype": {"uint32": "uint32_t", "int32": "int32_t", "float": "aoa_real"},
@@ -185,7 +178,7 @@ def build_context(params) -> dict[str, Any]:
             raise
         mod = None
     if mod is not None and hasattr(mod, "extra_context"):
-        extra = mod.extra_context(params)
+        extra = mod.extra_context(params, messages, paparazzi)
         clash = set(extra) & set(ctx)
         if clash:
             raise ValueError(f"codegen.paparazzi_context.extra_context redefines {sorted(clash)}")

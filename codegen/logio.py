@@ -9,20 +9,29 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from codegen.columns import NAMES
 
 
+#: an episode log's trailer line (docs/contracts.md "Episode-log trailer"), checked for form here only
+_TRAILER = re.compile(r"#END(,(0|[1-9][0-9]*)){4},[-+.0-9a-z]+,[0-9a-f]{8}")
+
+
 class LogError(ValueError):
     """A log file is missing, unreadable, truncated or lacks a needed column."""
 
 
-def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequence[str] = NAMES) -> Path:
-    """Write columns (equal-length arrays; missing ones as 0) as CSV with a header row."""
+def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequence[str] = NAMES,
+              trailer: Callable[[bytes], str] | None = None) -> Path:
+    """Write columns (equal-length arrays; missing ones as 0) as CSV with a header row.
+
+    `trailer`, given the data rows' bytes, returns a last line to append (an episode
+    log's, harness.episode_log.trailer_line)."""
     path = Path(path)
     n = len(next(iter(data.values())))
     for k, v in data.items():
@@ -37,8 +46,11 @@ def write_log(path: str | Path, data: Mapping[str, np.ndarray], columns: Sequenc
     fmt = ["%d" if np.issubdtype(c.dtype, np.integer) else "%.9g" for c in cols]
     arr = np.column_stack([c.astype(np.float64) for c in cols]) if n else np.zeros((0, len(cols)))
     np.savetxt(buf, arr, fmt=fmt, delimiter=",")
+    text = buf.getvalue()
+    if trailer is not None:
+        text += trailer(text[text.index("\n") + 1:].encode("ascii"))
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(buf.getvalue())
+    tmp.write_text(text)
     tmp.replace(path)
     return path
 
@@ -61,7 +73,15 @@ def read_log(path: str | Path, required: Iterable[str] = (), min_rows: int = 1,
     if missing:
         raise LogError(f"{path}: missing column(s) {missing}; it has {header[:12]}"
                        f"{'...' if len(header) > 12 else ''} — name the right ones with the column options")
-    body = [r for r in rows[1:] if r]
+    body = []
+    for i, r in enumerate(rows[1:], start=2):
+        if r and r[0].startswith("#"):  # an episode log's trailer: the rows after it are not the episode's
+            if not _TRAILER.fullmatch(",".join(r)):
+                raise LogError(f"{path}: line {i} is a malformed trailer ({len(r)} fields; expected "
+                               "#END,episode,policy_seq,rows,outcome,reward,crc32): truncated or corrupt log")
+            break
+        if r:
+            body.append(r)
     out_cols = {h: np.empty(len(body)) for h in header}
     for i, r in enumerate(body, start=2):
         if len(r) != len(header):

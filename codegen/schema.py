@@ -8,12 +8,15 @@ naming the key, the value and what is allowed.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
+
+from codegen.protocol import MAX_BINS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -111,6 +114,17 @@ FIELDS: tuple[Field, ...] = (
     _f("episode", "return_speed", "m/s", 0.05, 5.0, "climb or descent speed back to the start point after an episode"),
     _f("episode", "return_tol", "m", 0.001, 1.0, "back at the start point: within this of start_height"),
     _f("episode", "settle_time", "s", 0.0, 10.0, "time back at the start point before the next episode may start"),
+    _f("safety", "k_over_m_tol", "", 0.01, 0.9,
+       "Eq 10 rotor gain accepted only within vehicle.k_over_m * (1 +- this), else the profile's value is kept"),
+    _f("safety", "height_min", "m", -10.0, 0.0, "a height below this is not trusted (range check)"),
+    _f("safety", "height_max", "m", 1.0, 1000.0, "a height above this is not trusted (range check)"),
+    _f("safety", "height_rate_max", "m/s", 0.1, 100.0,
+       "rate check: a height further than height_jump + this * (time since the last trusted height) from it "
+       "is not trusted"),
+    _f("safety", "height_jump", "m", 0.001, 1.0, "rate check: allowed step of the height on top of the rate"),
+    _f("safety", "frozen_time", "s", 0.01, 5.0,
+       "a height within frozen_tol for this long while a climb or descent is commanded is frozen (not trusted)"),
+    _f("safety", "frozen_tol", "m", 0.0, 0.1, "frozen height: change below this counts as no change"),
     _f("rewards", "crash", "", -1e6, 0.0, "added on a crash (Eq 19)"),
     _f("rewards", "save_high", "", -1e6, 0.0, "save above z_ge (Eq 20)"),
     _f("rewards", "save_low", "", -1e6, 0.0, "save at z_term, scaled linearly to 0 at z_ge (Eq 20)"),
@@ -118,7 +132,7 @@ FIELDS: tuple[Field, ...] = (
     _f("rewards", "hover_low", "", -1e6, 0.0, "hover at or below z_ge (Eq 20)"),
     _f("state", "bin_first_centre", "N/kg", -20.0, 5.0, "centre of the lowest F_ext,z/m bin"),
     _f("state", "bin_width", "N/kg", 0.001, 10.0, "bin width"),
-    _i("state", "n_bins", "", 2, 64, "number of F_ext,z/m bins"),
+    _i("state", "n_bins", "", 2, MAX_BINS, "F_ext,z/m bins (3 states each, 32 at most: RL_POLICY's explore mask is a uint32)"),
     _f("learning", "lambda_", "", 0.0, 1.0, "trace decay lambda (Eq 3)"),
     _f("learning", "gamma", "", 0.0, 1.0, "discount (Eq 4)"),
     _f("learning", "eps_step", "", 0.0, 1.0, "per-tick eps-greedy probability"),
@@ -185,15 +199,23 @@ class Params:
         return Params(data, self.source + " (modified)")
 
 
+def _short(raw: Any) -> str:
+    """repr(raw), cut to 40 characters (a 400-digit number stays one readable line)."""
+    r = repr(raw)
+    return r if len(r) <= 40 else f"{r[:20]}...({len(r)} characters)"
+
+
 def _unit_value(f: Field, raw: Any, where: str) -> Any:
     if isinstance(raw, str) and f.kind in (int, float):
         num, _, unit = raw.strip().partition(" ")
+        try:
+            value = parse_number(num)
+        except ValueError:
+            raise ParamError(f"{where} = {_short(raw)}: must be a number in ASCII digits, with its unit "
+                             f"{f.unit or '(none)'}") from None
         if unit.strip() != f.unit:
             raise ParamError(f"{where} = {raw!r}: wrong unit {unit.strip()!r}; this key is in {f.unit or 'no unit'!r}")
-        try:
-            return float(num) if f.kind is float else int(num)
-        except ValueError:
-            raise ParamError(f"{where} = {raw!r}: not a number") from None
+        return float(value) if f.kind is float else value
     return raw
 
 
@@ -205,6 +227,8 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
             raise ParamError(f"{source}: unknown section [{sec}]; known: {', '.join(SECTIONS)}")
     known = {(f.section, f.name) for f in FIELDS}
     for sec, vals in data.items():
+        if not isinstance(vals, Mapping):
+            raise ParamError(f"{source}: [{sec}] must be a table of keys, not {_short(vals)}")
         for key in vals:
             if (sec, key) not in known:
                 raise ParamError(f"{source}: unknown key {sec}.{key}; remove it or check the spelling")
@@ -226,14 +250,14 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
             val = raw
         else:
             if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-                raise ParamError(f"{where} = {raw!r}: must be a number in {f.unit or 'no unit'}")
-            if f.kind is int and float(raw) != int(raw):
+                raise ParamError(f"{where} = {_short(raw)}: must be a number in {f.unit or 'no unit'}")
+            if isinstance(raw, float) and not math.isfinite(raw):
+                raise ParamError(f"{where} = {raw!r}: must be finite (allowed {f.lo}..{f.hi} {f.unit})".rstrip())
+            if f.kind is int and isinstance(raw, float) and not raw.is_integer():
                 raise ParamError(f"{where} = {raw!r}: must be an integer")
+            if (f.lo is not None and raw < f.lo) or (f.hi is not None and raw > f.hi):
+                raise ParamError(f"{where} = {_short(raw)} is out of range; allowed {f.lo}..{f.hi} {f.unit}".rstrip())
             val = f.kind(raw)
-            if isinstance(val, float) and not math.isfinite(val):
-                raise ParamError(f"{where} = {raw!r}: must be finite (allowed {f.lo}..{f.hi} {f.unit})")
-            if (f.lo is not None and val < f.lo) or (f.hi is not None and val > f.hi):
-                raise ParamError(f"{where} = {raw!r} is out of range; allowed {f.lo}..{f.hi} {f.unit}".rstrip())
         out.setdefault(f.section, {})[f.name] = val
     ep = out["episode"]
     if not ep["z_term"] < ep["z_ge"] < ep["start_height"]:
@@ -253,9 +277,13 @@ def load_params(path_or_name: str | Path = "bebop1") -> Params:
         raise ParamError(f"no profile {str(path_or_name)!r}: {p} does not exist "
                          f"(profiles here: {', '.join(sorted(x.stem for x in PARAMS_DIR.glob('*.toml')))})")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ParamError(f"{p}: not UTF-8 text (byte {exc.start}); save the profile as UTF-8 TOML") from None
+    except OSError as exc:
+        raise ParamError(f"{p}: cannot read it ({exc.strerror}); check the path and its permissions") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ParamError(f"{p}: not valid TOML: {exc}") from None
+        raise ParamError(f"{p}: not valid TOML: {exc}; fix that line") from None
     return Params(data, str(p))
 
 
@@ -264,25 +292,155 @@ def load_params_or_exit(path_or_name: str | Path) -> Params:
     try:
         return load_params(path_or_name)
     except ParamError as exc:
-        import sys
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
+# --------------------------------------------------------------------------------------
+# the command-line convention of every command that uses a profile
+# --------------------------------------------------------------------------------------
+DEFAULT_PROFILE = "bebop1"
+DEFAULT_SEED = 1
+
+
+class UsageError(ValueError):
+    """Bad command-line input: the commands print it as one line (problem and fix) and exit with 2."""
+
+
+def add_profile_arguments(ap, default: str = DEFAULT_PROFILE) -> None:
+    """--params NAME|PATH and --set SECTION__KEY=VALUE (read back with ``profile_from_args``)."""
+    ap.add_argument("--params", default=default, metavar="NAME|PATH",
+                    help=f"vehicle profile: a name in params/ or a TOML path (default {default})")
+    ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",
+                    help="change a profile key, e.g. --set learning__gamma=0.9 (repeatable)")
+
+
+def parse_number(text: str) -> int | float:
+    """A number typed by a person: ASCII only ('²', Arabic-Indic digits and '1_0' are refused,
+    which Python's int() and float() accept or half-accept), at most 64 characters; ValueError else."""
+    t = text.strip()
+    if not t or len(t) > 64 or not t.isascii() or "_" in t:
+        raise ValueError(f"{_short(text)} is not a plain number")
+    try:
+        return int(t)
+    except ValueError:
+        return float(t)
+
+
+def integer(lo: int, hi: int):
+    """argparse type: a whole number lo..hi in ASCII digits (counts, ids, seeds)."""
+    def conv(text: str) -> int:
+        try:
+            v = parse_number(text)
+        except ValueError:
+            v = None
+        if not isinstance(v, int) or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be a whole number {lo}..{hi}, got {_short(text)}")
+        return v
+    return conv
+
+
+def number(lo: float, hi: float):
+    """argparse type: a finite number lo..hi (times, scales)."""
+    def conv(text: str) -> float:
+        try:
+            v = float(parse_number(text))
+        except ValueError:
+            v = math.nan
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be a number {lo:g}..{hi:g}, got {_short(text)}")
+        return v
+    return conv
+
+
+#: argparse type of a count of agents, episodes, vehicles, blocks...: 1 .. a million
+COUNT = integer(1, 10**6)
+#: a Paparazzi aircraft id (uint8 on the wire; 0 is the ground)
+AC_ID = integer(1, 255)
+
+
+#: seeds are uint32 (sim.rng.agent_seed, the C core's stream)
+MAX_SEED = 2**32 - 1
+
+
+def add_seed_argument(ap, what: str = "master seed") -> None:
+    ap.add_argument("--seed", type=integer(0, MAX_SEED), default=DEFAULT_SEED,
+                    help=f"{what} (default {DEFAULT_SEED})")
+
+
+class CommandParser(argparse.ArgumentParser):
+    """argparse with the convention for bad input: one line on stderr (problem, fix), exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def profile_from_args(args) -> Params:
+    """The profile of --params with the --set changes (ParamError / UsageError when bad)."""
+    p = load_params(args.params)
+    changes = parse_changes(args.set_)
+    return p.replace(**changes) if changes else p
+
+
+def output_folder(path: str | Path, option: str = "--out") -> Path:
+    """An output folder named on the command line, checked before any work (nothing is created
+    here): it, or the first part of it that exists, must be a folder (UsageError else)."""
+    p = Path(path)
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise UsageError(f"{option} {path}: {q} is a file, not a folder; remove it or choose another {option}")
+            break
+    return p
+
+
+def run_command(main, argv) -> int:
+    """``main(argv)`` with the convention for bad input: one line on stderr, exit code 2
+    (also when the disk refuses a write: full, read-only, a file where a folder belongs)."""
+    try:
+        return main(argv)
+    except (UsageError, ParamError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}; check the path, its permissions and the free space",
+              file=sys.stderr)
+        return 2
+
+
+def dispatch(prog: str, commands: dict[str, tuple[str, str]], argv: list[str] | None) -> int:
+    """``python -m <prog> COMMAND ...``: commands maps a name to (what it does, "module:function");
+    the function gets the remaining words. --help lists them (exit 0); a missing or unknown
+    command is one line on stderr (exit 2)."""
+    import importlib
+
+    argv = sys.argv[1:] if argv is None else argv
+    usage = "\n".join([f"usage: python -m {prog} {{{','.join(commands)}}} ... (each with --help)", ""]
+                      + [f"  {k:12s} {v[0]}" for k, v in commands.items()])
+    if argv and argv[0] in ("-h", "--help"):
+        print(usage)
+        return 0
+    if not argv or argv[0] not in commands:
+        what = f"unknown command {argv[0]!r}" if argv else "no command"
+        print(f"error: {what}; use one of {', '.join(commands)} (python -m {prog} --help)", file=sys.stderr)
+        return 2
+    module, _, func = commands[argv[0]][1].partition(":")
+    return getattr(importlib.import_module(module), func)(argv[1:])
+
+
 def parse_changes(items: list[str] | None) -> dict:
-    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers parsed)."""
+    """['guidance__variant=authors', 'episode__z_expl_min=0.1'] -> dict (numbers and true/false parsed)."""
     out = {}
     for it in items or []:
-        if "=" not in it or "__" not in it.split("=", 1)[0]:
-            raise SystemExit(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
-        k, v = it.split("=", 1)
-        for conv in (int, float):
-            try:
-                v = conv(v)
-                break
-            except ValueError:
-                pass
-        if v in ("true", "false"):
-            v = v == "true"
-        out[k] = v
+        k, eq, v = it.partition("=")
+        sec, _, key = k.partition("__")
+        if not eq or not key:
+            raise UsageError(f"--set {it!r}: write section__key=value, e.g. --set guidance__variant=authors")
+        if not any(f.section == sec and f.name == key for f in FIELDS):
+            raise UsageError(f"--set {it!r}: the profile has no key {sec}.{key} (see codegen/schema.py)")
+        try:
+            out[k] = parse_number(v)
+        except ValueError:
+            out[k] = {"true": True, "false": False}.get(v, v)
     return out

@@ -29,16 +29,15 @@ so a constant bias could not appear in the estimate).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from codegen.logio import write_log
-from codegen.schema import load_params_or_exit
+from codegen.schema import (COUNT, CommandParser, UsageError, add_profile_arguments, add_seed_argument, load_params,
+                            number, output_folder, profile_from_args, run_command)
 from sim.estimator import RAW, Estimator
 from sim.groundeffect import GroundEffect, quad_ratio
 from sim.quadrotor import G, PITCH_SIGN, ROLL_SIGN, YAW_SIGN, Quadrotor
@@ -206,21 +205,40 @@ def truth(params, seed: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim measure",
-                                 description="Simulated measurement flights (6-DoF model, noisy sensors) "
-                                             "written as CSV logs plus truth.json, for the parameter fits.")
-    ap.add_argument("--vehicle", default="bebop1", help="profile name in params/ or a TOML path (default bebop1)")
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    ap = CommandParser(prog="python -m sim measure",
+                       description="Simulated measurement flights (6-DoF model, noisy sensors) "
+                                   "written as CSV logs plus truth.json, for the parameter fits.")
+    add_profile_arguments(ap)
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
-    ap.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
-    ap.add_argument("--noise-scale", type=float, default=1.0, help="multiply all sensor noise (0 = noise-free)")
+    add_seed_argument(ap, "sensor-noise seed")
+    ap.add_argument("--noise-scale", type=number(0, 100), default=1.0, help="multiply all sensor noise (0 = noise-free)")
     ap.add_argument("--flights", default=",".join(FLIGHTS), help=f"comma-separated subset of {','.join(FLIGHTS)}")
+    ap.add_argument("--chain", choices=("paper", "full"), default="paper",
+                    help="full: descents of the true vehicle through the full chain, the module's own estimate "
+                         "logged (sim.measure_chain; writes descent_full.csv, truth_full.json)")
+    ap.add_argument("--truth", default=None, help="true vehicle of --chain full (default <params>_truth)")
+    ap.add_argument("--descents", type=COUNT, default=10, help="descents of --chain full (default 10)")
     a = ap.parse_args(argv)
-    params = load_params_or_exit(a.vehicle)
+    params = profile_from_args(a)
+    if a.chain == "full":
+        from sim.measure_chain import write
+        if a.descents < 1:
+            raise UsageError("--descents must be >= 1")
+        truth_p = load_params(a.truth or f"{Path(str(a.params)).stem}_truth")
+        csv = write(Path(a.out), params, truth_p, a.descents, a.seed)
+        print(f"wrote {csv} and truth_full.json; fit it with: python -m codegen fit ground-effect {csv} "
+              f"--delay-samples {json.loads((Path(a.out) / 'truth_full.json').read_text())['delay_samples']}")
+        return 0
     names = [f.strip() for f in a.flights.split(",") if f.strip()]
     bad = [f for f in names if f not in FLIGHTS]
     if bad:
         ap.error(f"unknown flight(s) {bad}; choose from {', '.join(FLIGHTS)}")
-    out = Path(a.out)
+    out = output_folder(a.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
         from tqdm import tqdm

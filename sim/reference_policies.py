@@ -14,7 +14,6 @@ Policies (tables of 27 action codes, state ``bin * 3 + previous action``):
 """
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import time
@@ -23,20 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.protocol import Outcome
-from codegen.schema import load_params
+from codegen.protocol import N_PREV, Action, Column, Outcome, n_states
+from codegen.schema import (COUNT, CommandParser, add_profile_arguments, add_seed_argument, number, output_folder,
+                            profile_from_args, run_command)
 
-NO, SAVE, HOVER = 1, 2, 3
+NO, SAVE, HOVER = Action.NO_ACTION, Action.SAVE, Action.HOVER
 THRESHOLD_BIN = 4          # bin centred at -0.6 N/kg: bins 0..4 are F < -0.55 N/kg
 REFERENCE_LINES = {"always crash": -2000.0, "always save at start": -500.0, "save at last moment": -50.0}
 
 
 def reference_policies(n_bins: int = 9, threshold_bin: int = THRESHOLD_BIN) -> dict[str, np.ndarray]:
     """The reference tables (action codes, n_bins * 3 entries)."""
-    ns = n_bins * 3
-    low = np.arange(ns) // 3 <= threshold_bin
-    prev = np.arange(ns) % 3
-    hover_then_save = np.where(low, np.where(prev == 2, SAVE, HOVER), NO)
+    ns = n_states(n_bins)
+    low = np.arange(ns) // N_PREV <= threshold_bin
+    prev = np.arange(ns) % N_PREV
+    hover_then_save = np.where(low, np.where(prev == Column.HOVER, SAVE, HOVER), NO)
     return {"no_action": np.full(ns, NO), "always_save": np.full(ns, SAVE),
             "hover_then_save": hover_then_save, "threshold": np.where(low, SAVE, NO)}
 
@@ -105,22 +105,25 @@ def plot(summary: dict, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim episodes", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--episodes", type=int, default=200, help="greedy episodes per policy (default 200)")
-    ap.add_argument("--vehicles", type=int, default=100, help="vehicles simulated side by side (default 100)")
-    ap.add_argument("--seed", type=int, default=0, help="master seed of actors and noise (default 0)")
-    ap.add_argument("--sigma", type=float, default=None, help="unfiltered noise std [N/kg] (default: profile, 1.392)")
-    ap.add_argument("--params", default="bebop1", help="vehicle profile name or TOML path (default bebop1)")
+    """Entry point; bad input prints one line and returns 2."""
+    return run_command(_main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    ap = CommandParser(prog="python -m sim episodes", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--episodes", type=COUNT, default=200, help="greedy episodes per policy (default 200)")
+    ap.add_argument("--vehicles", type=COUNT, default=100, help="vehicles simulated side by side (default 100)")
+    add_seed_argument(ap, "master seed of actors and noise")
+    ap.add_argument("--sigma", type=number(0, 1e3), default=None, help="unfiltered noise std [N/kg] (default: profile, 1.392)")
+    add_profile_arguments(ap)
     ap.add_argument("--out", default="runs", help="output folder; results go to <out>/<timestamp>/ (default runs)")
     args = ap.parse_args(argv)
-    if args.episodes < 1 or args.vehicles < 1:
-        ap.error("--episodes and --vehicles must be >= 1")
     from tqdm import tqdm
 
-    params = load_params(args.params)
+    params = profile_from_args(args)
     sigma = params.filters.noise_sigma if args.sigma is None else args.sigma
     pols = reference_policies(params.state.n_bins)
-    out = Path(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     summary = {"params": params.source, "episodes": args.episodes, "vehicles": args.vehicles,

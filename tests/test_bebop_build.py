@@ -16,6 +16,7 @@ from __future__ import annotations
 import shutil
 import struct
 import subprocess
+import zlib
 from pathlib import Path
 
 import pytest
@@ -30,7 +31,16 @@ from codegen.schema import load_params
 ROOT = Path(__file__).resolve().parent.parent
 API = ROOT / "paparazzi_api"
 MODDIR = Path("sw/airborne/modules/airflow_oa")
-CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-D_GNU_SOURCE", "-DBOARD_BEBOP"]
+#: the warnings Paparazzi builds with (conf/Makefile.linux), -Werror; the board as its Bebop makefile
+#: passes it (BOARD_CONFIG, no -DBOARD_BEBOP); sends on, as in an airframe with telemetry
+PPRZ_WARN = ["-Wall", "-Wextra", "-Wcast-qual", "-Wimplicit", "-Wcast-align", "-Wpointer-arith", "-Wswitch",
+             "-Wredundant-decls", "-Wreturn-type", "-Wshadow", "-Wunused", "-Wstrict-prototypes",
+             "-Wmissing-declarations", "-Wmissing-prototypes", "-Wnested-externs"]
+BOARD = '-DBOARD_CONFIG="boards/bebop.h"'
+CFLAGS = ["-std=gnu99", *PPRZ_WARN, "-Werror", "-D_GNU_SOURCE", BOARD, "-DDOWNLINK=1", "-DPERIODIC_TELEMETRY=1"]
+#: the fake Paparazzi below is test code: Paparazzi's warnings, but it may define without prototypes
+FAKE_FLAGS = ["-std=gnu99", "-Wall", "-Wextra", "-Werror", "-D_GNU_SOURCE", BOARD, "-DDOWNLINK=1",
+              "-DPERIODIC_TELEMETRY=1"]
 CROSS = "arm-linux-gnueabi-gcc"
 
 FAKE_PAPARAZZI_C = r'''/*
@@ -65,7 +75,7 @@ struct ActuatorsBebop actuators_bebop;
 struct pprz_transport pprz_tp;
 struct udp_periph udp0;
 struct periodic_telemetry pprz_telemetry;
-uint8_t dl_buffer[MSG_SIZE];
+static uint8_t dl_buffer[DATALINK_MSG_SIZE];
 
 /* ---- plant ---- */
 static struct EnuCoor_f pos, speed_enu;
@@ -76,11 +86,12 @@ static struct FloatRates rates;
 static int set_kind = 0;  /* 1 z, 2 vz, 3 th */
 static float set_val = 0.0f;
 static unsigned long tick = 0;
+static unsigned long fix_stop = (unsigned long)-1;  /* AOA_FIX_STOP: the fix is not renewed from then on */
 static abi_callbackIMU_ACCEL accel_cb = NULL;
 static telemetry_cb status_cb = NULL;
 
 bool stateIsLocalCoordinateValid(void) { return true; }
-struct GpsState gps = {GPS_FIX_3D};
+struct GpsState gps = {GPS_FIX_3D, 0, 0};
 struct EnuCoor_f *stateGetPositionEnu_f(void) { return &pos; }
 struct EnuCoor_f *stateGetSpeedEnu_f(void) { return &speed_enu; }
 struct NedCoor_f *stateGetSpeedNed_f(void) { return &speed_ned; }
@@ -102,7 +113,7 @@ void AbiBindMsgIMU_ACCEL(uint8_t sender_id, abi_event *ev, abi_callbackIMU_ACCEL
   accel_cb = cb;
 }
 
-int16_t register_periodic_telemetry(struct periodic_telemetry *pt, uint16_t id, telemetry_cb cb)
+int8_t register_periodic_telemetry(struct periodic_telemetry *pt, uint8_t id, telemetry_cb cb)
 {
   printf("TELEMETRY %u %d\n", (unsigned)id, pt == &pprz_telemetry);
   status_cb = cb;
@@ -159,12 +170,13 @@ void pprz_msg_send_RL_EPISODE(struct transport_tx *t, struct link_device *d, uin
 }
 void pprz_msg_send_RL_STATUS(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint8_t *phase,
                              uint16_t *episode, float *f_ext_z, int8_t *state, float *k_over_m,
-                             uint16_t *log_errors, uint32_t *log_dropped, uint16_t *uplink_rejected)
+                             uint16_t *log_errors, uint32_t *log_dropped, uint16_t *uplink_rejected,
+                             uint8_t *flags)
 {
   (void)t; (void)d;
-  printf("RL_STATUS %lu %u %u %u %.4f %d %.4g %u %u %u\n", tick, (unsigned)ac_id, (unsigned)*phase,
+  printf("RL_STATUS %lu %u %u %u %.4f %d %.4g %u %u %u %u\n", tick, (unsigned)ac_id, (unsigned)*phase,
          (unsigned)*episode, (double)*f_ext_z, (int)*state, (double)*k_over_m, (unsigned)*log_errors,
-         (unsigned)*log_dropped, (unsigned)*uplink_rejected);
+         (unsigned)*log_dropped, (unsigned)*uplink_rejected, (unsigned)*flags);
 }
 void pprz_msg_send_RL_POLICY_ACK(struct transport_tx *t, struct link_device *d, uint8_t ac_id, uint16_t *seq,
                                  uint8_t *reason)
@@ -197,6 +209,9 @@ static void step(void)
   speed_ned.z = -vz;
   /* positioning noise: a real height is never bit-identical from tick to tick */
   pos.z += ((float)(tick % 7) - 3.0f) * 1e-6f;
+  if (tick % 4 == 0 && tick < fix_stop) {  /* a 128 Hz positioning fix (a fix not renewed is stale) */
+    gps.last_3dfix_ticks = (uint32_t)tick;
+  }
   if (accel_cb) {
     accel_cb(1, (uint32_t)tick, &acc);
   }
@@ -215,7 +230,7 @@ static void uplink(const char *hex)
 {
   size_t i, n = strlen(hex) / 2;
   memset(dl_buffer, 0, sizeof(dl_buffer));
-  for (i = 0; i < n && i < MSG_SIZE; i++) {
+  for (i = 0; i < n && i < DATALINK_MSG_SIZE; i++) {
     unsigned v;
     sscanf(hex + 2 * i, "%2x", &v);
     dl_buffer[i] = (uint8_t)v;
@@ -255,6 +270,9 @@ int main(int argc, char **argv)
   airflow_oa_episodes_start();
   printf("PHASE episodes_start %lu\n", tick);
   uplink(argv[1]);
+  if (getenv("AOA_FIX_STOP")) {  /* the positioning source freezes 300 ticks into the episode */
+    fix_stop = tick + 300u;
+  }
   while (!episode_sent && tick < 40000) {
     step();
   }
@@ -273,19 +291,24 @@ int main(int argc, char **argv)
 '''
 
 
-@pytest.fixture(scope="module")
-def overlay(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("overlay")
-    render(load_params(ROOT / "params" / "bebop1.toml"), out)
-    gen = out / "_gen"
-    for rel, text in pprzlink_headers().items():
-        (gen / rel).parent.mkdir(parents=True, exist_ok=True)
-        (gen / rel).write_text(text)
+def _render(out: Path, paparazzi: str = "master") -> Path:
+    render(load_params(ROOT / "params" / "bebop1.toml"), out, paparazzi=paparazzi)
+    for protocol in ("2.0", "1.0"):
+        gen = out / f"_gen{protocol}"
+        for rel, text in pprzlink_headers(protocol=protocol).items():
+            (gen / rel).parent.mkdir(parents=True, exist_ok=True)
+            (gen / rel).write_text(text)
     return out
 
 
-def _includes(overlay: Path) -> list[str]:
-    return [f"-I{overlay / '_gen'}", f"-I{API}", f"-I{overlay / 'sw' / 'airborne'}"]
+@pytest.fixture(scope="module")
+def overlay(tmp_path_factory) -> Path:
+    return _render(tmp_path_factory.mktemp("overlay"))
+
+
+def _includes(overlay: Path, protocol: str = "2.0", paparazzi: str = "master") -> list[str]:
+    api = [f"-I{API / 'v5'}"] if paparazzi == "v5" else []
+    return [f"-I{overlay / f'_gen{protocol}'}", *api, f"-I{API}", f"-I{overlay / 'sw' / 'airborne'}"]
 
 
 @pytest.mark.skipif(shutil.which(CROSS) is None,
@@ -294,6 +317,9 @@ def test_make_module_cross_builds_arm_eabi5_and_installs(tmp_path):
     tree = tmp_path / "paparazzi"
     (tree / "sw" / "airborne").mkdir(parents=True)
     (tree / "conf").mkdir()
+    (tree / "conf" / "messages.xml").write_text(
+        '<?xml version="1.0"?>\n<protocol>\n  <msg_class name="telemetry" id="1">\n  </msg_class>\n'
+        '  <msg_class name="datalink" id="2">\n  </msg_class>\n</protocol>\n')
     bdir = tmp_path / "bebop"
     r = subprocess.run(["make", "--no-print-directory", "module", f"BEBOP_DIR={bdir}", f"PAPARAZZI_HOME={tree}"],
                        cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -321,21 +347,68 @@ def test_make_module_refuses_a_non_paparazzi_tree(tmp_path):
     assert r.returncode != 0 and "not a Paparazzi tree" in r.stdout + r.stderr
 
 
+def _cc(cc, flags, includes, src, out):
+    return subprocess.run([cc, *flags, *includes, "-c", str(src), "-o", str(out)], capture_output=True, text=True)
+
+
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
-def test_glue_compiles_for_the_host_against_paparazzi_api(overlay, tmp_path):
-    for src in sorted((overlay / MODDIR).glob("*.c")):
-        r = subprocess.run(["gcc", *CFLAGS, *_includes(overlay), "-c", str(src), "-o", str(tmp_path / "x.o")],
-                           capture_output=True, text=True)
-        assert r.returncode == 0, (src.name, r.stderr)
-    # without the Bebop (e.g. NPS) the RPM feedback is not read, and it still builds
+@pytest.mark.parametrize("paparazzi", ["master", "v5"])
+def test_glue_and_core_build_warning_free_with_paparazzis_flags(paparazzi, tmp_path):
+    """-Werror under Paparazzi's warnings, for each target tree, pprzlink 2.0 and 1.0 headers,
+    with and without DOWNLINK / PERIODIC_TELEMETRY (the sends are guarded as in stock modules)."""
+    out = _render(tmp_path / "o", paparazzi)
+    sends = ("-DDOWNLINK=1", "-DPERIODIC_TELEMETRY=1")
+    for protocol in ("2.0", "1.0"):
+        for flags in (CFLAGS, [f for f in CFLAGS if f not in sends], [f for f in CFLAGS if f != "-DPERIODIC_TELEMETRY=1"],
+                      [f for f in CFLAGS if f != "-DDOWNLINK=1"]):
+            for src in sorted((out / MODDIR).glob("*.c")):
+                r = _cc("gcc", flags, _includes(out, protocol, paparazzi), src, tmp_path / "x.o")
+                assert r.returncode == 0, (paparazzi, protocol, flags, src.name, r.stderr)
+    glue = out / MODDIR / "airflow_oa.c"
+    nps = [f for f in CFLAGS if f != BOARD] + ["-DUSE_NPS"]
+    r = _cc("gcc", nps, _includes(out, paparazzi=paparazzi), glue, tmp_path / "y.o")
+    assert r.returncode == 0, r.stderr  # NPS: no RPM feedback, still builds
+    if shutil.which(CROSS):
+        arm = [*CFLAGS, "-mfloat-abi=softfp", "-mfpu=vfp", "-march=armv7-a"]
+        for src in sorted((out / MODDIR).glob("*.c")):
+            r = _cc(CROSS, arm, _includes(out, paparazzi=paparazzi), src, tmp_path / "a.o")
+            assert r.returncode == 0, (src.name, r.stderr)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_rotor_speeds_come_from_the_board_config_or_the_build_fails(overlay, tmp_path):
     glue = overlay / MODDIR / "airflow_oa.c"
-    r = subprocess.run(["gcc", *[f for f in CFLAGS if f != "-DBOARD_BEBOP"], *_includes(overlay), "-c", str(glue),
-                        "-o", str(tmp_path / "y.o")], capture_output=True, text=True)
+    inc = _includes(overlay)
+    # BOARD_CONFIG alone (as Paparazzi's Bebop makefile passes it) selects the RPM feedback
+    macros = subprocess.run(["gcc", *CFLAGS, *inc, "-E", "-dM", str(glue)], capture_output=True, text=True)
+    assert macros.returncode == 0 and "#define AIRFLOW_OA_BEBOP_RPM 1" in macros.stdout.splitlines()
+    assert not any(f == "-DBOARD_BEBOP" for f in CFLAGS)
+    # a real board without a rotor-speed source: a compile error, not a silent 0 rpm
+    r = _cc("gcc", [f for f in CFLAGS if f != BOARD], inc, glue, tmp_path / "z.o")
+    assert r.returncode != 0 and "no rotor-speed source" in r.stderr
+    r = _cc("gcc", [*CFLAGS, "-DAIRFLOW_OA_BEBOP_RPM=0"], inc, glue, tmp_path / "z.o")
+    assert r.returncode != 0 and "no rotor-speed source" in r.stderr
+    # ... unless the state signal is injected (simulation)
+    r = _cc("gcc", [*[f for f in CFLAGS if f != BOARD], "-DAIRFLOW_OA_INJECT=1"], inc, glue, tmp_path / "z.o")
     assert r.returncode == 0, r.stderr
 
 
-def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, actions=None) -> bytes:
-    """An RL_POLICY payload built from codegen.messages (pprzlink v2, little endian)."""
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_telemetry_send_without_a_downlink_guard_does_not_compile(overlay, tmp_path):
+    """The generated pprzlink headers behave as the real ones: no pprz_msg_send_* without DOWNLINK,
+    so the guards in the glue are needed (and this check can fail)."""
+    c = tmp_path / "t.c"
+    c.write_text('#include "pprzlink/messages.h"\nvoid f(void);\nvoid f(void) { uint8_t a = 0; uint16_t b = 0;\n'
+                 "  pprz_msg_send_RL_POLICY_ACK(0, 0, 1, &b, &a); }\n")
+    ok = _cc("gcc", ["-std=gnu99", "-Werror", "-DDOWNLINK=1"], _includes(overlay), c, tmp_path / "t.o")
+    bad = _cc("gcc", ["-std=gnu99", "-Werror"], _includes(overlay), c, tmp_path / "t.o")
+    assert ok.returncode == 0, ok.stderr
+    assert bad.returncode != 0
+
+
+def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, actions=None, protocol="2.0") -> bytes:
+    """An RL_POLICY payload built from codegen.messages (little endian), after a pprzlink 2.0 header
+    (sender, receiver, class, id) or a 1.0 one (sender, id)."""
     msg = message("RL_POLICY")
     actions = [int(Action.NO_ACTION)] * 27 if actions is None else actions
     values = {"ac_id": ac_id, "seq": seq, "episode": episode, "flags": flags, "eps_step": eps, "explore": explore}
@@ -346,28 +419,62 @@ def _policy_payload(ac_id=1, seq=1, episode=1, flags=1, eps=0.0, explore=0, acti
             body += bytes([len(actions)]) + bytes(actions)
         else:
             body += struct.pack("<" + fmt[f.type], values[f.name])
-    return bytes([0, ac_id, 2, msg.id]) + body
+    header = bytes([0, ac_id, 2, msg.id]) if protocol == "2.0" else bytes([0, msg.id])
+    return header + body
 
 
-@pytest.fixture(scope="module")
-def flight(overlay, tmp_path_factory):
+@pytest.fixture(scope="module", params=["2.0", "1.0"])
+def flight(overlay, tmp_path_factory, request):
+    """One flight of the glue + core + fake Paparazzi, against pprzlink 2.0 or 1.0 headers."""
     if shutil.which("gcc") is None:
         pytest.skip("gcc not installed")
+    protocol = request.param
     work = tmp_path_factory.mktemp("flight")
     logs = work / "logs"
     logs.mkdir()
-    exe = work / "fake"
-    fake = work / "fake_paparazzi.c"
-    fake.write_text(FAKE_PAPARAZZI_C)
-    srcs = [str(p) for p in sorted((overlay / MODDIR).glob("*.c"))] + [str(fake)]
-    r = subprocess.run(["gcc", *CFLAGS, f'-DAIRFLOW_OA_LOG_PATH="{logs}"', *_includes(overlay), *srcs,
-                        "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    run = subprocess.run([str(exe), _policy_payload().hex()], capture_output=True, text=True, timeout=60,
-                         env={"AOA_LOG_DIR": str(logs)})
+    exe = _build_fake(overlay, protocol, work, logs)
+    run = subprocess.run([str(exe), _policy_payload(protocol=protocol).hex()], capture_output=True, text=True,
+                         timeout=60, env={"AOA_LOG_DIR": str(logs)})
     assert run.returncode == 0, run.stderr
     events = [line.split() for line in run.stdout.splitlines()]
     return events, logs
+
+
+def _build_fake(overlay, protocol, work, logs):
+    """The glue + core + fake Paparazzi as one program (logs written under `logs`)."""
+    exe = work / "fake"
+    fake = work / "fake_paparazzi.c"
+    fake.write_text(FAKE_PAPARAZZI_C)
+    inc = _includes(overlay, protocol)
+    objs = []
+    for src, flags in [*[(p, CFLAGS) for p in sorted((overlay / MODDIR).glob("*.c"))], (fake, FAKE_FLAGS)]:
+        obj = work / f"{src.stem}.o"
+        r = _cc("gcc", [*flags, f'-DAIRFLOW_OA_LOG_PATH="{logs}"'], inc, src, obj)
+        assert r.returncode == 0, (src.name, r.stderr)
+        objs.append(str(obj))
+    r = subprocess.run(["gcc", *objs, "-o", str(exe), "-lpthread", "-lm"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return exe
+
+
+def test_glue_stale_fix_aborts_the_episode(overlay, tmp_path):
+    """The glue's own frozen-source check: a position fix no longer renewed (gps.last_3dfix_*
+    unchanged for AIRFLOW_OA_FIX_STALE_TICKS) while GpsFixValid() still holds makes the height
+    invalid, and the core aborts the episode and holds the last height (never a descent)."""
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    exe = _build_fake(overlay, "2.0", tmp_path, logs)
+    run = subprocess.run([str(exe), _policy_payload().hex()], capture_output=True, text=True, timeout=60,
+                         env={"AOA_LOG_DIR": str(logs), "AOA_FIX_STOP": "1"})
+    assert run.returncode == 0, run.stderr
+    events = [line.split() for line in run.stdout.splitlines()]
+    eps = _ev(events, "RL_EPISODE")
+    assert len(eps) == 1
+    outcome, ticks = int(eps[0][4]), int(eps[0][5])
+    assert outcome == Outcome.ABORTED
+    assert 300 <= ticks <= 300 + 128 + 8  # the fix stopped 300 ticks in, stale 128 ticks later
 
 
 def _ev(events, kind):
@@ -424,11 +531,21 @@ def test_episode_reported_after_its_log_is_written(flight):
     path = logs / f"ep{int(log_index)}.csv"
     lines = path.read_text().splitlines()
     assert lines[0] == ",".join(NAMES)
-    rows = [dict(zip(NAMES, ln.split(","))) for ln in lines[1:]]
+    # one trailer line after the episode's rows (docs/contracts.md "Episode-log trailer"), checked
+    # here independently: row count, zlib.crc32 of the rows as written, the RL_EPISODE fields
+    trailers = [i for i, ln in enumerate(lines) if ln.startswith("#")]
+    assert len(trailers) == 1
+    k = trailers[0]
+    tag, t_ep, t_seq, t_rows, t_outcome, _reward, t_crc = lines[k].split(",")
+    assert (tag, t_ep, t_seq, t_outcome) == ("#END", episode, seq, outcome)
+    assert int(t_rows) == k - 1 == int(ticks) + 1
+    assert int(t_crc, 16) == zlib.crc32(("\n".join(lines[1:k]) + "\n").encode())
+    rows = [dict(zip(NAMES, ln.split(","))) for ln in lines[1:k] + lines[k + 1:]]
     assert rows and all(r["episode"] == str(int(log_index)) for r in rows)
-    # what the critic would have fetched on RL_EPISODE already holds the whole episode
+    # what the critic would have fetched on RL_EPISODE already holds the whole episode and its trailer
     n_at_send = int(_ev(events, "LOG_LINES_AT_EPISODE")[0][0])
-    seen = [int(r["phase"]) for r in rows[: n_at_send - 1]]
+    assert n_at_send >= k + 1
+    seen = [int(r["phase"]) for r in rows[: k - 1]]
     assert int(Phase.ACTIVE) in seen and seen[-1] == int(Phase.RETURN)
     # rows are consecutive ticks: nothing lost, nothing doubled
     ticks_col = [int(r["tick"]) for r in rows]

@@ -132,10 +132,8 @@ def run_variants(args, timed) -> tuple[dict, dict]:
 
 def _variant_args(args, v: str, agents: int | None = None):
     """The arguments and profile changes of modelling variant v (variants.VARIANTS)."""
-    ch, ak, _ = VARIANTS[v]
+    ch, _ = VARIANTS[v]
     a = copy.copy(args)
-    if ak:
-        a.alpha_k = ak
     if agents is not None:
         a.agents = agents
     return a, ch
@@ -220,7 +218,7 @@ def report(out: dict, args, times: dict) -> str:
 
 Batch mode: the generated C core (paper mode) against sim.plant, the Q(lambda) critic of
 harness.critic (traces cut by the logged exploration flags, section VI.A.1); profile
-{args.profile} {args.changes or ""}; seeds {", ".join(map(str, seeds))}; {args.agents} agents x {args.episodes}
+{args.params} {args.changes or ""}; seeds {", ".join(map(str, seeds))}; {args.agents} agents x {args.episodes}
 training episodes x {args.eval_episodes} evaluation episodes (train, snr, episodes per N); {args.grid_agents} agents
 per grid set (grid and variants: seed {seeds[0]} only). Per-experiment details: {where}, results/grid,
 results/variants (each with its own REPORT.md, figures and data).
@@ -285,7 +283,7 @@ def _variant_parts(out: dict, args) -> list[str]:
                          f"{fmt(tr['mean_reward'])} | {fmt(tr['top_reward'])} / {fmt(tr['top_correct'])} | "
                          f"{tr['key_state']} | {ev_cell(ev)} |")
         for v, r in va.items():
-            parts.append(f"| {v} | {VARIANTS[v][2]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
+            parts.append(f"| {v} | {VARIANTS[v][1]} | {fmt(r['share_optimal'])} | {fmt(r['share_80pct_saves'])} | "
                          f"{fmt(r['mean_reward'])} | {fmt(r['top_reward'])} / {fmt(r['top_correct'])} | "
                          f"{r['key_state']} | {ev_cell(r.get('evaluate'))} |")
         parts.append("")

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.schema import UsageError
 from harness.experiments import paper
 from harness.experiments.report import fmt, write_json
 
@@ -49,7 +50,7 @@ def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
         known = {n for n, _ in out}
         bad = [n for n in names if n not in known]
         if bad:
-            raise SystemExit(f"--configs: unknown {bad}; names join one option per choice with '+', "
+            raise UsageError(f"--configs: unknown {bad}; names join one option per choice with '+', "
                              f"e.g. {out[0][0]}")
         out = [c for c in out if c[0] in names]
     return out
@@ -87,7 +88,7 @@ def run(args) -> dict:
             a.out = str(Path(args.out) / "reconcile" / name / (f"seed{s}" if len(seeds) > 1 else ""))
             per_seed[s] = paper.headline(a, only, lambda _n, fn: fn())
         rows, why = paper.claims(per_seed, None)
-        p, _ = params_of(args, ch)
+        p = params_of(args, ch)
         results[name] = {"changes": ch, "rows": rows, "not_judged": why, "learn": learn_share(p, args.learn_seeds),
                          "passes": sum(r["verdict"] == "PASS" for r in rows), "judged": len(rows),
                          "wall_s": time.perf_counter() - t}

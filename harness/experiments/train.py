@@ -16,10 +16,9 @@ from harness.experiments.tasks import merge_agents
 def train_agents(args, runner, study: str = "train", extra_changes: dict | None = None,
                  gid0: int = 0) -> tuple[dict, object]:
     """Run the training study; return ({gid: agent}, params)."""
-    params, changes = params_of(args, extra_changes)
-    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params,
-                       alpha_k=args.alpha_k)
-    res = runner.run(tasks_for(study, args, ag, changes), desc=study)
+    params = params_of(args, extra_changes)
+    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params)
+    res = runner.run(tasks_for(study, args, ag, params), desc=study)
     return merge_agents(res), params
 
 
@@ -72,7 +71,7 @@ def run(args, name: str = "train", extra_changes: dict | None = None, title: str
               [(int(g), float(r), float(c), int(sc), int(k), int(g in a["optimal_gids"]))
                for g, r, c, sc, k in zip(s["gid"], s["reward"], s["correct"], s["since_change"], s["key_state"])])
     write_json(d / "summary.json", {**a, "scale": vars_of(args), "runner": runner.stats})
-    write_json(d / "top_policy.json", {"policy": a["top_policy"], "gid": a["top_gid"], "profile": args.profile,
+    write_json(d / "top_policy.json", {"policy": a["top_policy"], "gid": a["top_gid"], "profile": args.params,
                                        "changes": args.changes})
     figures.fig9(s, d / "fig9.png")
     figures.fig10(np.array(a["top_policy"]), a["key_state"], params, d / "fig10.png")
@@ -85,8 +84,9 @@ def run(args, name: str = "train", extra_changes: dict | None = None, title: str
 
 
 def vars_of(args) -> dict:
-    return {k: v for k, v in vars(args).items() if k in ("agents", "episodes", "eval_episodes", "seed", "profile",
-                                                          "changes", "alpha_k")}
+    """The scale and the profile of a study, for its summary."""
+    return {"agents": args.agents, "episodes": args.episodes, "eval_episodes": args.eval_episodes, "seed": args.seed,
+            "profile": args.params, "changes": args.changes}
 
 
 def claim_rows(a: dict) -> list[tuple[str, str, object]]:
@@ -102,7 +102,7 @@ def report(a: dict, args, title: str = "Training study (Fig 9, 10, 11)") -> str:
     rows = claim_rows(a)
     return f"""# {title}
 
-{scale_note(args)} Eq 21 K = {"N" if args.alpha_k == "n_episodes" else "N/2"}.
+{scale_note(args)} Eq 21 K = {"N" if params_of(args).learning.alpha_k == "n_episodes" else "N/2"}.
 
 {comparison_table(rows)}
 

@@ -1,0 +1,97 @@
+"""The full chain in C (sim/cplant/fullchain.c): a drop-in for sim.fullchain.FullChain.
+
+`CFullChain(n, truth, sensors)` has FullChain's constructor, methods (reset, sense, glue, step)
+and arrays; the arrays are numpy's and the C structs point at them. Its true vehicle is a
+sim.cplant.CVerticalPlant of the truth profile built into the same extension (plant.c +
+fullchain.c), so the loop calls the plant's halves directly. Reset stays in numpy (the same
+operations on the same arrays). Same results bit for bit as FullChain (tested tick for tick).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from sim import cplant
+from sim.cffi_build import digest, load_or_build
+from sim.fullchain import ACC_FRAC, INFLOW, N_NOISE, RADS2RPM, RATE_FRAC, ChainSensors, FullChain
+
+SOURCES = ("plant.h", "plant.c", "fullchain.h", "fullchain.c")
+
+
+def cdef() -> str:
+    """cffi declarations of fullchain.h (after plant.h's)."""
+    text = (cplant.SRC_DIR / "fullchain.h").read_text()
+    return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
+
+
+def build(verbose: bool = False):
+    """Build the plant + full chain extension if needed and import it; (ffi, lib)."""
+    tag = digest([cplant.SRC_DIR / n for n in SOURCES] + [Path(__file__), Path(cplant.__file__)], cplant.CFLAGS)
+    return load_or_build(f"_cfull_{tag}", cplant.cdef() + "\n" + cdef(),
+                         '#include "plant.h"\n#include "fullchain.h"\n',
+                         [str(cplant.SRC_DIR / "plant.c"), str(cplant.SRC_DIR / "fullchain.c")],
+                         [str(cplant.SRC_DIR)], cplant.CFLAGS, verbose=verbose)
+
+
+_ARRAYS = ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "vib_phase", "spec_z", "z_hist", "vz_hist")
+
+
+def fill_struct(fc, ffi, chain: FullChain) -> None:
+    """Point a cfull_t at a FullChain's arrays and give it the sensor constants."""
+    s = chain.s
+    fc.n = chain.n
+    fc.dt_cycles = chain.dt / (2.0 * math.pi)
+    fc.vib_amp = s.vib_amp
+    fc.acc_sigma, fc.acc_lsb, fc.acc_lsb_bfp = chain.acc_sigma, s.acc_lsb, s.acc_lsb * ACC_FRAC
+    fc.gyro_sigma, fc.gyro_lsb, fc.gyro_lsb_bfp = s.gyro_sigma, s.gyro_lsb, s.gyro_lsb * RATE_FRAC
+    for j in range(3):
+        fc.acc_bias[j], fc.gyro_bias[j] = s.acc_bias[j], s.gyro_bias[j]
+    fc.pos_sigma, fc.speed_sigma, fc.rads2rpm = s.pos_sigma, s.speed_sigma, RADS2RPM
+    fc.rpm_period, fc.mocap_period, fc.hist_len = s.rpm_period, s.mocap_period, chain.hist_len
+    for name in _ARRAYS:
+        a = getattr(chain, name)
+        if not a.flags.c_contiguous or a.dtype != np.float64:
+            raise ValueError(f"{name} must be a contiguous float64 array")
+        setattr(fc, name, ffi.cast("double *", a.ctypes.data))
+    fc.tick = ffi.cast("int64_t *", chain.tick.ctypes.data)
+
+
+class CFullChain(FullChain):
+    """n true vehicles with their sensors, sensed and stepped in C (see sim.fullchain.FullChain)."""
+
+    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), ext=None, inflow: float = INFLOW):
+        self.ffi, self.lib = build() if ext is None else ext
+        super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
+                         inflow=inflow)
+        self.plant.c_plant.inflow = self.inflow
+        self.c_chain = self.ffi.new("cfull_t *")
+        fill_struct(self.c_chain, self.ffi, self)
+        self._in = [self.ffi.new("cplant_in_t *") for _ in range(3)]
+        self._keep: list = [None, None, None]
+        self._mode = np.zeros(n, np.int64)
+
+    def _input(self, k: int, a) -> object:
+        """cplant_in_t over a float64 or float32 array of n (strided views too; a float32 throttle
+        is multiplied by 9600 in float32, as numpy does); anything else becomes float64."""
+        a = np.asarray(a)
+        if a.dtype not in (np.float64, np.float32) or a.shape != (self.n,) or not a.flags.aligned:
+            a = np.ascontiguousarray(np.broadcast_to(a, (self.n,)), dtype=np.float64)
+        self._keep[k] = a
+        c = self._in[k]
+        c.data = self.ffi.cast("char *", a.ctypes.data)
+        c.stride, c.is_float = a.strides[0], int(a.dtype == np.float32)
+        return c
+
+    def sense(self, noise: np.ndarray) -> None:
+        nz = np.ascontiguousarray(noise, dtype=np.float64)
+        if nz.shape != (self.n, N_NOISE):
+            raise ValueError(f"noise has shape {nz.shape}; expected ({self.n}, {N_NOISE})")
+        self.lib.cfull_sense(self.c_chain, self.plant.c_plant, self.ffi.cast("double *", nz.ctypes.data))
+
+    def step(self, mode, vz_sp, throttle, z_sp=None) -> None:
+        np.copyto(self._mode, mode, casting="unsafe")
+        zsp = self.ffi.NULL if z_sp is None else self._input(2, z_sp)
+        self.lib.cfull_step(self.c_chain, self.plant.c_plant, self.ffi.cast("int64_t *", self._mode.ctypes.data),
+                            self._input(0, vz_sp), self._input(1, throttle), zsp)
