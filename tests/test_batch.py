@@ -184,16 +184,18 @@ def test_the_batch_honours_n_bins():
 
 def test_the_batch_honours_gamma(tmp_path):
     """learning.gamma (Eq 4) reaches the batch critic: with gamma = 0.9 its Q equals the stock
-    critic's replay of the same episode logs with gamma = 0.9, and differs from gamma = 1."""
+    critic's replay of the same episode logs with gamma = 0.9, and differs from gamma = 1.
+    30 episodes: with traces cut by the logged flags (the default) this seed's first 6 or 10
+    episodes happen to give the same Q for both gammas; by 30 they differ."""
     from harness.replay import replay
 
-    q = {}
+    q, n = {}, 30
     for gamma in (1.0, 0.9):
         p = P.replace(learning__gamma=gamma)
         logs = tmp_path / f"g{gamma}"
-        res = BatchTrainer(p, Agents.table1([5], 6, 0, p), seed=4, keep_logs=logs).run()
+        res = BatchTrainer(p, Agents.table1([5], n, 0, p), seed=4, keep_logs=logs).run()
         q[gamma] = res[5].q
-        critic, problems = replay([logs / "agent5" / f"ep{k}.csv" for k in range(6)], p, n_episodes=6)
+        critic, problems = replay([logs / "agent5" / f"ep{k}.csv" for k in range(n)], p, n_episodes=n)
         assert not problems
         np.testing.assert_allclose(critic.q[0], q[gamma], rtol=0, atol=1e-12)
     assert not np.array_equal(q[1.0], q[0.9])
