@@ -186,8 +186,9 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
 
 def test_never_acting_crashes_as_the_paper_says_but_not_under_the_removed_authors_guidance():
     """Section V.B: always no-action scores -2000 (a crash). True of the default profile; the
-    authors' guidance replica stalls above z_term and times out with 0 instead, which is why it is
-    no longer one of the paper study's variants (harness/experiments/variants.py)."""
+    authors' guidance replica stalls above z_term and never crashes (it timed out with 0; since
+    the core's frozen-height check, issue 11, the stalled height aborts the episode, ABORTED),
+    which is why it is no longer one of the paper study's variants (harness/experiments/variants.py)."""
     from codegen.protocol import Outcome
     from harness.batch.trainer import BatchTrainer
     from harness.experiments.evaluate import q_for_policy
@@ -195,12 +196,14 @@ def test_never_acting_crashes_as_the_paper_says_but_not_under_the_removed_author
 
     assert "authors_guidance" not in VARIANTS
     q0 = np.broadcast_to(q_for_policy([1] * 27), (3, 27, 3))           # greedy no-action everywhere
-    for changes, want in (({}, Outcome.CRASH), ({"guidance__variant": "authors"}, Outcome.TIMEOUT)):
+    never_crash = {Outcome.TIMEOUT, Outcome.ABORTED}
+    for changes, want in (({}, {Outcome.CRASH}), ({"guidance__variant": "authors"}, never_crash)):
         p = P.replace(**changes) if changes else P
         res = BatchTrainer(p, Agents.table1(np.arange(3), 0, 2, p, q0=q0), seed=5).run()
         for r in res.values():
-            assert np.all(r.eval_outcome == int(want)), changes
-            assert np.all(r.eval_reward == (ALWAYS_CRASH if want == Outcome.CRASH else 0.0)), changes
+            assert np.all(np.isin(r.eval_outcome, [int(o) for o in want])), changes
+            if want == {Outcome.CRASH}:
+                assert np.all(r.eval_reward == ALWAYS_CRASH), changes
 
 
 def test_a_criterion_never_met_is_a_miss_never_n_a():
