@@ -23,8 +23,8 @@ from harness.experiments.variants import VARIANTS
 HEADLINE = ("train", "evaluate", "snr", "episodes")
 PARTS = HEADLINE + ("grid", "variants")
 #: why a claim of the paper cannot be judged by this study
-FLIGHT_NOT_RUN = ("not yet run: needs the full chain (simulated drone, Ivy bus, ground critic, and the "
-                  "flight experiment command), which is built separately (issue 9)")
+FLIGHT_NOT_RUN = ("not a batch-mode claim: judged in the full chain by `python -m harness experiments flight` "
+                  "(results/flight/REPORT.md)")
 
 
 def seeds_of(args) -> list[int]:
