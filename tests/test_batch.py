@@ -96,7 +96,7 @@ def test_episode_steps_follow_episode_log_rules(seed):
     crashed = np.array([bool(i % 2) for i in range(4)])
     steps, total = episode_steps(codes, zs, n, crashed, P)
     ref = [load_episode(lg, P) for lg, _, _ in logs]
-    want = Steps.from_lists([(e.states, e.actions, e.rewards) for e in ref], compress=True)
+    want = Steps.from_lists([(e.states, e.actions, e.rewards, e.explore) for e in ref], compress=True)
     for i, e in enumerate(ref):
         m = want.n_steps[i]
         assert steps.n_steps[i] == m
@@ -104,6 +104,7 @@ def test_episode_steps_follow_episode_log_rules(seed):
         np.testing.assert_array_equal(steps.actions[i, :m], want.actions[i, :m])
         np.testing.assert_array_equal(steps.rewards[i, :m], want.rewards[i, :m])
         np.testing.assert_array_equal(steps.repeat[i, :m], want.repeat[i, :m])
+        np.testing.assert_array_equal(steps.explore[i, :m], want.explore[i, :m])
         assert total[i] == pytest.approx(e.total_reward, abs=1e-9)
 
 
@@ -126,7 +127,7 @@ def test_per_agent_critic_equals_stock_critic_per_configuration(gamma):
             s = np.repeat(rng.integers(0, 27, 4), m // 4 + 1)[:m]
             a = np.where(rng.random(m) < 0.8, 0, rng.integers(0, 3, m))
             r = np.where(a == 0, 0.0, -rng.integers(1, 500, m).astype(float))
-            eps.append((s, a, r))
+            eps.append((s, a, r, np.where(rng.random(m) < 0.1, 2, 0)))
         steps = Steps.from_lists(eps, compress=compress)
         mixed.update(np.arange(k), steps)
         for i in range(k):
@@ -183,16 +184,18 @@ def test_the_batch_honours_n_bins():
 
 def test_the_batch_honours_gamma(tmp_path):
     """learning.gamma (Eq 4) reaches the batch critic: with gamma = 0.9 its Q equals the stock
-    critic's replay of the same episode logs with gamma = 0.9, and differs from gamma = 1."""
+    critic's replay of the same episode logs with gamma = 0.9, and differs from gamma = 1.
+    30 episodes: with traces cut by the logged flags (the default) this seed's first 6 or 10
+    episodes happen to give the same Q for both gammas; by 30 they differ."""
     from harness.replay import replay
 
-    q = {}
+    q, n = {}, 30
     for gamma in (1.0, 0.9):
         p = P.replace(learning__gamma=gamma)
         logs = tmp_path / f"g{gamma}"
-        res = BatchTrainer(p, Agents.table1([5], 6, 0, p), seed=4, keep_logs=logs).run()
+        res = BatchTrainer(p, Agents.table1([5], n, 0, p), seed=4, keep_logs=logs).run()
         q[gamma] = res[5].q
-        critic, problems = replay([logs / "agent5" / f"ep{k}.csv" for k in range(6)], p, n_episodes=6)
+        critic, problems = replay([logs / "agent5" / f"ep{k}.csv" for k in range(n)], p, n_episodes=n)
         assert not problems
         np.testing.assert_allclose(critic.q[0], q[gamma], rtol=0, atol=1e-12)
     assert not np.array_equal(q[1.0], q[0.9])

@@ -25,9 +25,10 @@ def episode_steps(codes: np.ndarray, z: np.ndarray, n: np.ndarray, crashed: np.n
     """
     codes = np.asarray(codes, dtype=np.int64)
     valid = np.arange(codes.shape[1])[None, :] < np.asarray(n)[:, None]
-    s, a, _ = decision_parts(codes)
+    s, a, x = decision_parts(codes)
     r = decision_rewards(z, a, n, crashed, params)
-    steps = Steps.from_padded(np.where(valid, s, 0), np.where(valid, a, 0), r, n, compress)
+    # the logged exploration flag rides along (the default trace cut reads it)
+    steps = Steps.from_padded(np.where(valid, s, 0), np.where(valid, a, 0), r, n, compress, np.where(valid, x, 0))
     return steps, episode_totals(steps, crashed, params)
 
 

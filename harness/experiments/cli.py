@@ -1,4 +1,4 @@
-"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper}`: the paper's
+"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper,reconcile}`: the paper's
 simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch), in paper
 mode; `python -m harness experiments flight`: its section VI in the full chain
 (harness.experiments.flight, results/flight/REPORT.md).
@@ -14,13 +14,13 @@ import os
 import sys
 import time
 
-from codegen.schema import (COUNT, CommandParser, UsageError, add_profile_arguments, add_seed_argument, integer,
-                            output_folder, parse_changes, profile_from_args, run_command)
+from codegen.schema import (COUNT, MAX_SEED, CommandParser, UsageError, add_profile_arguments, add_seed_argument,
+                            integer, output_folder, parse_changes, profile_from_args, run_command)
 from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
 MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
-           "paper": "paper"}
+           "paper": "paper", "reconcile": "reconcile"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
@@ -31,6 +31,9 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     g.add_argument("--eval-episodes", type=integer(0, 10**6), default=eval_episodes,
                    help=f"greedy evaluation episodes per agent (default {eval_episodes})")
     add_seed_argument(g)
+    g.add_argument("--seeds", type=integer(0, MAX_SEED), nargs="+", default=None, metavar="N",
+                   help="independent seeds instead of --seed: N (= 1..N) or a list S1 S2 ...; each seed's "
+                        "results in OUT/seed<s>/ and the headlines as mean and spread over them")
     add_profile_arguments(p.add_argument_group("model"))
     x = p.add_argument_group("execution")
     x.add_argument("--workers", type=integer(1, 1024), default=None,
@@ -83,6 +86,16 @@ def parser() -> argparse.ArgumentParser:
                    help="agents per noise level in a variant's noise study (default 25)")
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
+    p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")
+    _common(p, 100, 500, 100)
+    p.add_argument("--levels", type=integer(1, 26), default=26)
+    p.add_argument("--blocks", type=COUNT, default=100)
+    p.add_argument("--per-block", type=COUNT, default=100)
+    p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000])
+    p.add_argument("--configs", nargs="*", default=None, metavar="NAME",
+                   help="only these combinations (names as in the report, e.g. per_tick+paper+full_thrust+flags)")
+    p.add_argument("--learn-seeds", type=COUNT, default=20,
+                   help="seeds of the make-episodes-style learning check per combination (default 20)")
     return ap
 
 
@@ -103,10 +116,17 @@ def _main(argv: list[str]) -> int:
         output_folder(args.keep_logs, "--keep-logs")
     if args.cmd != "evaluate" and args.eval_episodes < 1:
         raise UsageError("--eval-episodes must be >= 1: the reports are about the greedy evaluation episodes")
+    if args.seeds == [0]:
+        raise UsageError("--seeds: N >= 1, or a list of seeds in 0 .. 2**32-1")
     if args.workers is None:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
-    importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}").run(args)
-    print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {args.out}/"
-          f"{'paper' if args.cmd == 'paper' else args.cmd}/REPORT.md")
+    mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
+    if args.cmd not in ("paper", "reconcile") and args.seeds:
+        from harness.experiments.paper import over_seeds_report
+        where = over_seeds_report(args, mod)
+    else:
+        mod.run(args)
+        where = f"{args.out}/{args.cmd}/REPORT.md"
+    print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {where}")
     return 0

@@ -123,7 +123,7 @@ class ChainTrainer:
                 steps = load_episode(self._episode_log(i, ep), self.params)
                 if k < self.n_train:
                     self.critic.update(np.array([i]), Steps.from_lists([(steps.states, steps.actions,
-                                                                         steps.rewards)]))
+                                                                         steps.rewards, steps.explore)]))
                 self.results[i].append({"episode": k, "training": k < self.n_train,
                                         "outcome": steps.outcome.name, "reward": steps.total_reward,
                                         "z_end": float(ep["z_end"])})
