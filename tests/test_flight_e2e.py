@@ -98,13 +98,18 @@ def live_drone(tmp_path):
 GOOD = "ground_dl RL_POLICY 7 {seq} 1 0 0.01 0 " + ",".join(["1"] * 27)
 
 
-def _ask(agent, line, timeout=10.0):
+def _ask(agent, line, timeout=20.0):
+    """Send until an RL_POLICY_ACK with the line's seq arrives; an answer to an earlier line (a
+    retransmission of it answered late, on a loaded machine) is skipped, never taken for this one."""
+    seq = int(line.split()[3])
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if agent.send_line(line) > 0:
-            m = agent.receive(3)
-            if m is not None:
-                return ACK_REASONS[m[2]["reason"]], m[2]["seq"]
+            answer_by = time.monotonic() + 3
+            while time.monotonic() < answer_by:
+                m = agent.receive(max(0.01, answer_by - time.monotonic()))
+                if m is not None and m[2]["seq"] == seq:
+                    return ACK_REASONS[m[2]["reason"]], seq
         time.sleep(0.05)
     raise AssertionError(f"no answer to {line!r}")
 
@@ -118,13 +123,13 @@ def test_malformed_policies_are_nacked_and_the_policy_kept(live_drone):
         time.sleep(0.02)
     assert _ask(agent, GOOD.format(seq=5)) == ("OK", 5)
     kept = drone.core.policy(0, pending=True)
-    cases = [
+    cases = [  # a seq of their own each, so a late answer to one is never taken for another's
         ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26), "BAD_COUNT"),
-        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["1"] * 26 + ["4"]), "BAD_ACTION"),
-        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["0"] + ["1"] * 26), "BAD_ACTION"),
-        ("ground_dl RL_POLICY 7 6 1 0 0.01 0 " + ",".join(["x"] + ["1"] * 26), "MALFORMED"),
-        ("ground_dl RL_POLICY 7 6 1 0 nan 0 " + ",".join(["1"] * 27), "BAD_FLOAT"),
-        ("ground_dl RL_POLICY 7 6 1 0 0.01", "MALFORMED"),
+        ("ground_dl RL_POLICY 7 7 1 0 0.01 0 " + ",".join(["1"] * 26 + ["4"]), "BAD_ACTION"),
+        ("ground_dl RL_POLICY 7 8 1 0 0.01 0 " + ",".join(["0"] + ["1"] * 26), "BAD_ACTION"),
+        ("ground_dl RL_POLICY 7 9 1 0 0.01 0 " + ",".join(["x"] + ["1"] * 26), "MALFORMED"),
+        ("ground_dl RL_POLICY 7 10 1 0 nan 0 " + ",".join(["1"] * 27), "BAD_FLOAT"),
+        ("ground_dl RL_POLICY 7 11 1 0 0.01", "MALFORMED"),
         (GOOD.format(seq=4), "STALE_SEQUENCE"),
     ]
     for line, reason in cases:

@@ -23,9 +23,9 @@ def test_policy_and_ack_cross_the_bus(pair):
     d.subscribe("RL_POLICY", "ground_dl")
     g.subscribe("RL_POLICY_ACK")
     assert g.send_until("RL_POLICY", POLICY, timeout=10)
-    assert d.receive(5) == ("ground_dl", "RL_POLICY", POLICY)
+    assert d.receive(20) == ("ground_dl", "RL_POLICY", POLICY)
     assert d.send_until("RL_POLICY_ACK", {"seq": 3, "reason": 0}, ac_id=7, timeout=10)
-    assert g.receive(5) == ("7", "RL_POLICY_ACK", {"seq": 3, "reason": 0})
+    assert g.receive(20) == ("7", "RL_POLICY_ACK", {"seq": 3, "reason": 0})
 
 
 def test_nobody_listening_is_reported_not_hidden(pair):
@@ -40,6 +40,6 @@ def test_malformed_line_is_rejected_with_reason(pair):
     deadline = time.monotonic() + 10
     while g.send_line("ground_dl RL_POLICY 7 3 12 0 0.01 5 1,2,x") == 0 and time.monotonic() < deadline:
         time.sleep(0.05)
-    line, reason = d.rejected.get(timeout=5)
+    line, reason = d.rejected.get(timeout=20)
     assert "policy" in reason and "'x'" in reason
     assert d.receive(0.2) is None
