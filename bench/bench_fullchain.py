@@ -37,7 +37,7 @@ def paper_mode(agents: int = 1000, episodes: int = 20) -> dict:
     with tempfile.TemporaryDirectory() as d:
         r = Runner(Path(d), workers=1, progress=False)
         t = time.perf_counter()
-        res = r.run([Task("bench", "bebop1", {}, 1, x, slots=1000) for x in split_agents(ag, agents)])
+        res = r.run([Task("bench", P.to_dict(), 1, x, slots=1000) for x in split_agents(ag, agents)])
         wall = time.perf_counter() - t
     ticks = sum(x["agent_ticks"] for x in res)
     return {"agents": agents, "episodes": episodes, "agent_steps": ticks, "wall_s": round(wall, 2),
