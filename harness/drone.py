@@ -47,6 +47,7 @@ from harness.ivylink import IvyLink
 from harness.module import Core
 from sim.noise import StateNoise
 from sim.plant import MODE_OF_COMMAND, VerticalPlant
+from sim.rng import agent_seed
 
 log = logging.getLogger("airflow_oa.drone")
 
@@ -89,12 +90,15 @@ class Drone:
         self.flash.mkdir(parents=True, exist_ok=True)
         self.realtime, self.policy_timeout = realtime, policy_timeout
         self.flight: ChainFlight | None = None
+        # the on-board stream of agent 0 under master seed `seed`, as the batch trainer seeds it
+        # (docs/contracts.md: agent_seed; a raw small seed starts xorshift32 at a few set bits)
+        core_seed = np.array([agent_seed(seed, 0)], np.uint32)
         if chain == "full":  # the true vehicle and its sensors; the module estimates the state itself
-            self.flight = ChainFlight(1, params, truth, seed=noise_seed, core_seeds=np.array([seed], np.uint32),
+            self.flight = ChainFlight(1, params, truth, seed=noise_seed, core_seeds=core_seed,
                                       log=True, ac_id=ac_id)
             self.core = self.flight.core
         elif chain == "paper":
-            self.core = Core(1, params, seeds=np.array([seed], np.uint32), ac_id=ac_id, inject=True, log=True)
+            self.core = Core(1, params, seeds=core_seed, ac_id=ac_id, inject=True, log=True)
             self.plant = VerticalPlant(1, params)
             self.noise = StateNoise(1, params, noise_seed)
             self.noise.reset(np.array([0]), np.array([0]))
@@ -242,8 +246,9 @@ class Drone:
                         before = int(self.core.out["phase"][0])
                         if before == Phase.WAIT_POLICY and self.core.out["has_pending"][0]:
                             if self.flight is None:  # paper mode: the episode's own noise stream
+                                # (0-based episode index, as in batch: RL_POLICY episodes count from 1)
                                 self.noise.reset(np.array([0]),
-                                                 np.array([self.core.policy(0, pending=True)["episode"]]))
+                                                 np.array([self.core.policy(0, pending=True)["episode"] - 1]))
                             self._ep_start = int(self.core.out["tick"][0])
                         self._tick()
                         summary = self.core.episode(0)

@@ -54,6 +54,7 @@ from harness.episode_log import EpisodeLogError, check_announcement, check_polic
 from harness.ivylink import IvyLink
 
 from sim.actor import build_episode_policy
+from harness.batch.agents import POLICY_STREAM_BIT
 from sim.rng import XorShift32, agent_seed
 
 log = logging.getLogger("airflow_oa.ground")
@@ -147,7 +148,7 @@ class GroundStation:
             raise GroundError(f"--rollback: no previous checkpoint {start}")
         else:
             self.critic = QLambdaCritic(1, crit_cfg, n_states(params))
-            self.stream = XorShift32([agent_seed(cfg.seed, 0x6C)])
+            self.stream = XorShift32([agent_seed(cfg.seed, POLICY_STREAM_BIT)])  # agent 0's, as in batch
             self.done = 0
             self.results: list[dict[str, Any]] = []
             self.history: list[dict[str, Any]] = []

@@ -167,3 +167,32 @@ def test_corrupted_log_is_rejected_and_q_unchanged(tmp_path, monkeypatch):
     good = [r["log"] for r in st.results if r["outcome"] != "REJECTED"]
     critic, problems = replay(good, P, n_episodes=6)
     np.testing.assert_array_equal(critic.q, st.critic.q)
+
+
+def _first_decision_z(path):
+    log = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    return float(log["z"][np.flatnonzero(log["state"] >= 0)[0]])
+
+
+def test_bus_run_draws_the_streams_of_the_batch_agent(tmp_path):
+    """`python -m harness episodes --seed s` is batch agent 0 under master seed s
+    (bench/bench_episodes_seeds.py): the same on-board stream (exploring starts, eps-greedy),
+    policy-building stream (episode-long exploration) and noise, so the same training outcomes."""
+    from codegen.protocol import Outcome
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
+
+    n = 20
+    s = run(tmp_path / "run", n_train=n, n_eval=0, seed=1, progress=False)
+    ck = read_json(tmp_path / "run" / "ground" / "ground_checkpoint.json")
+    bus = [r["outcome"] for r in ck["results"]]
+    r = BatchTrainer(P, Agents.table1(np.arange(1), n, 0, P), seed=1, keep_logs=tmp_path / "batch").run()[0]
+    batch = [Outcome(int(o)).name for o in r.train_outcome]
+    assert s["episodes"] == n
+    # the exploring start (the height of the first decision: z_expl, one draw of the on-board stream)
+    zb = [_first_decision_z(tmp_path / "run" / "flash" / f"ep{k + 1}.csv") for k in range(n)]
+    zr = [_first_decision_z(tmp_path / "batch" / "agent0" / f"ep{k}.csv") for k in range(n)]
+    # (seed 1, before both paths seeded agent 0's streams: 0 of 20 within 1 cm; after: 17, and
+    # the 3 others follow the episodes' different starts: the batch teleports, the drone flies back)
+    assert np.sum(np.abs(np.array(zb) - np.array(zr)) < 0.01) >= n - 4, (zb, zr)
+    assert sum(a == b for a, b in zip(bus, batch)) >= n - 2, (bus, batch)
