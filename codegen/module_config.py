@@ -69,7 +69,7 @@ def _ticks(name, value, description, key) -> Define:
 
 def core_defines(params) -> tuple[Define, ...]:
     """Tunables of the portable core (episode, state bins, vehicle, filters); values from context.derived."""
-    d, ep, st, fl = derived(params), params.episode, params.state, params.filters
+    d, ep, fl = derived(params), params.episode, params.filters
     out = [
         _ticks("HOVER_TICKS", d["hover_ticks"], "hover action length", "episode.hover_ticks"),
         _ticks("SAVE_TICKS", d["save_ticks"], "save action length", "episode.save_ticks"),

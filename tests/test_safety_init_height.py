@@ -7,7 +7,6 @@ when a height is trusted after rejected ones (the true height, rejected by the r
 after the bad sample, comes back within 0.1 s)."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from codegen.protocol import Phase
