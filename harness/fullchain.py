@@ -111,17 +111,18 @@ class ChainFlight:
         sent = np.zeros(self.n, np.int64)
         limit = max_ticks if max_ticks is not None else (n_episodes + 2) * 30 * 512
         out = self.core.out
-        for _ in range(limit):
-            for i in range(self.n):
-                ep = self.core.episode(i)
-                if ep is not None:
-                    done[i].append(ep)
-                if (out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i]
-                        and sent[i] < n_episodes and len(done[i]) == sent[i]):
-                    sent[i] += 1
-                    if self.send_policy(i, policy, int(sent[i]), evaluation) != 0:
-                        raise RuntimeError(f"vehicle {i} refused the policy")
-            if all(len(d) >= n_episodes for d in done):
+        n_done = np.zeros(self.n, np.int64)
+        for _ in range(limit):  # Python touches only the vehicles with an episode or a policy due
+            for i in np.flatnonzero(out["summary_pending"]):
+                done[i].append(self.core.episode(i))
+                n_done[i] += 1
+            due = (out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0) & (sent < n_episodes) & \
+                (n_done == sent)
+            for i in np.flatnonzero(due):
+                sent[i] += 1
+                if self.send_policy(i, policy, int(sent[i]), evaluation) != 0:
+                    raise RuntimeError(f"vehicle {i} refused the policy")
+            if n_done.min() >= n_episodes:
                 return done
             self.tick()
             if on_tick is not None:

@@ -101,21 +101,21 @@ class ChainTrainer:
         out, step = core.out, self.chunk
         drain_every = max(256 // step, 1)
         for it in range((total + 2) * 40 * 512 // step):
-            for i in range(self.n):
-                if out["phase"][i] == Phase.WAIT_POLICY and not out["has_pending"][i] and self.done[i] < total:
-                    pol, mask, ev = self._policy(i, int(self.done[i]))
-                    if fl.send_policy(i, pol, int(self.done[i]) + 1, evaluation=ev, explore=mask,
-                                      eps_step=self.cfg.eps_step) != 0:
-                        raise RuntimeError(f"agent {i}: the core refused its policy")
+            due = (out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0) & (self.done < total)
+            for i in np.flatnonzero(due):  # Python touches only the vehicles with a policy due
+                pol, mask, ev = self._policy(i, int(self.done[i]))
+                if fl.send_policy(i, pol, int(self.done[i]) + 1, evaluation=ev, explore=mask,
+                                  eps_step=self.cfg.eps_step) != 0:
+                    raise RuntimeError(f"agent {i}: the core refused its policy")
             if fl.c_loop is None:
                 fl.tick()
             else:
                 fl.run_c(step)
-            for i in range(self.n):
-                if it % drain_every == 0 or core.episode(i, consume=False) is not None:
-                    text = core.drain(i)
-                    if text:
-                        self.rows[i].extend(text.splitlines())
+            # the log rows every drain_every chunks, and at once for the vehicles whose episode ended
+            for i in (range(self.n) if it % drain_every == 0 else np.flatnonzero(out["summary_pending"])):
+                text = core.drain(i)
+                if text:
+                    self.rows[i].extend(text.splitlines())
                 ep = core.episode(i)
                 if ep is None:
                     continue
