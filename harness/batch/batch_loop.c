@@ -9,7 +9,9 @@
 
 #include "aoa_core.h"
 #include "plant.h"
+#include "fullchain.h"
 #include "batch_loop.h"
+#include "chain_glue.h"
 
 /* one noise sample: scipy.signal.lfilter's direct form II transposed, then * sigma + mean */
 static inline double noise_step(const aoa_batch_t *b, bitgen_t *g, double *z, double sigma)
@@ -19,6 +21,46 @@ static inline double noise_step(const aoa_batch_t *b, bitgen_t *g, double *z, do
   z[0] = z[1] + x * b->nb[1] - y * b->na[1];
   z[1] = x * b->nb[2] - y * b->na[2];
   return y * sigma + b->noise_mean;
+}
+
+/* after aoa_step of slot i: its decision into the log, the tick's height and state signal
+   (keep_logs), the end of its episode (RETURN) */
+static inline void log_tick(aoa_batch_t *b, long i, const aoa_t *mi, const aoa_sensors_t *si)
+{
+  if (mi->state >= 0) {
+    const int64_t k = b->ndec[i];
+    if (mi->action < 0 || mi->action > 4 || b->code_to_index[mi->action] < 0) {
+      b->bad_action++;      /* a decision must be no-action, save or hover */
+    } else if (k < b->cap) {
+      const long pos = i * b->cap + (long)k;
+      b->codes[pos] = (int16_t)((mi->state * AOA_N_ACTIONS + b->code_to_index[mi->action]) * AOA_BATCH_N_FLAGS
+                                + mi->explore);
+      b->decision_z[pos] = si->z;
+      if (b->decision_tick) {
+        b->decision_tick[pos] = (int32_t)mi->ep_tick - 1;
+      }
+      b->ndec[i] = k + 1;
+    } else {
+      b->overflow++;
+    }
+  }
+  if (b->tick_z && b->live[i] && mi->phase != b->phase_end) {
+    b->tick_z[i * b->cap + (long)mi->ep_tick - 1] = si->z;
+    if (b->tick_fext) {
+      b->tick_fext[i * b->cap + (long)mi->ep_tick - 1] = (float)mi->f_ext_z;
+    }
+  }
+  if (b->live[i] && mi->phase == b->phase_end) {
+    b->live[i] = 0;
+    b->ready[i] = 1;
+    b->crashed[i] = mi->action == b->action_aborted;
+    b->ep_ticks[i] = mi->ep_tick;
+    b->z_end[i] = si->z;
+    if (b->fext_end) {
+      b->fext_end[i] = (float)mi->f_ext_z;
+    }
+    b->agent_ticks += mi->ep_tick;
+  }
 }
 
 void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl, aoa_batch_t *b,
@@ -45,41 +87,40 @@ void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl
       si->vz = (aoa_real)pl->vz[i];
       si->f_ext_inject = (aoa_real)(pl->f_ext[i] + noise);
       aoa_step(mi, si, ci);
-      if (mi->state >= 0) {
-        const int64_t k = b->ndec[i];
-        if (mi->action < 0 || mi->action > 4 || b->code_to_index[mi->action] < 0) {
-          b->bad_action++;      /* a decision must be no-action, save or hover */
-        } else if (k < b->cap) {
-          const long pos = i * b->cap + (long)k;
-          b->codes[pos] = (int16_t)((mi->state * AOA_N_ACTIONS + b->code_to_index[mi->action]) * AOA_BATCH_N_FLAGS
-                                    + mi->explore);
-          b->decision_z[pos] = si->z;
-          if (b->decision_tick) {
-            b->decision_tick[pos] = (int32_t)mi->ep_tick - 1;
-          }
-          b->ndec[i] = k + 1;
-        } else {
-          b->overflow++;
-        }
-      }
-      if (b->tick_z && b->live[i] && mi->phase != b->phase_end) {
-        b->tick_z[i * b->cap + (long)mi->ep_tick - 1] = si->z;
-        if (b->tick_fext) {
-          b->tick_fext[i * b->cap + (long)mi->ep_tick - 1] = (float)mi->f_ext_z;
-        }
-      }
-      if (b->live[i] && mi->phase == b->phase_end) {
-        b->live[i] = 0;
-        b->ready[i] = 1;
-        b->crashed[i] = mi->action == b->action_aborted;
-        b->ep_ticks[i] = mi->ep_tick;
-        b->z_end[i] = si->z;
-        if (b->fext_end) {
-          b->fext_end[i] = (float)mi->f_ext_z;
-        }
-        b->agent_ticks += mi->ep_tick;
-      }
+      log_tick(b, i, mi, si);
       cplant_step_one(pl, i, b->cmd_to_plant[ci->mode], ci->vz_sp, &thr);
+    }
+  }
+}
+
+void aoa_batch_chain_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cfull_t *fc, cplant_t *pl,
+                         aoa_batch_t *b, long ticks)
+{
+  const cplant_in_t thr = {(const char *)&cmd[0].throttle, (long)sizeof(aoa_command_t), 1};
+  double nz[CFULL_N_NOISE];
+  long t, i;
+  int k;
+  for (i = 0; i < b->n; i++) {
+    aoa_t *mi = &m[i];
+    aoa_sensors_t *si = &in[i];
+    aoa_command_t *ci = &cmd[i];
+    bitgen_t *g = (bitgen_t *)b->gen[i];
+    const double scale = b->chain_scale[i];
+    if (!b->active[i]) {
+      continue;
+    }
+    for (t = 0; t < ticks; t++) {
+      if (!b->live[i] && mi->phase == b->phase_wait && !mi->has_pending) {
+        break;                  /* waits for the next round */
+      }
+      for (k = 0; k < CFULL_N_NOISE; k++) {
+        nz[k] = random_standard_normal(g) * scale;
+      }
+      cfull_sense_one(fc, pl, i, nz);
+      aoa_chain_glue(fc, i, si);
+      aoa_step(mi, si, ci);
+      log_tick(b, i, mi, si);
+      cfull_step_one(fc, pl, i, b->cmd_to_plant[ci->mode], (double)ci->vz_sp, &thr, (double)ci->z_sp, 1);
     }
   }
 }

@@ -55,12 +55,24 @@ typedef struct {
   int64_t agent_ticks;     /* += ticks of every episode that ends */
   int64_t overflow;        /* decisions that did not fit in cap (must stay 0) */
   int64_t bad_action;      /* decisions with an action other than 1..3 (must stay 0) */
+  const double *chain_scale; /* n: full chain: factor on the slot's sensor normals (aoa_batch_chain_run) */
 } aoa_batch_t;
 
 /* run `ticks` ticks of every active slot; m, in, cmd: n core instances with their sensor
    and command records; pl: the plant of n vehicles */
 void aoa_batch_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cplant_t *pl, aoa_batch_t *b,
                    long ticks);
+
+/* the same ticks in the full chain (BatchTrainer(chain="full")): per tick CFULL_N_NOISE standard
+   normals from the slot's generator (gen[i], one stream per agent for its whole flight, drawn
+   always) times chain_scale[i], cfull_sense_one, the glue (chain_glue.h), aoa_step (estimate mode:
+   the core's own Eq 10 / Eq 12), the decision log and episode end as above, cfull_step_one (the
+   loop on the INS, the true vehicle, the HOVER set-point). No teleport: the vehicle flies back
+   (RETURN). The noise fields nb, na, noise_mean, nz, sigma are not used; a slot waiting for its
+   policy is skipped as above (time stands still for it: the policy arrives at once). fc, pl:
+   the chain and its true vehicles (sim/cplant/fullchain.h). */
+void aoa_batch_chain_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cfull_t *fc, cplant_t *pl,
+                         aoa_batch_t *b, long ticks);
 
 /* Eq 19, 20 (sim/rewards.py action_reward), as numpy computes them */
 typedef struct {

@@ -1,9 +1,10 @@
 """The batch trainer's tick loop in C (harness/batch/batch_loop.c): core + plant + loop, one extension.
 
 ``build(params, defines)`` compiles the generated core (harness.build.core_parts), the C plant
-(sim/cplant), numpy's random distributions (libnpyrandom) and the loop into one cffi extension,
-cached in build/host/ by content like the other two, so the loop calls ``aoa_step``,
-``cplant_step_one`` and ``random_standard_normal`` directly. ``harness.module.Core`` and
+and the full chain (sim/cplant), numpy's random distributions (libnpyrandom) and the loop into
+one cffi extension, cached in build/host/ by content like the other two, so the loop calls
+``aoa_step``, ``cplant_step_one`` (paper mode), ``cfull_sense_one`` / ``cfull_step_one`` (the
+full chain) and ``random_standard_normal`` directly. ``harness.module.Core`` and
 ``sim.cplant.CVerticalPlant`` take the pair with ``ext=``, so their arrays and structs are the
 ones the loop works on. ``CLoop`` is a BatchTrainer's handle on it.
 """
@@ -17,11 +18,12 @@ from codegen.protocol import CODE_TO_INDEX, Action, Column, Explore, Phase
 from harness.batch.episode_steps import episode_totals
 from harness.build import core_parts
 from harness.critic import Steps
-from sim import cplant
+from sim import cfullchain, cplant
 from sim.cffi_build import digest, load_or_build
 from sim.plant import MODE_OF_COMMAND
 
 SRC_DIR = Path(__file__).resolve().parent
+GLUE_DIR = SRC_DIR.parent / "chain_loop"    # chain_glue.h: the glue's conversions (one owner)
 CFLAGS = cplant.CFLAGS   # the plant's flags (a superset of the core's; results unchanged, tested)
 #: the protocol's numbers the loop needs (codegen.protocol), as macros
 PROTOCOL_MACROS = [("AOA_BATCH_N_FLAGS", str(len(Explore))), ("AOA_BATCH_SAVE", str(int(Column.SAVE))),
@@ -47,15 +49,16 @@ def build(params=None, defines: dict[str, int] | None = None, verbose: bool = Fa
     """Build (if needed) and import the core + plant + loop extension; returns (ffi, lib)."""
     c = core_parts(params, None, defines)
     np_inc, np_lib = numpy_random()
-    plant_src = [cplant.SRC_DIR / n for n in cplant.SOURCES]
-    tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", Path(__file__)],
-                 c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
-    cdef = "\n".join([c["cdef"], cplant.cdef(), _cdef()])
-    source = c["headers"] + '#include "plant.h"\n#include "batch_loop.h"\n'
-    sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(SRC_DIR / "batch_loop.c")]
+    plant_src = [cplant.SRC_DIR / n for n in sorted(set(cplant.SOURCES) | set(cfullchain.SOURCES))]
+    tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", GLUE_DIR / "chain_glue.h",
+                              Path(__file__)], c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
+    cdef = "\n".join([c["cdef"], cplant.cdef(), cfullchain.cdef(), _cdef()])
+    source = c["headers"] + '#include "plant.h"\n#include "fullchain.h"\n#include "batch_loop.h"\n'
+    sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(cplant.SRC_DIR / "fullchain.c"),
+                              str(SRC_DIR / "batch_loop.c")]
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
-                         c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), np_inc], CFLAGS, c["macros"] + PROTOCOL_MACROS,
-                         verbose, extra_objects=[np_lib])
+                         c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), str(GLUE_DIR), np_inc], CFLAGS,
+                         c["macros"] + PROTOCOL_MACROS, verbose, extra_objects=[np_lib])
 
 
 def bitgen_address(gen) -> int:
@@ -69,7 +72,8 @@ def bitgen_address(gen) -> int:
 class CLoop:
     """The C loop of a harness.batch.trainer.BatchTrainer: an aoa_batch_t over the trainer's own
     arrays (live, ready, crashed, decision logs, noise sigma: shared, never copied), its core
-    instances and its C plant, all from the one extension of ``build``."""
+    instances and its C plant (or, with chain="full", its sim.cfullchain.CFullChain), all from
+    the one extension of ``build``."""
 
     def __init__(self, tr):
         self.tr = tr
@@ -105,13 +109,25 @@ class CLoop:
         b.tick_z = ffi.NULL if tr.tick_z is None else ptr("float *", tr.tick_z)
         b.tick_fext = ffi.NULL if tr.tick_fext is None else ptr("float *", tr.tick_fext)
         b.fext_end = ffi.NULL if tr.tick_fext is None else ptr("float *", tr.fext_end)
-        self.args = (tr.core.c_cores, tr.core.c_sensors, tr.core.c_commands, tr.plant.c_plant, b)
+        core = tr.core
+        if tr.chain is None:
+            self._run = self.lib.aoa_batch_run
+            self.args = (core.c_cores, core.c_sensors, core.c_commands, tr.plant.c_plant, b)
+        else:
+            self._run = self.lib.aoa_batch_chain_run
+            b.chain_scale = ptr("double *", tr.chain_scale)
+            self.args = (core.c_cores, core.c_sensors, core.c_commands, tr.chain.c_chain, tr.plant.c_plant, b)
         rw = self.rewards = ffi.new("aoa_rewards_t *")
         ep, r = tr.params.episode, tr.params.rewards
         rw.z_ge, rw.inv_span = ep.z_ge, 1.0 / (ep.z_ge - ep.z_term)
         rw.save_low, rw.save_high, rw.hover_low, rw.hover_high, rw.crash = (
             r.save_low, r.save_high, r.hover_low, r.hover_high, r.crash)
-        self.start_noise(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
+        if tr.chain is None:
+            self.start_noise(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
+
+    def set_stream(self, slot: int, gen) -> None:
+        """The full chain: slot's sensor-noise generator (a numpy Generator, kept alive by the caller)."""
+        self.gen[slot] = self.ffi.cast("void *", bitgen_address(gen))
 
     def start_noise(self, slots, episodes) -> None:
         """The slots' episode generators and filter states (sim.noise contract); C draws the rest."""
@@ -127,7 +143,7 @@ class CLoop:
             raise ValueError(f"ticks = {ticks}: at least 1")
         np.greater_equal(self.tr.slot_agent, 0, out=self.active, casting="unsafe")
         b = self.b
-        self.lib.aoa_batch_run(*self.args, ticks)
+        self._run(*self.args, ticks)
         if b.overflow or b.bad_action:
             raise RuntimeError(f"{b.overflow} decisions did not fit in the {self.tr.cap}-entry episode logs, "
                                f"{b.bad_action} had an action code other than 1..3")

@@ -37,6 +37,18 @@ policy-building stream ``agent_seed(seed, gid | 2**31)``, noise
 Slots are refilled from a queue of agents, so agents of different lengths share one batch.
 Hyper-parameters (lambda, eps_step, alpha0, K of Eq 21, eps_episode0, episodes) and the
 noise sigma are per agent, so a whole grid runs in one batch.
+
+The full chain (``chain="full"``, issue 9; docs/fullchain.md): each slot flies the *true*
+vehicle (``truth``, a second profile) through Paparazzi's loop with its sensors
+(sim.cfullchain.CFullChain), and the core runs in estimate mode (inject 0): nothing of the
+state signal is given, the core estimates it (Eq 12) with the rotor gain of its own 2 s
+initialisation (Eq 10), flown when the agent takes its slot, at ``sim.fullchain.init_height``.
+Between episodes the vehicle flies back to the start point (RETURN, no teleport). Noise: one
+stream per agent for its whole flight, ``SeedSequence([seed, gid])``, ``N_NOISE`` normals per
+tick drawn always (as harness.fullchain.ChainFlight's vehicle ``gid``), times the agent's
+``sigma / filters.noise_sigma``: its noise level scales the white noise of every sensor (IMU,
+gyros, motion capture). A slot waiting for its policy is frozen, as in paper mode, so an agent's
+run still depends only on its seeds. Only the C loop flies it (loop "c").
 """
 from __future__ import annotations
 
@@ -93,7 +105,10 @@ class BatchTrainer:
     def __init__(self, params, agents: Agents, seed: int = 0, n_slots: int | None = None,
                  round_ticks: int | None = None, keep_logs: str | Path | None = None,
                  progress: Callable[[int], None] | None = None, check_summary: bool = False,
-                 plant: str = "c", loop: str | None = None):
+                 plant: str = "c", loop: str | None = None, chain: str = "paper", truth=None,
+                 sensors=None):
+        """chain "paper" (Eq 18 + noise injected) or "full" (the full chain of ``truth``, default
+        the profile itself, with ``sensors``, default sim.fullchain.ChainSensors())."""
         self.params = params
         self.agents = agents
         self.seed = int(seed)
@@ -120,19 +135,38 @@ class BatchTrainer:
             raise ValueError(f"loop {loop!r} with plant {plant!r}: the C loop needs the C plant "
                              "(loop='python' runs either plant)")
         self.loop = loop
+        if chain not in ("paper", "full") or (chain == "full" and loop != "c"):
+            raise ValueError(f"chain {chain!r} with loop {loop!r}: chain 'paper' or 'full' (the full chain "
+                             "runs in the C loop only)")
+        if chain == "full" and not params.filters.noise_sigma > 0.0:
+            raise ValueError("the full chain scales its sensor noise by sigma / filters.noise_sigma: "
+                             "the profile's noise_sigma must be > 0")
         # no on-board log in batch mode: a one-record ring keeps each instance small (cache)
         defines = {"AOA_LOG_RING": 1}
         ext = None
         if loop == "c":
             ext = cloop.build(params, defines)
-        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=True, log=False, defines=defines, ext=ext)
+        self.inject = chain == "paper"
+        self.core = Core(n, params, seeds=np.ones(n, np.uint32), inject=self.inject, log=False, defines=defines,
+                         ext=ext)
         ffi = self.core.ffi
         size = ffi.sizeof("aoa_t")
         off = ffi.offsetof("aoa_t", "summary") + ffi.offsetof("aoa_episode_t", "outcome")
         buf = np.frombuffer(ffi.buffer(self.core.c_cores), np.uint8)
         self._summary_outcome = np.lib.stride_tricks.as_strided(buf[off:], (n,), (size,))
-        # "c": sim.cplant (bit-identical), or "numpy"
-        self.plant = CVerticalPlant(n, params, ext=ext) if ext is not None else make_plant(n, params, plant)
+        # "c": sim.cplant (bit-identical), or "numpy"; the full chain: its true vehicles
+        self.chain = None
+        if chain == "full":
+            from sim.cfullchain import CFullChain
+            from sim.fullchain import ChainSensors, init_height
+            truth = params if truth is None else truth
+            self.chain = CFullChain(n, truth, ChainSensors() if sensors is None else sensors, ext=ext)
+            self.z_init = init_height(truth)
+            self.plant = self.chain.plant
+        else:
+            self.plant = CVerticalPlant(n, params, ext=ext) if ext is not None else make_plant(n, params, plant)
+        self.chain_scale = np.ones(n)                    # full chain: factor on each slot's sensor normals
+        self._gens: list = [None] * n                    # full chain: each slot's sensor-noise generator
         self.noise = StateNoise(n, params, self.seed, np.zeros(n), vehicle_ids=np.zeros(n, np.int64), chunk=1024)
         if loop == "python":   # every slot has a stream from the start (the C loop: CLoop.__init__)
             self.noise.reset(np.arange(n), np.zeros(n, np.int64))
@@ -193,7 +227,7 @@ class BatchTrainer:
             self._queue += 1
             gid = int(ag.gid[j])
             self.slot_agent[s] = j
-            lib.aoa_init(self.core.instance(s), self.core.ac_id, agent_seed(self.seed, gid), 1)
+            lib.aoa_init(self.core.instance(s), self.core.ac_id, agent_seed(self.seed, gid), int(self.inject))
             self.core.c_cores[s].log_on = 0
             self.stream.state[s] = agent_seed(self.seed, gid | POLICY_STREAM_BIT)
             self.noise.vehicle_ids[s] = gid
@@ -210,9 +244,17 @@ class BatchTrainer:
                                 eval_visits=np.zeros(self.n_states, np.int64),
                                 eval_save=np.zeros(self.n_states, np.int64),
                                 last_change=-1, mean_q=np.zeros(nt), changes=np.zeros(nt, np.int16), ticks=0)
+            if self.chain is not None:   # its own stream for its whole flight (harness.fullchain.ChainFlight)
+                self._gens[s] = np.random.default_rng(np.random.SeedSequence([self.seed, gid]))
+                self.cloop.set_stream(s, self._gens[s])
+                self.chain_scale[s] = ag.sigma[j] / self.params.filters.noise_sigma
             take.append(s)
         if take:
             self.need_policy[np.array(take, np.int64)] = True
+            if self.chain is not None:   # take-off hover, where the core's Eq 10 initialisation runs
+                mask = np.zeros(self.n, bool)
+                mask[take] = True
+                self.chain.reset(mask, self.z_init)
 
     # --- policies -------------------------------------------------------------------
     def _send(self, slots: np.ndarray) -> None:
@@ -245,13 +287,16 @@ class BatchTrainer:
         self._start(slots)
 
     def _start(self, slots: np.ndarray) -> None:
-        """The next step starts these slots' episodes: plant at the start point, fresh noise (tick 0)."""
-        mask = np.zeros(self.n, bool)
-        mask[slots] = True
-        self.plant.reset(mask, self.start)
+        """The next step starts these slots' episodes: paper mode, plant at the start point and fresh
+        noise (tick 0); the full chain, where the vehicle is."""
         self.need_policy[slots] = False
         self.live[slots] = True
         self.ndec[slots] = 0
+        if self.chain is not None:      # the vehicle is there (it flew back); its stream goes on
+            return
+        mask = np.zeros(self.n, bool)
+        mask[slots] = True
+        self.plant.reset(mask, self.start)
         if self.loop == "c":
             self.cloop.start_noise(slots, self.episode[slots])
         else:

@@ -8,29 +8,7 @@
 #include "plant.h"
 #include "fullchain.h"
 #include "chain_loop.h"
-
-/* sim.fullchain.FullChain.glue for vehicle i: float32 of the BFP values, as airflow_oa.c */
-static inline void glue(const cfull_t *fc, long i, aoa_sensors_t *s)
-{
-  int k;
-  s->z = (aoa_real)fc->ins_z[i];
-  s->z_valid = 1;
-  s->vz = (aoa_real)fc->ins_vz[i];
-  s->u = 0.0f;
-  s->v = 0.0f;
-  s->w = (aoa_real)(-fc->ins_vz[i]);
-  s->phi = s->theta = s->psi = 0.0f;
-  s->p = (float)fc->rate_bfp[3 * i] / 4096.0f;
-  s->q = (float)fc->rate_bfp[3 * i + 1] / 4096.0f;
-  s->r = (float)fc->rate_bfp[3 * i + 2] / 4096.0f;
-  s->acc_x = (float)fc->acc_bfp[3 * i] / 1024.0f;
-  s->acc_y = (float)fc->acc_bfp[3 * i + 1] / 1024.0f;
-  s->acc_z = (float)fc->acc_bfp[3 * i + 2] / 1024.0f;
-  for (k = 0; k < 4; k++) {
-    s->rpm[k] = (aoa_real)fc->rpm_obs[i];
-  }
-  s->f_ext_inject = 0.0f;
-}
+#include "chain_glue.h"
 
 /* the fault active on vehicle i, applied to what the glue filled */
 static void inject(aoa_chain_faults_t *f, long i, aoa_sensors_t *s)
@@ -98,7 +76,7 @@ void aoa_chain_run(aoa_t *m, aoa_sensors_t *in, aoa_command_t *cmd, cfull_t *fc,
         nz[k] = random_standard_normal(g);
       }
       cfull_sense_one(fc, pl, i, nz);
-      glue(fc, i, &in[i]);
+      aoa_chain_glue(fc, i, &in[i]);
       if (b->faults) {
         inject(b->faults, i, &in[i]);
       }

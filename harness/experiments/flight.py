@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.protocol import Action, Outcome, Phase
+from harness.batch.agents import POLICY_STREAM_BIT
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import load_episode
 from harness.experiments.published import TABLE1
@@ -40,99 +41,117 @@ EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
 class ChainTrainer:
     """n agents, one vehicle each, trained and evaluated in the full chain.
 
-    loop "c": the ticks run `chunk` at a time in the C loop (harness.chain_loop), policies are
-    sent and episodes learnt from between chunks (a waiting vehicle hovers up to chunk - 1 ticks
-    longer: the ground station's latency); loop "python": tick by tick (with chunk 1 the two
-    give the same bits, tested). An episode's rows are found in the core's log by its number
-    and phases (first row in DESCEND..SAVING) and its length (RL_EPISODE.ticks), as the ground
-    station reads a flight log."""
+    loop "c" (default): harness.batch.trainer.BatchTrainer(chain="full"), core + chain + noise
+    in its C loop, the critic rounds between (thousands of agents per process). loop "python":
+    the reference, tick by tick from Python (harness.fullchain.ChainFlight with the C core's
+    on-board log): each episode's steps are read from the core's log rows as the ground station
+    reads a flight log (harness.episode_log.load_episode: first row in DESCEND..SAVING with the
+    episode's number, RL_EPISODE.ticks more), the Q table updated by harness.critic's stock
+    QLambdaCritic, the policy sent the tick the vehicle waits for it. Same seeds as the batch
+    (agent i: actor agent_seed(seed, i), policy stream agent_seed(seed, i | 2**31), sensor noise
+    SeedSequence([seed, i])), so both give the same Q tables and episodes (tested)."""
 
     def __init__(self, params, truth, n: int, seed: int, n_train: int, continued: bool = False,
-                 q0: np.ndarray | None = None, loop: str = "c", chunk: int = 32):
-        self.params, self.n, self.n_train = params, n, n_train
-        hyper = TABLE1["continued" if continued else "initial"]
-        self.cfg = CriticConfig.from_params(params, max(n_train, 1), **hyper)
-        self.critic = QLambdaCritic(n, self.cfg, params.state.n_bins * 3)
-        if q0 is not None:
-            self.critic.q[:] = q0
-        self.stream = XorShift32([agent_seed(seed, 0x6C00 + i) for i in range(n)])
-        if chunk < 1 or chunk > 256:
-            raise ValueError(f"chunk {chunk}: 1..256 ticks (the core's log ring holds 1024 records)")
-        self.chunk = 1 if loop == "python" else int(chunk)
-        self.fl = ChainFlight(n, params, truth, seed=seed, log=True, loop=loop,
-                              core_seeds=np.array([agent_seed(seed, i) & 0xFFFFFFFF or 1 for i in range(n)],
-                                                  np.uint32))
-        self.header = self.fl.core.header()
-        self.rows: list[list[str]] = [[] for _ in range(n)]
-        self.done = np.zeros(n, np.int64)
-        self.results: list[list[dict]] = [[] for _ in range(n)]
-
-    def _policy(self, i: int, k: int) -> tuple[list[int], int, bool]:
-        greedy = INDEX_TO_CODE[self.critic.greedy(np.array([i]))[0]]
-        if k < self.n_train:
-            pol, expl = build_episode_policy(greedy[None, :], float(self.cfg.eps_episode(k)), self.stream,
-                                             idx=np.array([i]))
-            return [int(x) for x in pol[0]], int(sum(1 << s for s in np.flatnonzero(expl[0]))), False
-        return [int(x) for x in greedy], 0, True
-
-    def _episode_log(self, i: int, ep: dict) -> dict[str, np.ndarray]:
-        """The episode's rows: from its first tick in an episode phase, RL_EPISODE.ticks more."""
-        phases = {int(p) for p in EPISODE_PHASES}
-        t0 = None
-        for r in self.rows[i]:
-            f = r.split(",", 3)
-            if not r.startswith("#") and int(f[1]) == ep["episode"] and int(f[2]) in phases:
-                t0 = int(f[0])
-                break
-        if t0 is None:
-            raise RuntimeError(f"agent {i}: no log rows of episode {ep['episode']}")
-        t1 = t0 + int(ep["ticks"])
-
-        def tick(r: str) -> int:   # the log trailer (#END) goes with the episode it closes
-            return t1 if r.startswith("#") else int(r.split(",", 1)[0])
-        keep = [r for r in self.rows[i] if t0 <= tick(r) <= t1 and not r.startswith("#")]
-        self.rows[i] = [r for r in self.rows[i] if tick(r) > t1]
-        names = self.header.strip().split(",")
-        arr = np.loadtxt(io.StringIO("\n".join(keep)), delimiter=",", ndmin=2)
-        return {c: arr[:, j] for j, c in enumerate(names)}
+                 q0: np.ndarray | None = None, loop: str = "c"):
+        if loop not in ("c", "python"):
+            raise ValueError(f"loop {loop!r}: 'c' (the batch) or 'python' (the reference)")
+        self.params, self.truth, self.n, self.seed, self.n_train, self.loop = params, truth, n, seed, n_train, loop
+        self.hyper = TABLE1["continued" if continued else "initial"]
+        self.q = np.zeros((n, params.state.n_bins * 3, 3)) if q0 is None else np.array(
+            np.broadcast_to(q0, (n, params.state.n_bins * 3, 3)), dtype=np.float64)
 
     def run(self, n_eval: int, progress=None) -> list[list[dict]]:
-        fl, core, total = self.fl, self.fl.core, self.n_train + n_eval
-        out, step = core.out, self.chunk
-        drain_every = max(256 // step, 1)
-        for it in range((total + 2) * 40 * 512 // step):
-            due = (out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0) & (self.done < total)
-            for i in np.flatnonzero(due):  # Python touches only the vehicles with a policy due
-                pol, mask, ev = self._policy(i, int(self.done[i]))
-                if fl.send_policy(i, pol, int(self.done[i]) + 1, evaluation=ev, explore=mask,
-                                  eps_step=self.cfg.eps_step) != 0:
+        """Train n_train episodes and evaluate n_eval greedy ones; each agent's episodes as
+        {"episode", "training", "outcome" (Outcome name), "reward"}. self.q: the final Q tables."""
+        if self.loop == "python":
+            return self._run_python(n_eval, progress)
+        from harness.batch.agents import Agents
+        from harness.batch.trainer import BatchTrainer
+        total = self.n_train + n_eval
+        ag = Agents.table1(np.arange(self.n), self.n_train, n_eval, self.params, q0=self.q, **self.hyper)
+        res = BatchTrainer(self.params, ag, seed=self.seed, chain="full", truth=self.truth,
+                           progress=None if progress is None else (lambda k: progress.update(k * total))).run()
+        out = []
+        for i in range(self.n):
+            r = res[i]
+            self.q[i] = r.q
+            rew = np.concatenate([r.train_reward, r.eval_reward])
+            oc = np.concatenate([r.train_outcome, r.eval_outcome])
+            out.append([{"episode": k, "training": k < self.n_train, "outcome": Outcome(int(oc[k])).name,
+                         "reward": float(rew[k])} for k in range(total)])
+        return out
+
+    # --- the reference: tick by tick, from the core's log ------------------------------
+    def _run_python(self, n_eval: int, progress=None) -> list[list[dict]]:
+        params, n, seed = self.params, self.n, self.seed
+        cfg = CriticConfig.from_params(params, max(self.n_train, 1), **self.hyper)
+        critic = QLambdaCritic(n, cfg, params.state.n_bins * 3)
+        critic.q[:] = self.q
+        stream = XorShift32([agent_seed(seed, i | POLICY_STREAM_BIT) for i in range(n)])
+        fl = ChainFlight(n, params, self.truth, seed=seed, log=True,
+                         core_seeds=np.array([agent_seed(seed, i) for i in range(n)], np.uint32))
+        core, out, total = fl.core, fl.core.out, self.n_train + n_eval
+        header = core.header().strip().split(",")
+        rows: list[list[str]] = [[] for _ in range(n)]
+        done = np.zeros(n, np.int64)
+        results: list[list[dict]] = [[] for _ in range(n)]
+        compress = params.learning.gamma == 1.0
+        for it in range((total + 2) * 40 * 512):
+            due = (out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0) & (done < total)
+            for i in np.flatnonzero(due):
+                k = int(done[i])
+                greedy = INDEX_TO_CODE[critic.greedy(np.array([i]))[0]]
+                pol, mask, ev = [int(x) for x in greedy], 0, True
+                if k < self.n_train:
+                    p, expl = build_episode_policy(greedy[None, :], float(cfg.eps_episode(k)), stream,
+                                                   idx=np.array([i]))
+                    pol, mask, ev = [int(x) for x in p[0]], int(sum(1 << s for s in np.flatnonzero(expl[0]))), False
+                if fl.send_policy(i, pol, k, evaluation=ev, explore=mask, eps_step=cfg.eps_step) != 0:
                     raise RuntimeError(f"agent {i}: the core refused its policy")
-            if fl.c_loop is None:
-                fl.tick()
-            else:
-                fl.run_c(step)
-            # the log rows every drain_every chunks, and at once for the vehicles whose episode ended
-            for i in (range(self.n) if it % drain_every == 0 else np.flatnonzero(out["summary_pending"])):
+            fl.tick()
+            for i in (range(n) if it % 256 == 0 else np.flatnonzero(out["summary_pending"])):
                 text = core.drain(i)
                 if text:
-                    self.rows[i].extend(text.splitlines())
+                    rows[i].extend(text.splitlines())
                 ep = core.episode(i)
                 if ep is None:
                     continue
-                k = int(self.done[i])
-                steps = load_episode(self._episode_log(i, ep), self.params)
+                k = int(done[i])
+                log, rows[i] = _episode_rows(rows[i], ep, header)
+                steps = load_episode(log, params)
                 if k < self.n_train:
-                    self.critic.update(np.array([i]), Steps.from_lists([(steps.states, steps.actions,
-                                                                         steps.rewards, steps.explore)]))
-                self.results[i].append({"episode": k, "training": k < self.n_train,
-                                        "outcome": steps.outcome.name, "reward": steps.total_reward,
-                                        "z_end": float(ep["z_end"])})
-                self.done[i] += 1
+                    critic.update(np.array([i]), Steps.from_lists([(steps.states, steps.actions, steps.rewards,
+                                                                    steps.explore)], compress=compress))
+                results[i].append({"episode": k, "training": k < self.n_train, "outcome": steps.outcome.name,
+                                   "reward": steps.total_reward})
+                done[i] += 1
                 if progress is not None:
                     progress.update(1)
-            if np.all(self.done >= total):
-                return self.results
+            if np.all(done >= total):
+                self.q[:] = critic.q
+                return results
         raise RuntimeError("the flights did not finish")
+
+
+def _episode_rows(rows: list[str], ep: dict, names: list[str]) -> tuple[dict[str, np.ndarray], list[str]]:
+    """An episode's log rows (from its first tick in an episode phase, RL_EPISODE.ticks more) as
+    columns, and the rows left after it."""
+    phases = {int(p) for p in EPISODE_PHASES}
+    t0 = None
+    for r in rows:
+        f = r.split(",", 3)
+        if not r.startswith("#") and int(f[1]) == ep["episode"] and int(f[2]) in phases:
+            t0 = int(f[0])
+            break
+    if t0 is None:
+        raise RuntimeError(f"no log rows of episode {ep['episode']}")
+    t1 = t0 + int(ep["ticks"])
+
+    def tick(r: str) -> int:   # the log trailer (#END) goes with the episode it closes
+        return t1 if r.startswith("#") else int(r.split(",", 1)[0])
+    keep = [r for r in rows if t0 <= tick(r) <= t1 and not r.startswith("#")]
+    arr = np.loadtxt(io.StringIO("\n".join(keep)), delimiter=",", ndmin=2)
+    return {c: arr[:, j] for j, c in enumerate(names)}, [r for r in rows if tick(r) > t1]
 
 
 def paper_mode_eval(params, policy, n_episodes: int, seed: int) -> list[str]:
@@ -266,13 +285,8 @@ def run(out: Path, params, truth, policy: list[int] | None, policy_source: str, 
     bar = tqdm(total=n_eval + (n_train + n_eval) * (1 + seeds), desc="flight episodes", unit="ep",
                disable=not progress)
     # (a) the top policy, greedy, full chain (one agent) and paper mode
-    tr_a = ChainTrainer(params, truth, 1, seed, 0)
-    tr_a.critic.q[0] = 0.0
-    q_top = np.zeros((27, 3))
-    from sim.actor import codes_to_index
-    q_top[np.arange(27), codes_to_index(np.array(policy))] = 1.0       # greedy = the top policy
-    tr_a.critic.q[0] = q_top
-    res_a = tr_a.run(n_eval, bar)[0]
+    from harness.batch.agents import q_for_policy
+    res_a = ChainTrainer(params, truth, 1, seed, 0, q0=q_for_policy(policy)).run(n_eval, bar)[0]
     paper_a = paper_mode_eval(params, policy, n_eval, seed)
     # (b) that agent trained on in the full chain (continued training)
     tr_b = ChainTrainer(params, truth, 1, seed + 1, n_train, continued=True, q0=top["q"][None])
