@@ -29,6 +29,7 @@ from codegen.protocol import Action, Outcome, Phase
 from harness.batch.agents import POLICY_STREAM_BIT
 from harness.critic import CriticConfig, QLambdaCritic, Steps
 from harness.episode_log import load_episode
+from harness.experiments import published as pub
 from harness.experiments.published import TABLE1
 from harness.fullchain import ChainFlight
 from harness.module import Core
@@ -269,6 +270,25 @@ def _verdict(ok: bool) -> str:
     return "PASS" if ok else "MISS"
 
 
+def bands(n_eval: int) -> dict[str, tuple[float, float, str]]:
+    """The report's accepted ranges [%], from the paper's numbers and spread alone
+    (harness.experiments.published): (a) and (c) its flight claims (80 % of 20 flights, Wilson);
+    (a) in paper mode its simulation's 96.4 % as a share of our n_eval episodes; the drop the
+    difference of those two shares."""
+    top = pub.BY_KEY["flight_top_agent"]
+    sim = pub.BY_KEY["optimal_correct"].value
+    out = {k: pub.tolerance(pub.BY_KEY[c]) for k, c in (("a", "flight_top_agent"), ("c", "flight_from_scratch"))}
+    out["paper"] = pub.wilson(sim, n_eval) + (f"binomial 95 % (Wilson) of {sim:g} % of {n_eval}",)
+    out["drop"] = pub.share_diff_band(top.value, top.n, sim, n_eval) + (
+        f"+- 1.96 sqrt(p1 q1 / {top.n} + p2 q2 / {n_eval})",)
+    return out
+
+
+def _judged(key: str, value_pct: float, band: dict) -> str:
+    lo, hi, _ = band[key]
+    return f"{lo:.0f}..{hi:.0f} | {_verdict(lo <= value_pct <= hi)}"
+
+
 def run(out: Path, params, truth, policy: list[int] | None, policy_source: str, seeds: int = 20, n_train: int = 50,
         n_eval: int = 20, seed: int = 1, progress: bool = True, study_agents: int = 20,
         study_episodes: int = 500) -> dict:
@@ -313,24 +333,26 @@ def run(out: Path, params, truth, policy: list[int] | None, policy_source: str, 
     d = np.isin(trace["ph"], (Phase.DESCEND, Phase.ACTIVE))
     lag = trace["f"][d] - trace["delayed"][d]
     pa = summary["a_paper_mode_correct_saves"]
+    band = bands(n_eval)
     lines = [
         "# Flight experiments in simulation (paper section VI, full chain)", "",
         f"Seed {seed}; true vehicle `{truth.vehicle.name}`, module profile `{params.vehicle.name}`; "
         f"{n_eval} greedy evaluation episodes each; policy of (a): {policy_source}.", "",
-        "| | this run | paper | verdict |", "|---|---|---|---|",
+        "| | this run | paper | accepted [%] | verdict |", "|---|---|---|---|---|",
         f"| (a) top policy, full chain: correct saves | {a['correct_saves']:.0%} (crashes {a['crashes']:.0%}, "
-        f"reward {a['mean_reward']:.0f}) | 80 % in flight | {_verdict(abs(a['correct_saves'] - 0.8) <= 0.15)} |",
-        f"| (a) same policy, paper mode (simulator) | {pa:.0%} | 96.4 % | {_verdict(abs(pa - 0.964) <= 0.1)} |",
+        f"reward {a['mean_reward']:.0f}) | 80 % in flight | {_judged('a', 100 * a['correct_saves'], band)} |",
+        f"| (a) same policy, paper mode (simulator) | {pa:.0%} | 96.4 % | {_judged('paper', 100 * pa, band)} |",
         f"| (a) change simulator -> chain | {100 * (a['correct_saves'] - pa):+.0f} points | -16 points | "
-        f"{_verdict(0.05 <= pa - a['correct_saves'] <= 0.3)} |",
+        f"{_judged('drop', 100 * (a['correct_saves'] - pa), band)} |",
         f"| (b) the study's top agent (gid {top['gid']}) trained on {n_train} episodes in the chain: correct "
-        f"saves | {b['correct_saves']:.0%} (reward {b['mean_reward']:.0f}) | - | - |",
+        f"saves | {b['correct_saves']:.0%} (reward {b['mean_reward']:.0f}) | - | - | - |",
         f"| (c) {seeds} agents from scratch, {n_train} episodes: correct saves, median (IQR) | "
         f"{np.median(cs):.0%} ({np.quantile(cs, 0.25):.0%}..{np.quantile(cs, 0.75):.0%}); "
         f"{np.mean(cs >= 0.8):.0%} of agents >= 80 % | 80 % after 50 flight episodes (one agent) | "
-        f"{_verdict(np.median(cs) >= 0.65)} |", "",
-        "Judging: (a) PASS if within 15 points of the paper's 80 %; the drop PASS if 5..30 points;",
-        "(c) PASS if the median agent reaches 65 % (the paper trained one agent in flight to the level of (a)).", "",
+        f"{_judged('c', 100 * float(np.median(cs)), band)} |", "",
+        "Accepted ranges (harness/experiments/published.py, from the paper's numbers and spread alone): "
+        + "; ".join(f"{k} {how}" for k, (_, _, how) in band.items()) + ". (c) judges the median agent "
+        "against the paper's one flight-trained agent.", "",
         "## Does the chain explain the drop?", "",
         f"In the descents the on-board estimate follows the true Eq 18 force through the module's 3 Hz "
         f"Butterworth4: its lag is about 145 ms, 4.4 cm of height at 0.3 m/s. Estimate minus the delayed truth "

@@ -139,6 +139,13 @@ def wilson(p_pct: float, n: int, z: float = Z95) -> tuple[float, float]:
     return 100.0 * (c - h), 100.0 * (c + h)
 
 
+def share_diff_band(p1_pct: float, n1: int, p2_pct: float, n2: int, z: float = Z95) -> tuple[float, float]:
+    """95 % normal interval [points] of the difference p1 - p2 of two independent shares."""
+    p1, p2 = p1_pct / 100.0, p2_pct / 100.0
+    h = 100.0 * z * math.sqrt(p1 * (1 - p1) / n1 + p2 * (1 - p2) / n2)
+    return p1_pct - p2_pct - h, p1_pct - p2_pct + h
+
+
 def sigma_interval(sigma: float, n: int) -> tuple[float, float]:
     """95 % chi-square interval of a standard deviation estimated from n values."""
     from scipy.stats import chi2
