@@ -81,3 +81,27 @@ def test_the_full_chain_needs_the_c_loop():
         BatchTrainer(P, Agents.table1(np.arange(2), 1, 1, P), chain="full", loop="python")
     with pytest.raises(ValueError, match="chain"):
         BatchTrainer(P, Agents.table1(np.arange(2), 1, 1, P), chain="wobble")
+
+
+def test_experiments_chain_full_trains_in_the_full_chain(tmp_path):
+    """`experiments train --chain full`: the tasks run BatchTrainer(chain="full") on the truth profile
+    (the same numbers as a direct run), not paper mode; a bad --truth is one line, exit 2."""
+    import json
+
+    from harness.experiments.cli import main
+    from harness.experiments.tasks import merge_agents
+
+    common = ["train", "--agents", "3", "--episodes", "4", "--eval-episodes", "2", "--workers", "1", "--no-progress"]
+    assert main(common + ["--chain", "full", "--out", str(tmp_path / "full")]) == 0
+    assert main(common + ["--out", str(tmp_path / "paper")]) == 0
+
+    def agents(d):
+        return merge_agents([json.loads(p.read_text()) for p in (d / "train" / "tasks").glob("*.json")])
+    full, paper = agents(tmp_path / "full"), agents(tmp_path / "paper")
+    direct = BatchTrainer(P, Agents.table1(np.arange(3), 4, 2, P), seed=1, chain="full", truth=T).run()
+    for g in range(3):
+        assert full[g]["q"] == direct[g].q.tolist() and full[g]["ticks"] == direct[g].ticks
+    assert any(full[g]["ticks"] != paper[g]["ticks"] for g in range(3))
+    assert "full chain (true vehicle bebop1_truth" in (tmp_path / "full" / "train" / "REPORT.md").read_text()
+    assert main(common + ["--chain", "full", "--truth", "nope", "--out", str(tmp_path / "bad")]) == 2
+    assert not (tmp_path / "bad").exists()

@@ -1,7 +1,8 @@
 """`python -m harness experiments {train,evaluate,snr,episodes,grid,paper,reconcile}`: the paper's
 simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch), in paper
-mode; `python -m harness experiments flight`: its section VI in the full chain
-(harness.experiments.flight, results/flight/REPORT.md).
+mode (train, evaluate, snr and episodes also with `--chain full`: the full chain, issue 9, into
+results/fullchain/ by default); `python -m harness experiments flight`: its section VI in the
+full chain (harness.experiments.flight, results/flight/REPORT.md).
 
 Every command writes results/<name>/ (REPORT.md with our numbers next to the paper's, JSON/CSV
 data, PNG figures, tasks/<hash>.json cache) and resumes from the cache when re-run.
@@ -23,7 +24,7 @@ MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "
            "paper": "paper", "reconcile": "reconcile"}
 
 
-def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int) -> None:
+def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int, chain: bool = False) -> None:
     g = p.add_argument_group("scale")
     g.add_argument("--agents", type=COUNT, default=agents, help=f"agents (per level / set / N) (default {agents})")
     g.add_argument("--episodes", type=integer(0, 10**6), default=episodes,
@@ -34,7 +35,14 @@ def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episode
     g.add_argument("--seeds", type=integer(0, MAX_SEED), nargs="+", default=None, metavar="N",
                    help="independent seeds instead of --seed: N (= 1..N) or a list S1 S2 ...; each seed's "
                         "results in OUT/seed<s>/ and the headlines as mean and spread over them")
-    add_profile_arguments(p.add_argument_group("model"))
+    m = p.add_argument_group("model")
+    add_profile_arguments(m)
+    if chain:
+        m.add_argument("--chain", choices=("paper", "full"), default="paper",
+                       help="paper: Eq 18 + the paper's noise injected (default); full: the true vehicle, its "
+                            "sensors and the core's own estimate (docs/fullchain.md), default --out results/fullchain")
+        m.add_argument("--truth", default=None, metavar="NAME|PATH",
+                       help="--chain full: the true vehicle's profile (default <params>_truth)")
     x = p.add_argument_group("execution")
     x.add_argument("--workers", type=integer(1, 1024), default=None,
                    help="local worker processes (default: all cores)")
@@ -53,17 +61,17 @@ def parser() -> argparse.ArgumentParser:
                        description="The paper's simulation study (section V.B) in batch mode.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("train", help="100 agents x 500 episodes, 100 evaluations each (Fig 9, 10, 11)")
-    _common(p, 100, 500, 100)
+    _common(p, 100, 500, 100, chain=True)
     p = sub.add_parser("evaluate", help="one policy over 10,000 greedy episodes (100 blocks of 100)")
-    _common(p, 100, 0, 100)
+    _common(p, 100, 0, 100, chain=True)
     p.add_argument("--policy", help="JSON file with 'policy': 27 action codes (default results/train/top_policy.json)")
     p.add_argument("--blocks", type=COUNT, default=100, help="blocks (default 100)")
     p.add_argument("--per-block", type=COUNT, default=100, help="episodes per block (default 100)")
     p = sub.add_parser("snr", help="26 noise levels, 100 agents x 500 episodes each (Fig 12, 13)")
-    _common(p, 100, 500, 100)
+    _common(p, 100, 500, 100, chain=True)
     p.add_argument("--levels", type=integer(1, 26), default=26, help="how many of the 26 levels (spread; default 26)")
     p = sub.add_parser("episodes", help="N in {25, 50, 100, 500, 1000} training episodes (Fig 14)")
-    _common(p, 100, 0, 100)
+    _common(p, 100, 0, 100, chain=True)
     p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000], help="training lengths")
     p = sub.add_parser("grid", help="216 hyper-parameter sets x 10 agents, initial and continued training (Table 1)")
     _common(p, 10, 500, 100)
@@ -111,6 +119,11 @@ def _main(argv: list[str]) -> int:
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     profile_from_args(args)          # a bad profile or value stops here, before any work
+    if getattr(args, "chain", "paper") == "full":
+        from harness.experiments.tasks import truth_of
+        truth_of(args)               # and a bad truth profile
+        if args.out == "results":
+            args.out = "results/fullchain"
     output_folder(args.out)
     if args.keep_logs:
         output_folder(args.keep_logs, "--keep-logs")

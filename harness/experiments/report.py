@@ -85,7 +85,9 @@ def write_csv(path: Path, header: list[str], rows) -> Path:
 def scale_note(args) -> str:
     return (f"Scale: {args.agents} agents, {args.episodes} training episodes, {args.eval_episodes} greedy "
             f"evaluation episodes per agent, seed {args.seed}, profile {args.params}"
-            + (f", changes {args.changes}" if getattr(args, "changes", None) else "") + ".")
+            + (f", changes {args.changes}" if getattr(args, "changes", None) else "")
+            + (f"; full chain (true vehicle {args.truth or str(args.params) + '_truth'}, the core's own estimate)"
+               if getattr(args, "chain", "paper") == "full" else "") + ".")
 
 
 def out_dir(args, name: str) -> Path:

@@ -55,10 +55,13 @@ class Task:
     keep_logs: str | None = None      # folder for the decision logs as CSV (not part of the key)
     source: str = ""                  # where the profile came from (a label, not part of the key)
     code: str = field(default_factory=code_version)
+    chain: str = "paper"              # BatchTrainer's chain: "paper" or "full"
+    truth: dict | None = None         # chain "full": the true vehicle's profile values
 
     def key(self) -> str:
+        extra = {} if self.chain == "paper" else {"chain": self.chain, "truth": self.truth}
         blob = json.dumps({"v": TASK_VERSION, "code": self.code, "profile": self.profile, "seed": self.seed,
-                           "agents": self.agents}, sort_keys=True)
+                           "agents": self.agents, **extra}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
     def n_agents(self) -> int:
@@ -83,7 +86,9 @@ def run_task(task: Task) -> dict:
     params = Params(task.profile, task.source)
     agents = Agents.from_dict(task.agents)
     logs = None if task.keep_logs is None else Path(task.keep_logs) / task.study
-    tr = BatchTrainer(params, agents, seed=task.seed, n_slots=task.slots, keep_logs=logs)
+    truth = None if task.truth is None else Params(task.truth, "truth")
+    tr = BatchTrainer(params, agents, seed=task.seed, n_slots=task.slots, keep_logs=logs, chain=task.chain,
+                      truth=truth)
     res = tr.run()
     out = {}
     for gid, r in res.items():
@@ -197,6 +202,11 @@ def params_of(args, extra: dict | None = None) -> Params:
     return p.replace(**ch) if ch else p
 
 
+def truth_of(args) -> Params:
+    """--chain full: the true vehicle's profile (--truth, default <params>_truth)."""
+    return load_params(args.truth or f"{Path(str(args.params)).stem}_truth")
+
+
 def runner_of(args) -> Runner:
     """The task runner of a study's command line (workers, scheduler, progress bar)."""
     return Runner(Path(args.out), workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
@@ -208,5 +218,8 @@ def tasks_for(study: str, args, agents, params: Params, seed: int | None = None,
     workers = args.workers or os.cpu_count() or 1
     n_tasks = -(-max(-(-len(agents) // max(1, args.block)), 1) // workers) * workers
     block = max(1, -(-len(agents) // n_tasks))
+    chain = getattr(args, "chain", "paper")
+    truth = truth_of(args).to_dict() if chain == "full" else None
     return [Task(study, params.to_dict(), args.seed if seed is None else seed, a, slots=args.slots, tag=tag,
-                 keep_logs=getattr(args, "keep_logs", None), source=params.source) for a in split_agents(agents, block)]
+                 keep_logs=getattr(args, "keep_logs", None), source=params.source, chain=chain, truth=truth)
+            for a in split_agents(agents, block)]
