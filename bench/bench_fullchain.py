@@ -1,13 +1,15 @@
-"""Full-chain against paper-mode agent-steps per second on one core, measured in the same run.
+"""Full-chain against paper-mode agent-steps per second on one core, in the batch, in the same run.
 
-Paper mode: the batch trainer (harness.batch, its C loop: core + plant + noise) on one worker,
-1000 agents x 20 training episodes, agent-steps = ticks of the agents' episodes. Full chain:
-harness.fullchain.ChainFlight with its C loop (harness/chain_loop: per-vehicle numpy bit
-generators, the C chain sim/cplant/fullchain.c, the glue's conversions, the C core in estimate
-mode), N vehicles flying greedy episodes of a fixed policy after their Eq 10 initialisation,
-64 ticks per call; agent-steps = vehicle-ticks. Target of issue 9: >= 1.5e6 full-chain
-agent-steps/s per core. Writes bench/results/fullchain.json.
-Usage: python bench/bench_fullchain.py [--vehicles N] [--seconds S]
+Both run the batch trainer (harness.batch.trainer.BatchTrainer in this process, its C loop) on
+the same agents: N agents x E training episodes (Table 1), 1000 slots; per core = per CPU second
+of this process (the machine is shared; wall time is recorded too). Paper mode: core + plant + noise per tick. Full chain (chain="full"): the chain's
+8 normals per tick from each agent's generator, cfull_sense_one, the glue, the core in
+estimate mode (its 2 s Eq 10 initialisation first), cfull_step_one. Agent-steps = ticks of the
+agents' episodes (the full chain's initialisation and its flights back to the start point are
+flown but not counted, as paper mode's teleport costs nothing; they are reported as ticks
+flown). Target of issue 9: >= 1.5e6
+full-chain agent-steps/s per core. Writes bench/results/fullchain.json.
+Usage: python bench/bench_fullchain.py [--agents N] [--episodes E]
 """
 from __future__ import annotations
 
@@ -25,58 +27,38 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from codegen.protocol import Phase  # noqa: E402
 from codegen.schema import load_params  # noqa: E402
 
 
-def paper_mode(agents: int = 1000, episodes: int = 20) -> dict:
+def batch(chain: str, agents: int, episodes: int) -> dict:
+    """One BatchTrainer in this process: wall and CPU time (the machine is shared)."""
     from harness.batch.agents import Agents
-    from harness.experiments.tasks import Runner, Task, split_agents
-    P = load_params("bebop1")
-    ag = Agents.table1(np.arange(agents), episodes, 0, P)
-    with tempfile.TemporaryDirectory() as d:
-        r = Runner(Path(d), workers=1, progress=False)
-        t = time.perf_counter()
-        res = r.run([Task("bench", P.to_dict(), 1, x, slots=1000) for x in split_agents(ag, agents)])
-        wall = time.perf_counter() - t
-    ticks = sum(x["agent_ticks"] for x in res)
-    return {"agents": agents, "episodes": episodes, "agent_steps": ticks, "wall_s": round(wall, 2),
-            "agent_steps_per_s": ticks / wall}
-
-
-def full_chain(n: int, seconds: float) -> dict:
-    from harness.fullchain import ChainFlight
+    from harness.batch.trainer import BatchTrainer
     P, T = load_params("bebop1"), load_params("bebop1_truth")
-    fl = ChainFlight(n, P, T, seed=1, loop="c")
-    fl.run_c(1800)                      # INIT, RETURN, settle: every vehicle waits for a policy
-    policy = [2 if s // 3 <= 4 else 1 for s in range(27)]
-    sent = np.zeros(n, np.int64)
-    ticks, in_ep, t0 = 0, 0, time.perf_counter()
-    out = fl.core.out
-    while time.perf_counter() - t0 < seconds:
-        for i in np.flatnonzero((out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0)):
-            sent[i] += 1
-            fl.send_policy(int(i), policy, int(sent[i]), evaluation=True)
-            fl.core.episode(int(i))
-        fl.run_c(64)
-        ticks += 64
-        in_ep += 64 * int(np.count_nonzero(np.isin(out["phase"], (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING,
-                                                                  Phase.SAVING))))
-    dt = time.perf_counter() - t0
-    return {"vehicles": n, "ticks": ticks, "wall_s": round(dt, 2), "agent_steps_per_s": n * ticks / dt,
-            "in_episode_fraction": in_ep / (n * ticks), "us_per_tick": 1e6 * dt / ticks}
+    tr = BatchTrainer(P, Agents.table1(np.arange(agents), episodes, 0, P), seed=1, n_slots=1000, chain=chain,
+                      truth=T)
+    t, c = time.perf_counter(), time.process_time()
+    tr.run()
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    out = {"chain": chain, "agents": agents, "episodes": episodes, "agent_steps": tr.agent_ticks,
+           "wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "agent_steps_per_s": tr.agent_ticks / wall,
+           "agent_steps_per_cpu_s": tr.agent_ticks / cpu}
+    if chain == "full":
+        out["ticks_flown"] = tr.flown_ticks
+        out["ticks_flown_per_cpu_s"] = tr.flown_ticks / cpu
+    return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--vehicles", type=int, default=1000)
-    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--agents", type=int, default=1000)
+    ap.add_argument("--episodes", type=int, default=20)
     a = ap.parse_args(argv)
-    paper = paper_mode()
-    full = full_chain(a.vehicles, a.seconds)
-    out = {"name": "fullchain_steps", "value": round(full["agent_steps_per_s"]), "unit": "agent-steps/s",
-           "target": 1.5e6, "paper_mode_agent_steps_per_s": round(paper["agent_steps_per_s"]),
-           "ratio_full_to_paper": full["agent_steps_per_s"] / paper["agent_steps_per_s"],
+    paper = batch("paper", a.agents, a.episodes)
+    full = batch("full", a.agents, a.episodes)
+    out = {"name": "fullchain_steps", "value": round(full["agent_steps_per_cpu_s"]), "unit": "agent-steps/s per core",
+           "target": 1.5e6, "paper_mode_agent_steps_per_s": round(paper["agent_steps_per_cpu_s"]),
+           "ratio_full_to_paper": full["agent_steps_per_cpu_s"] / paper["agent_steps_per_cpu_s"],
            "command": "python bench/bench_fullchain.py " + " ".join(argv if argv is not None else sys.argv[1:]),
            "machine": {"platform": platform.platform(), "cores": os.cpu_count(),
                        "python": platform.python_version(), "numpy": np.__version__},
@@ -84,7 +66,8 @@ def main(argv=None) -> int:
     path = Path(__file__).resolve().parent / "results" / "fullchain.json"
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
-    print(f"full chain {full['agent_steps_per_s']:.3g} agent-steps/s, paper mode {paper['agent_steps_per_s']:.3g} "
+    print(f"per CPU second: full chain {full['agent_steps_per_cpu_s']:.3g} agent-steps "
+          f"({full['ticks_flown_per_cpu_s']:.3g} ticks flown), paper mode {paper['agent_steps_per_cpu_s']:.3g} "
           f"(ratio {out['ratio_full_to_paper']:.3f}); wrote {path}")
     return 0
 
