@@ -2,12 +2,12 @@
 
 Both run the batch trainer (harness.batch.trainer.BatchTrainer in this process, its C loop) on
 the same agents: N agents x E training episodes (Table 1), 1000 slots; per core = per CPU second
-of this process (the machine is shared; wall time is recorded too). Paper mode: core + plant + noise per tick. Full chain (chain="full"): the chain's
-8 normals per tick from each agent's generator, cfull_sense_one, the glue, the core in
-estimate mode (its 2 s Eq 10 initialisation first), cfull_step_one. Agent-steps = ticks of the
-agents' episodes (the full chain's initialisation and its flights back to the start point are
-flown but not counted, as paper mode's teleport costs nothing; they are reported as ticks
-flown). Target of issue 9: >= 1.5e6
+of this process (the machine is shared; wall time is recorded too). Paper mode: core + plant +
+noise per tick. Full chain (chain="full"): the chain's 8 normals per tick from each agent's
+generator, cfull_sense_one, the glue, the core in estimate mode (its 2 s Eq 10 initialisation
+first), cfull_step_one. Agent-steps = ticks of the agents' episodes (the full chain's
+initialisations and flights back to the start point are flown but not counted, as paper mode's
+teleport costs nothing; they are reported as ticks flown). Target of issue 9: >= 1.5e6
 full-chain agent-steps/s per core. Writes bench/results/fullchain.json.
 Usage: python bench/bench_fullchain.py [--agents N] [--episodes E]
 """

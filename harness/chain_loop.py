@@ -33,7 +33,7 @@ def build(params=None, verbose: bool = False):
     c = core_parts(params, None, None)
     np_inc, np_lib = numpy_random()
     chain_src = [cplant.SRC_DIR / n for n in cfullchain.SOURCES]
-    tag = digest(chain_src + [SRC_DIR / "chain_loop.h", SRC_DIR / "chain_loop.c", SRC_DIR / "chain_glue.h", Path(__file__)],
+    tag = digest(chain_src + [SRC_DIR / n for n in ("chain_loop.h", "chain_loop.c", "chain_glue.h")] + [Path(__file__)],
                  c["tag"], CFLAGS, np.__version__)
     cdef = "\n".join([c["cdef"], cplant.cdef(), cfullchain.cdef(), _cdef()])
     source = c["headers"] + '#include "plant.h"\n#include "fullchain.h"\n#include "chain_loop.h"\n'

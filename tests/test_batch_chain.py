@@ -18,9 +18,9 @@ POLICY = [2 if s // 3 <= 4 else 1 for s in range(27)]
 
 def test_the_batch_full_chain_equals_the_python_driven_chain():
     """Same seeds: the same outcomes in every episode and the same learnt Q. The reference reads
-    each decision's height from the core's CSV log (decimal text), the batch keeps the float32,
-    so the save reward of Eq 20 (linear in that height) agrees to ~1e-8; every other reward is
-    a constant of Eq 19/20 and agrees exactly."""
+    each decision's height from the core's CSV log (9 significant digits, read as float64), the
+    batch keeps the float32, so the save reward of Eq 20 (linear in that height) agrees to ~1e-8;
+    every other reward is a constant of Eq 19/20 and agrees exactly."""
     py = ChainTrainer(P, T, 3, seed=5, n_train=8, loop="python")
     c = ChainTrainer(P, T, 3, seed=5, n_train=8, loop="c")
     ra, rb = py.run(2), c.run(2)
@@ -105,3 +105,27 @@ def test_experiments_chain_full_trains_in_the_full_chain(tmp_path):
     assert "full chain (true vehicle bebop1_truth" in (tmp_path / "full" / "train" / "REPORT.md").read_text()
     assert main(common + ["--chain", "full", "--truth", "nope", "--out", str(tmp_path / "bad")]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_full_chain_logs_carry_the_cores_own_estimate(tmp_path):
+    """keep_logs in the full chain: each episode's CSV gives the batch's totals through the critic's
+    own loader, and its f_ext_z is the core's estimate (re-binned, the state column of every decision)."""
+    from codegen.logio import read_log
+    from codegen.protocol import ACTION_INDEX, Action
+    from harness.episode_log import load_episode
+    from sim.actor import state_bin
+
+    res = BatchTrainer(P, Agents.table1(np.arange(2), 3, 1, P), seed=2, chain="full", truth=T,
+                       keep_logs=tmp_path).run()
+    col = {int(k): v for k, v in ACTION_INDEX.items()}
+    for g, r in res.items():
+        totals = np.concatenate([r.train_reward, r.eval_reward])
+        for k, want in enumerate(totals):
+            path = tmp_path / f"agent{g}" / f"ep{k}.csv"
+            assert load_episode(path, P).total_reward == pytest.approx(want, abs=1e-9)
+            log = read_log(path, ("f_ext_z", "state", "action"))
+            dec = log["state"] >= 0
+            prev = np.concatenate([[col[int(Action.NO_ACTION)]], [col[int(c)] for c in log["action"][dec][:-1]]])
+            np.testing.assert_array_equal(log["state"][dec].astype(np.int64),
+                                          state_bin(log["f_ext_z"][dec].astype(np.float32), P) * 3 + prev)
+            assert np.std(log["f_ext_z"]) > 0.0
