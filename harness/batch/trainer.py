@@ -211,7 +211,7 @@ class BatchTrainer:
             self.cloop = cloop.CLoop(self)
         self.ticks = 0
         self.agent_ticks = 0   # ticks of agents inside episodes
-        self.flown_ticks = 0   # full chain: every tick flown (initialisation, returns, waits before a round)
+        self._flown = 0        # full chain: ticks flown by the agents that left their slots
         self.wall = 0.0
 
     # --- assignment -----------------------------------------------------------------
@@ -255,7 +255,7 @@ class BatchTrainer:
             if self.chain is not None:   # take-off hover, where the core's Eq 10 initialisation runs
                 mask = np.zeros(self.n, bool)
                 mask[take] = True
-                self.flown_ticks += int(self.chain.tick[mask].sum())
+                self._flown += int(self.chain.tick[mask].sum())
                 self.chain.reset(mask, self.z_init)
 
     # --- policies -------------------------------------------------------------------
@@ -486,7 +486,10 @@ class BatchTrainer:
             else:
                 self.tick()
         self.wall += time.perf_counter() - t0
-        if self.chain is not None:
-            self.flown_ticks += int(self.chain.tick.sum())
-            self.chain.tick[:] = 0
         return self.results
+
+    @property
+    def flown_ticks(self) -> int:
+        """The full chain: every tick flown (Eq 10 initialisations, episodes, flights back); the
+        chain counts each vehicle's ticks since its take-off."""
+        return self._flown + (0 if self.chain is None else int(self.chain.tick.sum()))
