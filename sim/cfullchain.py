@@ -1,6 +1,6 @@
 """The full chain in C (sim/cplant/fullchain.c): a drop-in for sim.fullchain.FullChain.
 
-`CFullChain(n, truth, sensors)` has FullChain's constructor, methods (reset, sense, glue, step)
+`CFullChain(n, truth, sensors, wobble=...)` has FullChain's constructor, methods (reset, sense, glue, step)
 and arrays; the arrays are numpy's and the C structs point at them. Its true vehicle is a
 sim.cplant.CVerticalPlant of the truth profile built into the same extension (plant.c +
 fullchain.c), so the loop calls the plant's halves directly. Reset stays in numpy (the same
@@ -15,6 +15,7 @@ import numpy as np
 
 from sim import cplant
 from sim.cffi_build import digest, load_or_build
+from sim.chain_vehicle import Wobble
 from sim.fullchain import ACC_FRAC, INFLOW, N_NOISE, RADS2RPM, RATE_FRAC, ChainSensors, FullChain
 
 SOURCES = ("plant.h", "plant.c", "fullchain.h", "fullchain.c")
@@ -35,7 +36,10 @@ def build(verbose: bool = False):
                          [str(cplant.SRC_DIR)], cplant.CFLAGS, verbose=verbose)
 
 
-_ARRAYS = ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "vib_phase", "spec_z", "z_hist", "vz_hist")
+_ARRAYS = ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "vib_phase", "ins_vn", "ins_att", "ins_rmat",
+           "z_hist", "vz_hist", "body_hist")
+#: the true vehicle's arrays (sim.chain_vehicle.ChainVehicle)
+_VEH_ARRAYS = ("att", "att_sp", "rates", "vel", "dist", "spec", "omega4", "act_x1", "act_x2", "act_y2")
 
 
 def fill_struct(fc, ffi, chain: FullChain) -> None:
@@ -50,21 +54,29 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
         fc.acc_bias[j], fc.gyro_bias[j] = s.acc_bias[j], s.gyro_bias[j]
     fc.pos_sigma, fc.speed_sigma, fc.rads2rpm = s.pos_sigma, s.speed_sigma, RADS2RPM
     fc.rpm_period, fc.mocap_period, fc.hist_len = s.rpm_period, s.mocap_period, chain.hist_len
-    for name in _ARRAYS:
-        a = getattr(chain, name)
-        if not a.flags.c_contiguous or a.dtype != np.float64:
-            raise ValueError(f"{name} must be a contiguous float64 array")
-        setattr(fc, name, ffi.cast("double *", a.ctypes.data))
+    veh = chain.veh
+    fc.dt, fc.dist_a, fc.neg_k_g = veh.dt, veh.dist_a, veh.neg_k_g
+    for j in range(3):
+        fc.dist_b[j], fc.kp[j], fc.kd[j], fc.mix[j] = veh.dist_b[j], veh.kp[j], veh.kd[j], veh.mix[j]
+    fc.k, fc.l, fc.arm_x_ixx, fc.arm_y_iyy = veh.k, veh.l, veh.arm_x_ixx, veh.arm_y_iyy
+    fc.c_p, fc.c_q, fc.kd_x, fc.kd_y, fc.neg_mu = veh.c_p, veh.c_q, veh.kd_x, veh.kd_y, veh.neg_mu
+    for owner, names in ((chain, _ARRAYS), (veh, _VEH_ARRAYS)):
+        for name in names:
+            a = getattr(owner, name)
+            if not a.flags.c_contiguous or a.dtype != np.float64:
+                raise ValueError(f"{name} must be a contiguous float64 array")
+            setattr(fc, name, ffi.cast("double *", a.ctypes.data))
     fc.tick = ffi.cast("int64_t *", chain.tick.ctypes.data)
 
 
 class CFullChain(FullChain):
     """n true vehicles with their sensors, sensed and stepped in C (see sim.fullchain.FullChain)."""
 
-    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), ext=None, inflow: float = INFLOW):
+    def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), ext=None, inflow: float = INFLOW,
+                 wobble: Wobble = Wobble()):
         self.ffi, self.lib = build() if ext is None else ext
         super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
-                         inflow=inflow)
+                         inflow=inflow, wobble=wobble)
         self.plant.c_plant.inflow = self.inflow
         self.c_chain = self.ffi.new("cfull_t *")
         fill_struct(self.c_chain, self.ffi, self)

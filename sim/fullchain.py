@@ -8,24 +8,26 @@ estimator (Eq 12 on 13 filtered signals, Eq 10 rotor-gain initialisation) produc
 
 Per 1/512 s tick, in the order of Paparazzi's main loop (`sense`, then the module, then `step`):
 
-  sense(noise)  IMU: accelerometer = true specific force + bias + white noise + a rotor-vibration
-                component (triangle wave at the rotor frequency), quantised to the IMU's counts,
-                then to Paparazzi's BFP (int32, 10 fractional bits); gyros likewise (12 bits).
-                ESC: observed rotor speed as integer rpm (actuators_bebop rpm_obs), every
-                rpm_period ticks. Motion capture: a fix every mocap_period ticks carrying the
-                height and vertical speed of mocap_delay ticks ago plus white noise; the INS
-                passes the last fix through (held between fixes).
+  sense(noise)  IMU: accelerometer = true body specific force (thrust, drag, F_ext: what Eq 5
+                adds to gravity rotated into the body) + bias + white noise + a rotor-vibration
+                component (triangle wave at the mean rotor frequency), quantised to the IMU's
+                counts, then to Paparazzi's BFP (int32, 10 fractional bits); gyros = p q r + bias
+                + noise likewise (12 bits). ESC: the four observed rotor speeds as integer rpm
+                (actuators_bebop rpm_obs), every rpm_period ticks. Motion capture: a fix every
+                mocap_period ticks carrying the height, the NED speed (+ white noise) and the
+                attitude of mocap_delay ticks ago; the INS passes the last fix through (held
+                between fixes, with its rotation matrix in float as Paparazzi's state holds it).
+                The hover wobble's disturbance torque takes its normals here (sim.chain_vehicle).
   (the module)  reads `glue()`: the aoa_sensors_t fields exactly as airflow_oa.c converts them
                 (ACCEL_FLOAT_OF_BFP, RATE_FLOAT_OF_BFP, rpm_obs & 0x7FFF, ENU height and speed,
-                body speed w = -vz in level flight), as float32.
-  step(...)     Paparazzi's vertical loop (sim.vertical_loop) on the INS height, speed and
-                accelerometer-derived acceleration -> throttle map -> 15 Hz actuator ->
-                Eq 5 (z row) with the truth's Eq 18 force -> ground contact (sim.plant).
+                body speed = the INS rotation matrix times the NED speed, in float), as float32.
+  step(...)     Paparazzi's vertical loop (sim.vertical_loop) on the INS height, speed and the
+                accelerometer's NED acceleration -> throttle map -> the attitude loop and mixer ->
+                four 15 Hz actuators -> Eq 5 and Eq 6 with the truth's Eq 18 force
+                (sim.chain_vehicle) -> ground contact.
 
-The vehicle stays level (no attitude motion: phi = theta = 0, u = v = 0; the gyros read bias
-and noise only) and its four rotors turn at one speed. `noise` is (n, N_NOISE) standard normals
-per tick, drawn by the caller (one seeded stream per vehicle in the batch), always all of
-them, used or not, so the streams never depend on the flight.
+`noise` is (n, N_NOISE) standard normals per tick, drawn by the caller (one seeded stream per
+vehicle in the batch), always all of them, used or not, so the streams never depend on the flight.
 
 `FullChain` is the numpy reference; sim.cfullchain.CFullChain is the C port (bit-identical).
 """
@@ -38,13 +40,15 @@ import numpy as np
 
 from sim.filters import butter_sos
 from sim.groundeffect import Eq18Batch, GroundEffect, f_ext_eq18
+from sim.chain_vehicle import ChainVehicle, Wobble, cos_poly, sin_poly
 from sim.plant import G, VerticalPlant, reset_selection
 from sim.vertical_loop import HOVER
 
 RADS2RPM = 60.0 / (2.0 * math.pi)
 ACC_FRAC, RATE_FRAC = 1024.0, 4096.0      # Paparazzi INT32_ACCEL_FRAC 10, INT32_RATE_FRAC 12
-#: normals per vehicle and tick: acc x, y, z, gyro p, q, r, mocap z, mocap vz
-N_NOISE = 8
+#: normals per vehicle and tick: acc x, y, z, gyro p, q, r, mocap z, vz (up), vx, vy (NED),
+#: disturbance torque roll, pitch, yaw
+N_NOISE = 13
 #: the true rotors' thrust per omega^2 grows by this factor per m/s of descent (w, body z down):
 #: blade-element momentum theory for the Bebop 1's 3-blade 0.064 m propellers at hover
 #: (docs/fullchain.md: dC_T/C_T = 1.7 % at 0.3 m/s). Eq 12 takes k/m constant.
@@ -104,22 +108,35 @@ def calibrated_acc_sigma(params, target_sigma: float = 0.123, acc_lsb: float = 9
     return math.sqrt((target_sigma / g) ** 2 - acc_lsb ** 2 / 12.0)
 
 
+def rmat_n2b(phi, theta, psi):
+    """Paparazzi's NED-to-body rotation matrix of Z-Y-X Euler angles (float_rmat_of_eulers_321),
+    row major, as 9 arrays, in double with sim.chain_vehicle's sin and cos (same bits in C)."""
+    sph, cph, sth, cth = sin_poly(phi), cos_poly(phi), sin_poly(theta), cos_poly(theta)
+    sps, cps = sin_poly(psi), cos_poly(psi)
+    return (cth * cps, cth * sps, -sth,
+            sph * sth * cps - cph * sps, sph * sth * sps + cph * cps, sph * cth,
+            cph * sth * cps + sph * sps, cph * sth * sps - sph * cps, cph * cth)
+
+
 class FullChain:
     """n true vehicles with their sensors (numpy reference; see the module docstring).
 
     truth: the true vehicle's profile (codegen.schema.Params). Attributes after `sense`
-    (float64, shape (n,) unless noted, integer-valued where the glue reads integers):
-    acc_bfp (n, 3), rate_bfp (n, 3), rpm_obs, ins_z, ins_vz; truth: z, vz, f_ext, omega.
+    (float64, integer-valued where the glue reads integers): acc_bfp (n, 3), rate_bfp (n, 3),
+    rpm_obs (n, 4), ins_z, ins_vz (up), ins_vn (n, 2, NED x y), ins_att (n, 3), ins_rmat (n, 9,
+    float32 values); truth: z, vz, f_ext, the plant's omega (mean rotor speed) and `veh`
+    (sim.chain_vehicle.ChainVehicle: attitude, rates, body speeds, four rotors).
     """
 
     def __init__(self, n: int, truth, sensors: ChainSensors = ChainSensors(), plant=None,
-                 inflow: float = INFLOW):
+                 inflow: float = INFLOW, wobble: Wobble = Wobble()):
         self.n = n
         self.truth = truth
         self.s = sensors
         self.inflow = float(inflow)
         # the true vehicle in Paparazzi's loop (the C port passes its CVerticalPlant)
         self.plant = VerticalPlant(n, truth) if plant is None else plant
+        self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
         acc_sigma = sensors.acc_sigma
         if acc_sigma is None:
             acc_sigma = calibrated_acc_sigma(truth, sensors.target_sigma, sensors.acc_lsb)
@@ -128,13 +145,13 @@ class FullChain:
         self.hist_len = sensors.mocap_delay + 1
         f = np.zeros
         self.tick = np.zeros(n, dtype=np.int64)
-        self.acc_bfp, self.rate_bfp = f((n, 3)), f((n, 3))
-        self.rpm_obs, self.ins_z, self.ins_vz, self.vib_phase = f(n), f(n), f(n), f(n)
+        self.acc_bfp, self.rate_bfp, self.rpm_obs = f((n, 3)), f((n, 3)), f((n, 4))
+        self.ins_z, self.ins_vz, self.vib_phase = f(n), f(n), f(n)
+        self.ins_vn, self.ins_att, self.ins_rmat = f((n, 2)), f((n, 3)), f((n, 9))
         self.z_hist, self.vz_hist = f((n, self.hist_len)), f((n, self.hist_len))
-        self.spec_z = f(n)           # true specific force, body z [m/s^2]
+        self.body_hist = f((n, self.hist_len, 6))     # u v w phi theta psi
         self._rows = np.arange(n)
         self._eq18 = Eq18Batch(n, self.plant.ge)
-        self._omega_cmd = f(n)
         self.reset(None, truth.episode.start_height)
 
     # ------------------------------------------------------------------ views of the truth
@@ -150,27 +167,33 @@ class FullChain:
     def f_ext(self) -> np.ndarray:
         return self.plant.f_ext
 
+    @property
+    def spec(self) -> np.ndarray:
+        """true body specific force (n, 3) [m/s^2]"""
+        return self.veh.spec
+
     def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
-        """Selected vehicles hover at rest at z0 with their INS on a fresh fix there."""
+        """Selected vehicles hover level and at rest at z0 with their INS on a fresh fix there."""
         picked = reset_selection(self.n, mask, z0)
         if picked is None:
             return
         mask, z0a = picked
         sel = slice(None) if mask is None else mask
         self.plant.reset(mask, z0a if mask is None else self._full(z0a, mask))
-        pl = self.plant
-        # true specific force at hover: -k4 omega^2 + F_ext (= -g)
-        om = pl.omega[sel]
-        self.spec_z[sel] = om * om * -pl.dyn.k4 + pl.f_ext[sel]
+        self.veh.reset(sel)
         self.tick[sel] = 0
         self.vib_phase[sel] = 0.0
         self.ins_z[sel] = z0a
         self.ins_vz[sel] = 0.0
+        self.ins_vn[sel] = 0.0
+        self.ins_att[sel] = 0.0
+        self.ins_rmat[sel] = np.eye(3).ravel()
         self.z_hist[sel] = z0a[:, None]
         self.vz_hist[sel] = 0.0
+        self.body_hist[sel] = 0.0
         self.acc_bfp[sel] = 0.0
         self.rate_bfp[sel] = 0.0
-        self.rpm_obs[sel] = np.rint(om * RADS2RPM)
+        self.rpm_obs[sel] = np.rint(self.veh.omega4[sel] * RADS2RPM)
 
     def _full(self, vals: np.ndarray, mask: np.ndarray) -> np.ndarray:
         out = np.zeros(self.n)
@@ -180,38 +203,49 @@ class FullChain:
     # ---------------------------------------------------------------------- sensors
     def sense(self, noise: np.ndarray) -> None:
         """Synthesise this tick's sensor readings from the true state; noise (n, N_NOISE)."""
-        s, pl = self.s, self.plant
+        s, pl, veh = self.s, self.plant, self.veh
         nz = np.asarray(noise, dtype=np.float64)
         if nz.shape != (self.n, N_NOISE):
             raise ValueError(f"noise has shape {nz.shape}; expected ({self.n}, {N_NOISE})")
-        om = pl.omega
-        # rotor vibration: a triangle wave at the rotor frequency (phase in cycles)
-        self.vib_phase += om * (self.dt / (2.0 * math.pi))
+        # rotor vibration: a triangle wave at the mean rotor frequency (phase in cycles)
+        self.vib_phase += pl.omega * (self.dt / (2.0 * math.pi))
         self.vib_phase -= np.floor(self.vib_phase)
         vib = (np.abs(self.vib_phase - 0.5) * 4.0 - 1.0) * s.vib_amp
         lsb_bfp = s.acc_lsb * ACC_FRAC
         for j in range(3):
-            a = (self.spec_z if j == 2 else 0.0) + s.acc_bias[j] + nz[:, j] * self.acc_sigma
+            a = (veh.spec[:, j] + s.acc_bias[j]) + nz[:, j] * self.acc_sigma
             if j == 2:
                 a = a + vib
             counts = np.clip(np.rint(a / s.acc_lsb), -32768.0, 32767.0)
             self.acc_bfp[:, j] = np.rint(counts * lsb_bfp) + 0.0    # + 0.0: an int32 has no -0
         lsb_bfp = s.gyro_lsb * RATE_FRAC
         for j in range(3):
-            r = s.gyro_bias[j] + nz[:, 3 + j] * s.gyro_sigma
+            r = (veh.rates[:, j] + s.gyro_bias[j]) + nz[:, 3 + j] * s.gyro_sigma
             counts = np.clip(np.rint(r / s.gyro_lsb), -32768.0, 32767.0)
             self.rate_bfp[:, j] = np.rint(counts * lsb_bfp) + 0.0
-        # ESC report: integer rpm of the true rotor speed (15 bits)
-        rep = self.tick % s.rpm_period == 0
-        self.rpm_obs[:] = np.where(rep, np.clip(np.rint(om * RADS2RPM), 0.0, 32767.0), self.rpm_obs)
+        # ESC reports: integer rpm of each true rotor speed (15 bits)
+        rep = (self.tick % s.rpm_period == 0)[:, None]
+        self.rpm_obs[:] = np.where(rep, np.clip(np.rint(veh.omega4 * RADS2RPM), 0.0, 32767.0), self.rpm_obs)
         # motion capture through its latency: the fix carries the state of mocap_delay ticks ago
         k = self.tick % self.hist_len
         self.z_hist[self._rows, k] = pl.z
         self.vz_hist[self._rows, k] = pl.vz
+        self.body_hist[self._rows, k, :3] = veh.vel
+        self.body_hist[self._rows, k, 3:] = veh.att
         old = (self.tick + 1) % self.hist_len
         fix = self.tick % s.mocap_period == 0
         self.ins_z[:] = np.where(fix, self.z_hist[self._rows, old] + nz[:, 6] * s.pos_sigma, self.ins_z)
         self.ins_vz[:] = np.where(fix, self.vz_hist[self._rows, old] + nz[:, 7] * s.speed_sigma, self.ins_vz)
+        if fix.any():
+            b = self.body_hist[self._rows[fix], old[fix]]
+            u, v, w = b[:, 0], b[:, 1], b[:, 2]
+            m = rmat_n2b(b[:, 3], b[:, 4], b[:, 5])
+            # NED speed = R^T (u, v, w)
+            self.ins_vn[fix, 0] = ((m[0] * u + m[3] * v) + m[6] * w) + nz[fix, 8] * s.speed_sigma
+            self.ins_vn[fix, 1] = ((m[1] * u + m[4] * v) + m[7] * w) + nz[fix, 9] * s.speed_sigma
+            self.ins_att[fix] = b[:, 3:]
+            self.ins_rmat[fix] = np.column_stack(m).astype(np.float32)
+        veh.disturb(nz[:, 10:13])
         self.tick += 1
 
     def glue(self) -> dict[str, np.ndarray]:
@@ -220,12 +254,15 @@ class FullChain:
         acc = self.acc_bfp.astype(f32) / f32(ACC_FRAC)
         rate = self.rate_bfp.astype(f32) / f32(RATE_FRAC)
         rpm = self.rpm_obs.astype(f32)          # rpm_obs & 0x7FFF (the sensor never sets bit 15)
-        zero = np.zeros(self.n, f32)
-        return {"z": self.ins_z.astype(f32), "vz": self.ins_vz.astype(f32), "u": zero, "v": zero,
-                "w": (-self.ins_vz).astype(f32), "phi": zero, "theta": zero, "psi": zero,
+        vz = self.ins_vz.astype(f32)
+        vn = (self.ins_vn[:, 0].astype(f32), self.ins_vn[:, 1].astype(f32), -vz)   # stateGetSpeedNed_f
+        m = self.ins_rmat.astype(f32)
+        u, v, w = ((m[:, 3 * j] * vn[0] + m[:, 3 * j + 1] * vn[1]) + m[:, 3 * j + 2] * vn[2] for j in range(3))
+        att = self.ins_att.astype(f32)
+        return {"z": self.ins_z.astype(f32), "vz": vz, "u": u, "v": v, "w": w,
+                "phi": att[:, 0], "theta": att[:, 1], "psi": att[:, 2],
                 "p": rate[:, 0], "q": rate[:, 1], "r": rate[:, 2],
-                "acc_x": acc[:, 0], "acc_y": acc[:, 1], "acc_z": acc[:, 2],
-                "rpm": np.repeat(rpm[:, None], 4, axis=1)}
+                "acc_x": acc[:, 0], "acc_y": acc[:, 1], "acc_z": acc[:, 2], "rpm": rpm}
 
     # ----------------------------------------------------------------------- dynamics
     def step(self, mode: np.ndarray, vz_sp: np.ndarray, throttle: np.ndarray,
@@ -234,22 +271,16 @@ class FullChain:
         z_sp: the height set-point of vehicles in HOVER, applied for the next tick as
         Paparazzi's guidance_v_set_z (None: hold the height HOVER was entered at)."""
         pl = self.plant
-        dyn, loop = pl.dyn, pl.loop
-        zdd_meas = self.acc_bfp[:, 2].astype(np.float32) / np.float32(ACC_FRAC)
-        zdd_meas = zdd_meas.astype(np.float64) + G       # INS: NED acceleration, level flight
-        cmd = loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
-                       -self.ins_z, -self.ins_vz, zdd_meas)
-        pl.map.omega(cmd, self._omega_cmd)
-        # the truth's rotors: thrust per omega^2 times 1 + inflow w (docs/fullchain.md)
-        dyn.step(self._omega_cmd, pl.f_ext if pl.airflow else None, self.inflow)
-        if dyn.z_ned.max() >= 0.0:
-            pl.ground_contact()
-        np.negative(dyn.z_ned, out=pl.z)
-        np.negative(dyn.w, out=pl.vz)
-        self.spec_z[:] = dyn.acc_z
+        f32 = np.float32
+        # INS: NED acceleration = R^T accelerometer (float) + g
+        acc = self.acc_bfp.astype(f32) / f32(ACC_FRAC)
+        m = self.ins_rmat.astype(f32)
+        zdd_meas = ((m[:, 2] * acc[:, 0] + m[:, 5] * acc[:, 1]) + m[:, 8] * acc[:, 2]).astype(np.float64) + G
+        cmd = pl.loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
+                          -self.ins_z, -self.ins_vz, zdd_meas)
+        self.veh.step(cmd, self.rate_bfp / RATE_FRAC, self.ins_vn, self.ins_att[:, 2], pl.f_ext if pl.airflow else None)
         if pl.airflow:
             self._eq18.evaluate(pl.z, pl.f_ext)
         if z_sp is not None:
-            hov = loop.mode == HOVER
-            loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
-
+            hov = pl.loop.mode == HOVER
+            pl.loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]

@@ -4,8 +4,10 @@ The generated glue (airflow_oa.c, unchanged) is compiled on the host with the ge
 test_bebop_build's fake Paparazzi, linked with `-Wl,--wrap=aoa_step` so that every struct the glue
 hands to aoa_step is printed before the real aoa_step runs. The fake's main replays, tick by
 tick, the Paparazzi-side values of a full-chain flight flown by harness.fullchain's C loop
-(harness/chain_loop): the INS ENU position and speed, the NED speed (its negation, as Paparazzi's
-state converts it), level attitude (identity rotation), the body rates and the accelerometer in
+(harness/chain_loop): the INS ENU position and speed, the NED speed (x, y from the motion capture,
+z the negation of the ENU z, as Paparazzi's state converts it), the attitude as Euler angles and
+as the NED-to-body rotation matrix the state interface holds (the hover wobble: non-zero), the
+body rates and the accelerometer in
 Paparazzi's BFP ints (rates through the state interface's RATE_FLOAT_OF_BFP, the accelerometer
 through the IMU_ACCEL ABI callback), actuators_bebop.rpm_obs with the bit-15 saturation flag set
 on some ticks and motors, and the GPS fix renewed on every motion-capture fix. The struct of the
@@ -48,12 +50,13 @@ void __wrap_aoa_step(aoa_t *m, const aoa_sensors_t *in, aoa_command_t *out)
   __real_aoa_step(m, in, out);
 }
 
-/* stdin, per tick: pos_enu.z speed_enu.z (hex floats), accel BFP x y z, rate BFP p q r,
-   rpm_obs 1..4 (uint16, bit 15 the saturation flag), fix (1: a position fix this tick) */
+/* stdin, per tick: pos_enu.z speed_enu.z speed_ned.x speed_ned.y phi theta psi, the 9 elements of
+   the NED-to-body matrix (hex floats), accel BFP x y z, rate BFP p q r, rpm_obs 1..4 (uint16, bit 15
+   the saturation flag), fix (1: a position fix this tick) */
 int main(void)
 {
-  char line[512];
-  float pz, vz;
+  char line[1024];
+  float pz, vz, vx, vy, *m = rmat.m;
   long ax, ay, az, rp, rq, rr;
   unsigned r1, r2, r3, r4, fix;
   setvbuf(stdout, NULL, _IOLBF, 0);
@@ -61,13 +64,16 @@ int main(void)
   airflow_oa_start();
   airflow_oa_gain_init_start();
   while (fgets(line, sizeof(line), stdin)) {
-    if (sscanf(line, "%a %a %ld %ld %ld %ld %ld %ld %u %u %u %u %u", &pz, &vz, &ax, &ay, &az, &rp, &rq, &rr,
-               &r1, &r2, &r3, &r4, &fix) != 13) {
+    if (sscanf(line, "%a %a %a %a %a %a %a %a %a %a %a %a %a %a %a %a %ld %ld %ld %ld %ld %ld %u %u %u %u %u",
+               &pz, &vz, &vx, &vy, &eulers.phi, &eulers.theta, &eulers.psi, &m[0], &m[1], &m[2], &m[3], &m[4],
+               &m[5], &m[6], &m[7], &m[8], &ax, &ay, &az, &rp, &rq, &rr, &r1, &r2, &r3, &r4, &fix) != 27) {
       fprintf(stderr, "bad input line: %s", line);
       return 2;
     }
-    pos.z = pz;                      /* the INS: ENU position and speed, NED speed */
+    pos.z = pz;                      /* the INS: ENU position and speed, NED speed, attitude */
     speed_enu.z = vz;
+    speed_ned.x = vx;
+    speed_ned.y = vy;
     speed_ned.z = -vz;
     rates.p = RATE_FLOAT_OF_BFP(rp);  /* the state interface's float of its BFP rates */
     rates.q = RATE_FLOAT_OF_BFP(rq);
@@ -130,8 +136,8 @@ def _flight(n: int, seed: int):
         fix = t % period == 0            # the chain's sense(): a fix on this tick (before it counts it)
         fl.run_c(1)
         s = fl.core.sensors
-        raw.append((ch.ins_z.astype(np.float32), ch.ins_vz.astype(np.float32), ch.acc_bfp.copy(),
-                    ch.rate_bfp.copy(), ch.rpm_obs.copy(), fix))
+        f32 = np.column_stack([ch.ins_z, ch.ins_vz, ch.ins_vn, ch.ins_att, ch.ins_rmat]).astype(np.float32)
+        raw.append((f32, ch.acc_bfp.copy(), ch.rate_bfp.copy(), ch.rpm_obs.copy(), fix))
         structs.append(np.column_stack([s[k].astype(np.float64) for k in FIELDS[:15]]
                                        + [s["rpm"].astype(np.float64), s["f_ext_inject"].astype(np.float64)]))
 
@@ -149,10 +155,10 @@ def _flight(n: int, seed: int):
 
 def _replay_input(raw, i: int, flag) -> str:
     lines = []
-    for t, (z, vz, acc, rate, rpm, fix) in enumerate(raw):
-        rpm_obs = [int(rpm[i]) | (0x8000 if flag(t, k) else 0) for k in range(4)]
+    for t, (f32, acc, rate, rpm, fix) in enumerate(raw):
+        rpm_obs = [int(rpm[i, k]) | (0x8000 if flag(t, k) else 0) for k in range(4)]
         ints = [int(v) for v in (*acc[i], *rate[i])]
-        lines.append(" ".join([float(z[i]).hex(), float(vz[i]).hex(), *map(str, ints), *map(str, rpm_obs),
+        lines.append(" ".join([*(float(x).hex() for x in f32[i]), *map(str, ints), *map(str, rpm_obs),
                                str(int(fix))]))
     return "\n".join(lines) + "\n"
 
@@ -168,6 +174,10 @@ def test_glue_builds_the_struct_the_full_chain_builds(overlay, tmp_path):  # noq
     z = chain[:, :, 0]
     assert z.min() < 0.4 and z.max() > 0.95
     assert np.ptp(chain[:, :, 15]) > 500.0
+    # the hover wobble: attitude and horizontal speeds non-zero, the four rotors at different speeds
+    for j in (3, 4, 6, 7, 8):
+        assert np.abs(chain[:, :, j]).max() > 1e-3, FIELDS[j]
+    assert np.abs(chain[:, :, 15] - chain[:, :, 16]).max() > 20.0
     # bit 15 (saturation flag) on: every third tick on motor 1, ticks 100..400 on all motors
     flag = lambda t, k: (k == 0 and t % 3 == 0) or 100 <= t < 400   # noqa: E731
     for i in range(n):

@@ -32,8 +32,11 @@ def _drive(a, b, ticks: int, seed: int = 3) -> None:
         nz = rng.standard_normal((n, N_NOISE))
         a.sense(nz)
         b.sense(nz)
-        for name in ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "spec_z", "vib_phase", "tick"):
+        for name in ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "ins_vn", "ins_att", "ins_rmat", "spec",
+                     "vib_phase", "tick"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{name} at tick {t}")
+        for k, v in a.glue().items():
+            np.testing.assert_array_equal(v, b.glue()[k], err_msg=f"glue {k} at tick {t}")
         mode = np.array([0, 0, 1, 2 if t % 900 > 600 else 0, 1 if t % 500 < 250 else 0, 0], np.int64)
         vz = np.array([-0.3, -1.0, 0.0, 0.5, -0.3, 1.0 if t < ticks // 2 else -0.8])
         th = np.full(n, 0.8, np.float32)
@@ -41,6 +44,8 @@ def _drive(a, b, ticks: int, seed: int = 3) -> None:
         b.step(mode, vz, th, np.full(n, 0.9))
         for name in ("z", "vz", "f_ext", "omega", "acc_z"):
             np.testing.assert_array_equal(getattr(a.plant, name), getattr(b.plant, name), err_msg=f"{name} at {t}")
+        for name in ("att", "rates", "vel", "dist", "omega4", "act_x1", "act_x2", "act_y2"):
+            np.testing.assert_array_equal(getattr(a.veh, name), getattr(b.veh, name), err_msg=f"veh {name} at {t}")
 
 
 def test_c_port_is_bit_identical_tick_for_tick():
@@ -50,6 +55,8 @@ def test_c_port_is_bit_identical_tick_for_tick():
     b.reset(None, z0)
     _drive(a, b, 3000)
     assert a.z[0] == 0.0 and a.z[5] > 1.0          # one vehicle landed, one climbed: all paths ran
+    assert np.all(np.abs(np.degrees(a.veh.att[2:])) > 0.01)    # the others wobble (attitude state covered)
+    assert np.all(np.ptp(a.rpm_obs[2:], axis=1) > 0)           # four different rotor speeds
     mask = np.array([1, 0, 1, 0, 0, 1], bool)      # a partial reset keeps them identical
     a.reset(mask, 0.8)
     b.reset(mask, 0.8)
@@ -59,26 +66,42 @@ def test_c_port_is_bit_identical_tick_for_tick():
 def test_sensor_paths_follow_the_hardware_and_the_glue():
     ch = FullChain(2, TRUTH, QUIET)
     ch.reset(None, 1.0)
-    zs, fixes = [], []
+    zs, atts, fixes, fix_att = [], [], [], []
+    rng = np.random.default_rng(2)
     for t in range(400):
-        ch.sense(np.zeros((2, N_NOISE)))
         zs.append(ch.z.copy())
+        atts.append(ch.veh.att.copy())
+        nz = np.zeros((2, N_NOISE))
+        nz[:, 10:] = rng.standard_normal((2, 3))     # the wobble's disturbance torque only
+        ch.sense(nz)
         fixes.append(ch.ins_z.copy())
+        fix_att.append(ch.ins_att.copy())
         g = ch.glue()
-        # airflow_oa.c: ACCEL_FLOAT_OF_BFP (10 fractional bits), rates 12 bits, rpm_obs, w = -vz
+        # airflow_oa.c: ACCEL_FLOAT_OF_BFP (10 fractional bits), rates 12 bits, rpm_obs
         np.testing.assert_array_equal(g["acc_z"], ch.acc_bfp[:, 2].astype(np.float32) / np.float32(1024))
         np.testing.assert_array_equal(g["p"], ch.rate_bfp[:, 0].astype(np.float32) / np.float32(4096))
-        np.testing.assert_array_equal(g["w"], -g["vz"])
-        assert np.all(g["rpm"] == np.rint(ch.plant.omega * RADS2RPM)[:, None])     # integer rpm
+        assert np.all(g["rpm"] == np.rint(ch.veh.omega4 * RADS2RPM))     # four integer rpm
+        # body speed = INS rotation (Z-Y-X Euler, NED to body) times the INS NED speed
+        phi, th, psi = (ch.ins_att[:, j] for j in range(3))
+        rz = np.array([[np.cos(psi), np.sin(psi), 0 * psi], [-np.sin(psi), np.cos(psi), 0 * psi], [0 * psi, 0 * psi, 1 + 0 * psi]])
+        ry = np.array([[np.cos(th), 0 * th, -np.sin(th)], [0 * th, 1 + 0 * th, 0 * th], [np.sin(th), 0 * th, np.cos(th)]])
+        rx = np.array([[1 + 0 * phi, 0 * phi, 0 * phi], [0 * phi, np.cos(phi), np.sin(phi)], [0 * phi, -np.sin(phi), np.cos(phi)]])
+        vned = np.stack([ch.ins_vn[:, 0], ch.ins_vn[:, 1], -ch.ins_vz])
+        body = np.einsum("ijn,jkn,kln,ln->in", rx, ry, rz, vned)
+        for j, k in enumerate("uvw"):
+            np.testing.assert_allclose(g[k], body[j], atol=1e-6)
         # accelerometer: the true specific force to within the IMU's count and Paparazzi's BFP
-        assert np.all(np.abs(g["acc_z"] - ch.spec_z) <= ch.s.acc_lsb / 2 + 1 / ACC_FRAC / 2 + 1e-6)
+        for j, k in enumerate(("acc_x", "acc_y", "acc_z")):
+            assert np.all(np.abs(g[k] - ch.spec[:, j]) <= ch.s.acc_lsb / 2 + 1 / ACC_FRAC / 2 + 1e-6)
         ch.step(np.zeros(2, np.int64), np.array([-0.3, 0.0]), np.zeros(2))
-    zs, fixes = np.array(zs), np.array(fixes)
+    zs, fixes, atts, fix_att = np.array(zs), np.array(fixes), np.array(atts), np.array(fix_att)
     d, per = ch.s.mocap_delay, ch.s.mocap_period
     for t in range(d, 400):
-        k = t - t % per                             # last fix: the true height mocap_delay ticks before it
+        k = t - t % per                             # last fix: the true state mocap_delay ticks before it
         assert fixes[t, 0] == (zs[k - d, 0] if k >= d else 1.0)
+        np.testing.assert_array_equal(fix_att[t], atts[k - d] if k >= d else 0.0)
     assert fixes[-1, 0] > zs[-1, 0] + 0.3 * d / 512 * 0.9   # descending: the INS lags
+    assert np.abs(atts).max() > np.radians(0.3)             # the vehicle wobbles
     assert ch.s.rpm_period == 1 and RATE_FRAC == 4096
 
 

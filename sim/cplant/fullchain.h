@@ -1,13 +1,16 @@
 /*
  * fullchain.h -- the full chain's sensors and its loop on the INS (sim/fullchain.py FullChain) in C.
  *
- * A cplant_t (plant.h) configured with the *true* vehicle's profile flies each vehicle; this adds
- * per tick, as sim/fullchain.py does operation by operation (bit-identical, -ffp-contract=off):
- *   cfull_sense: IMU (specific force + bias + white noise + rotor-vibration triangle wave,
- *     quantised to counts then to Paparazzi's BFP), gyros likewise, the ESC's integer rpm, the
- *     motion-capture fix through its latency and the INS pass-through;
- *   cfull_step: Paparazzi's vertical loop on the INS height, speed and accelerometer
- *     (cplant_guidance), the true vehicle (cplant_dynamics), the HOVER height set-point.
+ * A cplant_t (plant.h) configured with the *true* vehicle's profile keeps each vehicle's vertical
+ * loop and height; this adds per tick, as sim/fullchain.py and sim/chain_vehicle.py do operation
+ * by operation (bit-identical, -ffp-contract=off):
+ *   cfull_sense: IMU (body specific force + bias + white noise + rotor-vibration triangle wave,
+ *     quantised to counts then to Paparazzi's BFP), gyros (p q r + bias + noise) likewise, the
+ *     ESCs' four integer rpm, the motion-capture fix (height, NED speed, attitude) through its
+ *     latency and the INS pass-through, the hover wobble's disturbance torque;
+ *   cfull_step: Paparazzi's vertical loop on the INS height, speed and NED acceleration
+ *     (cplant_guidance), the horizontal speed hold, attitude loop and mixer, four actuators,
+ *     Eq 5 and Eq 6 of the true vehicle, ground contact, Eq 18, the HOVER height set-point.
  * The state arrays belong to Python (numpy) and are shared; reset is done there (numpy).
  */
 #ifndef CFULL_H
@@ -15,7 +18,9 @@
 
 #include <stdint.h>
 
-#define CFULL_N_NOISE 8   /* normals per vehicle and tick: acc x y z, gyro p q r, mocap z vz */
+/* normals per vehicle and tick: acc x y z, gyro p q r, mocap z vz (up) vx vy (NED), disturbance
+   torque roll pitch yaw */
+#define CFULL_N_NOISE 13
 
 typedef struct {
   long n;
@@ -26,11 +31,20 @@ typedef struct {
   double gyro_sigma, gyro_lsb, gyro_lsb_bfp, gyro_bias[3];
   double pos_sigma, speed_sigma, rads2rpm;
   int64_t rpm_period, mocap_period, hist_len;
+  /* the true vehicle's attitude and rotors (sim.chain_vehicle.ChainVehicle), constants */
+  double dt, dist_a, dist_b[3];           /* disturbance d = a d + b n */
+  double kp[3], kd[3], mix[3], neg_k_g;   /* attitude PD, mixer effectiveness, speed hold -K/g */
+  double k, l, arm_x_ixx, arm_y_iyy, c_p, c_q, kd_x, kd_y, neg_mu;
   /* state (numpy arrays) */
   int64_t *tick;
   double *acc_bfp, *rate_bfp;             /* n x 3, integer-valued */
-  double *rpm_obs, *ins_z, *ins_vz, *vib_phase, *spec_z;
+  double *rpm_obs;                        /* n x 4, integer-valued */
+  double *ins_z, *ins_vz, *vib_phase;
+  double *ins_vn, *ins_att, *ins_rmat;    /* n x 2 (NED x y), n x 3, n x 9 (float32 values) */
   double *z_hist, *vz_hist;               /* n x hist_len */
+  double *body_hist;                      /* n x hist_len x 6: u v w phi theta psi */
+  double *att, *att_sp, *rates, *vel, *dist, *spec;   /* n x 3 */
+  double *omega4, *act_x1, *act_x2, *act_y2;          /* n x 4: rotor speeds = actuator y1 */
 } cfull_t;
 
 /* this tick's readings of vehicle i from its true state in pl; nz: its CFULL_N_NOISE normals */
