@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 from codegen.protocol import Phase
 from harness.module import Core, policy_payload
+from sim.chain_vehicle import Wobble
 from sim.fullchain import N_NOISE, ChainSensors, FullChain, init_height
 from sim.plant import MODE_OF_COMMAND
 GLUE_FIELDS = ("z", "vz", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r", "acc_x", "acc_y", "acc_z")
@@ -29,9 +30,10 @@ class ChainFlight:
 
     def __init__(self, n: int, params, truth, seed: int = 1, sensors: ChainSensors = ChainSensors(),
                  impl: str = "c", log: bool = False, core_seeds=None, z_init: float | None = None,
-                 ac_id: int = 1, loop: str = "python"):
+                 ac_id: int = 1, loop: str = "python", wobble: Wobble = Wobble()):
         """impl: the chain in "c" (sim.cfullchain) or "numpy" (sim.fullchain); loop "c": `run_c`
-        ticks core and chain in one C call (harness.chain_loop; needs impl "c")."""
+        ticks core and chain in one C call (harness.chain_loop; needs impl "c"); wobble: the true
+        vehicle's hover wobble (sim.chain_vehicle; Wobble().off() without the disturbance)."""
         if impl not in ("c", "numpy") or loop not in ("python", "c") or (loop == "c" and impl != "c"):
             raise ValueError(f"impl {impl!r}, loop {loop!r}: impl 'c' or 'numpy', loop 'python' or 'c' "
                              "(the C loop needs the C chain)")
@@ -44,9 +46,9 @@ class ChainFlight:
         self.core = Core(n, params, seeds=seeds, ac_id=ac_id, inject=False, log=log, ext=ext)
         if impl == "c":
             from sim.cfullchain import CFullChain
-            self.chain: FullChain = CFullChain(n, truth, sensors, ext=ext)
+            self.chain: FullChain = CFullChain(n, truth, sensors, ext=ext, wobble=wobble)
         else:
-            self.chain = FullChain(n, truth, sensors)
+            self.chain = FullChain(n, truth, sensors, wobble=wobble)
         self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i])) for i in range(n)]
         self.c_loop = None
         if loop == "c":

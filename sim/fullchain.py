@@ -55,6 +55,9 @@ N_NOISE = 13
 INFLOW = 0.0567
 #: mean of the module's estimate at a hover about its model (the paper's mu_noise, section V.A.1)
 NOISE_MEAN = 0.055
+#: N/kg the chain's 1 m hover estimate reads above -F_true(z_init) (measured with the hover wobble:
+#: +0.0600 at a take-off hover where F_true = -0.055, 3000 flights, seeds 8-10, docs/fullchain.md)
+CHAIN_HOVER_BIAS = 0.005
 
 
 @dataclass(frozen=True)
@@ -78,14 +81,15 @@ class ChainSensors:
     target_sigma: float = 0.123               # N/kg, filtered estimate noise to calibrate to
 
 
-def init_height(truth, mean: float = NOISE_MEAN) -> float:
+def init_height(truth, mean: float = NOISE_MEAN, bias: float = CHAIN_HOVER_BIAS) -> float:
     """Take-off hover height at which the Eq 10 initialisation gives the estimate the mean `mean`.
 
-    Eq 10 assumes F_ext = 0, so afterwards the estimate reads F_true(z) - F_true(z_init):
-    a flight starts where the truth's ground effect is -mean (docs/fullchain.md)."""
+    Eq 10 assumes F_ext = 0, so afterwards the estimate reads F_true(z) - F_true(z_init) + bias
+    (the chain's own part, measured): a flight starts where the truth's ground effect is
+    -(mean - bias) (docs/fullchain.md)."""
     from scipy.optimize import brentq
     ge = GroundEffect.from_params(truth)
-    return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + mean - ge.e, 0.08, 5.0, xtol=1e-9))
+    return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + (mean - bias) - ge.e, 0.08, 5.0, xtol=1e-9))
 
 
 def filter_noise_gain(params) -> float:

@@ -14,7 +14,7 @@ from codegen.protocol import Outcome, Phase
 from codegen.schema import load_params
 from harness.fullchain import ChainFlight
 from sim.estimator import RAW, Estimator
-from sim.fullchain import INFLOW, NOISE_MEAN, init_height
+from sim.fullchain import CHAIN_HOVER_BIAS, INFLOW, NOISE_MEAN, init_height
 from sim.filters import filter_signal
 from sim.groundeffect import GroundEffect, f_ext_eq18
 
@@ -28,7 +28,7 @@ SAVE_LOW = [2 if s // 3 <= 4 else 1 for s in range(27)]
 
 def test_init_height_puts_the_truth_force_at_minus_the_noise_mean():
     z = init_height(TRUTH)
-    assert float(f_ext_eq18(z, GE)) == pytest.approx(-NOISE_MEAN, abs=1e-9)
+    assert float(f_ext_eq18(z, GE)) == pytest.approx(-(NOISE_MEAN - CHAIN_HOVER_BIAS), abs=1e-9)
     assert 0.3 < z < 0.5
 
 
