@@ -24,7 +24,7 @@ Per tick, for n vehicles (sim.fullchain.FullChain calls `disturb` in its sense a
                 Ground contact as sim.plant (height 0, downward motion stopped), and the vehicle
                 rests level on its legs (attitude, rates, u, v zero).
 
-sin and cos are their Taylor polynomials (`sin_poly`, `cos_poly`; error < 1e-11 below 0.5 rad):
+sin and cos are their Taylor polynomials (`sin_poly`, `cos_poly`; error < 2e-11 below 0.5 rad (29 deg)):
 numpy's vectorised sin is not libm's, and the C port (sim/cplant/fullchain.c) must give the
 same bits. docs/fullchain.md gives the gains and amplitudes and where they come from.
 """
