@@ -197,10 +197,11 @@ class ChainVehicle:
         u += ud * dt
         v += vd * dt
         w += wd * dt
-        tth = sth / cth
+        inv_cth = 1.0 / cth
+        tth = sth * inv_cth
         phi += (p + (q * sph + r * cph) * tth) * dt
         theta += (q * cph - r * sph) * dt
-        psi += (q * sph + r * cph) / cth * dt
+        psi += (q * sph + r * cph) * inv_cth * dt
         # NED height with the new speeds and attitude
         sph, cph, sth, cth = sin_poly(phi), cos_poly(phi), sin_poly(theta), cos_poly(theta)
         vz_ned = (-sth * u + sph * cth * v) + cph * cth * w

@@ -136,7 +136,7 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   const double cap = pl->omega_cap;
   const cplant_sos_t *c = &pl->act;
   double set[3], ad[3], c4[4], t[4], ly[4];
-  double sps, cps, an, ae, om0, thrust, roll, pitch, yaw, sph, cph, sth, cth, tth, az;
+  double sps, cps, an, ae, om0, thrust, roll, pitch, yaw, sph, cph, sth, cth, inv_cth, tth, az;
   double p = rt[0], q = rt[1], r = rt[2], u = vel[0], v = vel[1], w = vel[2];
   double ud, vd, wd, pd, qd, rd, vz_ned, z_ned;
   int j;
@@ -150,7 +150,7 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   set[1] = sp[1] - (an * cps + ae * sps);
   set[2] = sp[2];
   for (j = 0; j < 3; j++) {
-    ad[j] = (set[j] - att[j]) * fc->kp[j] - rb[j] / 4096.0 * fc->kd[j];
+    ad[j] = (set[j] - att[j]) * fc->kp[j] - rb[j] * (1.0 / 4096.0) * fc->kd[j];   /* = rb / 4096, exactly */
     ad[j] = ad[j] * fc->mix[j];
   }
   om0 = sqrt(cmd) * pl->map_scale;
@@ -204,10 +204,11 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   u = u + ud * dt;
   v = v + vd * dt;
   w = w + wd * dt;
-  tth = sth / cth;
+  inv_cth = 1.0 / cth;
+  tth = sth * inv_cth;
   att[0] = att[0] + (p + (q * sph + r * cph) * tth) * dt;
   att[1] = att[1] + (q * cph - r * sph) * dt;
-  att[2] = att[2] + (q * sph + r * cph) / cth * dt;
+  att[2] = att[2] + (q * sph + r * cph) * inv_cth * dt;
   sph = sin_poly(att[0]);
   cph = cos_poly(att[0]);
   sth = sin_poly(att[1]);
