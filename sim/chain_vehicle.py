@@ -64,7 +64,8 @@ def cos_poly(x):
 
 @dataclass(frozen=True)
 class Wobble:
-    """Attitude loop, disturbance and rotor drag of the hovering vehicle (docs/fullchain.md)."""
+    """Horizontal speed hold, attitude loop, disturbance and rotor drag of the hovering vehicle
+    (docs/fullchain.md)."""
     att_omega: float = 12.0          # rad/s, roll/pitch loop natural frequency (INDI-like stiffness)
     att_zeta: float = 0.8
     yaw_omega: float = 4.0           # rad/s
@@ -90,7 +91,7 @@ class ChainVehicle:
 
     def __init__(self, n: int, truth, plant, wobble: Wobble = Wobble(), inflow: float = 0.0):
         v = truth.vehicle
-        self.n, self.plant, self.w_cfg = n, plant, wobble
+        self.n, self.plant, self.wobble = n, plant, wobble
         self.dt = 1.0 / float(truth.episode.freq)
         self.inflow = float(inflow)
         self.k, self.l = v.k_over_m, v.l_over_izz

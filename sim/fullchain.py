@@ -105,9 +105,9 @@ def filter_noise_gain(params) -> float:
 def calibrated_acc_sigma(params, target_sigma: float = 0.123, acc_lsb: float = 9.81 / 4096.0) -> float:
     """White accelerometer noise that gives the filtered Eq 12 estimate std `target_sigma`.
 
-    Eq 12 adds acc_z one to one; the other terms are quiet in level flight (p v - q u with
-    u = v = 0; integer rpm adds < 1e-3 N/kg), so sigma_acc = sqrt(target^2/gain^2 - lsb^2/12)
-    (quantisation noise counted with the white noise)."""
+    Eq 12 adds acc_z one to one; the other terms are quiet at hover (the wobble's p v - q u: 0.020
+    N/kg RMS after the filter, +1.3 % in quadrature; integer rpm adds < 1e-3 N/kg), so sigma_acc =
+    sqrt(target^2/gain^2 - lsb^2/12) (quantisation noise counted with the white noise)."""
     g = filter_noise_gain(params)
     return math.sqrt((target_sigma / g) ** 2 - acc_lsb ** 2 / 12.0)
 
