@@ -58,7 +58,7 @@ def test_c_loop_reproduces_the_python_loop_tick_for_tick():
         ready = np.flatnonzero(c.ready)
         if t % 40 == 0 and ready.size:  # the C steps of the finished episodes = the numpy ones
             w = max(int(c.ndec[ready].max()), 1)
-            s_c, tot_c = c.cloop.steps(ready, w)
+            s_c, tot_c = c.cloop.steps(ready)
             s_py, tot_py = episode_steps(c.codes[ready, :w], c.decision_z[ready, :w], c.ndec[ready], c.crashed[ready],
                                          P)
             for f in ("states", "actions", "rewards", "n_steps", "repeat", "explore"):
@@ -121,7 +121,7 @@ def test_c_rewards_equal_the_reward_owner_over_random_decisions():
     tr.decision_z[:, :w] = z
     tr.ndec[:] = n
     tr.crashed[:] = crashed
-    steps, total = tr.cloop.steps(np.arange(k), w)
+    steps, total = tr.cloop.steps(np.arange(k))
     want = decision_rewards(z, a, n, crashed, P)
     for i in range(k):
         m = int(n[i])

@@ -115,11 +115,13 @@ void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_
                      int64_t *S, int64_t *A, double *R, int64_t *rep, int64_t *ng, int64_t *X)
 {
   long row, c;
+  const int fill = S != 0;   /* S == NULL: count the steps only (ng) */
   for (row = 0; row < k; row++) {
     const long i = (long)slots[row];
     const int64_t n = b->ndec[i];
-    int64_t *Sr = S + row * w, *Ar = A + row * w, *repr = rep + row * w, *Xr = X + row * w;
-    double *Rr = R + row * w;
+    const long o = fill ? row * w : 0;
+    int64_t *Sr = S + o, *Ar = A + o, *repr = rep + o, *Xr = X + o;
+    double *Rr = R + o;
     int64_t j, g = -1, s = 0, a = 0, s1 = 0, a1 = 0, x = 0, x1 = 0;
     double r = 0.0, r1 = 0.0;
     int self_prev = 0;
@@ -136,12 +138,14 @@ void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_
       }
       if (!(j >= 1 && self && self_prev)) {      /* a new step, else one more repeat */
         g++;
-        Sr[g] = s;
-        Ar[g] = a;
-        Rr[g] = r;
-        Xr[g] = x;
-        repr[g] = 1;
-      } else {
+        if (fill) {
+          Sr[g] = s;
+          Ar[g] = a;
+          Rr[g] = r;
+          Xr[g] = x;
+          repr[g] = 1;
+        }
+      } else if (fill) {
         repr[g]++;
       }
       self_prev = self;
@@ -151,7 +155,7 @@ void aoa_batch_steps(const aoa_batch_t *b, const aoa_rewards_t *rw, const int64_
       x = x1;
     }
     ng[row] = g + 1;
-    for (c = (long)(g + 1); c < w; c++) {
+    for (c = (long)(g + 1); fill && c < w; c++) {
       Sr[c] = 0;
       Ar[c] = 0;
       Rr[c] = 0.0;

@@ -134,19 +134,25 @@ class CLoop:
         done, b.agent_ticks = int(b.agent_ticks), 0
         return done
 
-    def steps(self, slots, w: int):
-        """harness.batch.episode_steps.episode_steps of the slots' decision logs, computed in C: (Steps, totals)."""
+    def steps(self, slots):
+        """harness.batch.episode_steps.episode_steps of the slots' decision logs, computed in C: (Steps, totals).
+
+        Two calls: the first counts each episode's compressed steps, the second fills arrays just
+        that wide (not as wide as the longest decision log: a round's episodes hold up to
+        thousands of decisions but a few dozen steps)."""
         ffi = self.ffi
         k = len(slots)
         slots = np.ascontiguousarray(slots, np.int64)
-        S, A, rep, X = (np.empty((k, w), np.int64) for _ in range(4))
-        R = np.empty((k, w))
         ng = np.empty(k, np.int64)
 
         def i64(a):
             return ffi.cast("int64_t *", a.ctypes.data)
-        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, w, i64(S), i64(A),
+        null = ffi.NULL
+        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, 0, null, null, null, null, i64(ng), null)
+        wc = max(int(ng.max()), 1) if k else 1
+        S, A, rep, X = (np.empty((k, wc), np.int64) for _ in range(4))
+        R = np.empty((k, wc))
+        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, wc, i64(S), i64(A),
                                  ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng), i64(X))
-        wc = max(int(ng.max()), 1)
-        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc], X[:, :wc])
+        steps = Steps(S, A, R, ng, rep, X)
         return steps, episode_totals(steps, self.tr.crashed[slots], self.tr.params)

@@ -178,6 +178,9 @@ class BatchTrainer:
         self.ticks = 0
         self.agent_ticks = 0   # ticks of agents inside episodes
         self.wall = 0.0
+        #: process CPU seconds per phase of run(): the C ticks, the episodes' steps and outcomes, the
+        #: critic, the per-agent results, the next policies (bench/bench_paper.py reads them)
+        self.cpu = dict.fromkeys(("ticks", "steps", "critic", "results", "send"), 0.0)
 
     # --- assignment -----------------------------------------------------------------
     def _assign(self, slots: np.ndarray) -> None:
@@ -263,27 +266,34 @@ class BatchTrainer:
         self._learn()
         send = np.flatnonzero(self.need_policy & (self._phase == Phase.WAIT_POLICY))
         if send.size:
+            t0 = time.process_time()
             self._send(send)
+            self._spent("send", t0)
 
     def _learn(self) -> None:
         slots = np.flatnonzero(self.ready)
         if not slots.size:
             return
+        t0 = time.process_time()
         self.ready[slots] = False
         ag = self.agents
         j = self.slot_agent[slots]
         k = self.episode[slots]
         n = self.ndec[slots]
-        w = max(int(n.max()), 1)
-        codes = self.codes[slots, :w]
-        zd = self.decision_z[slots, :w]
+        last_i = np.maximum(n - 1, 0)
+        last, last_z = self.codes[slots, last_i], self.decision_z[slots, last_i]   # each episode's last decision
+        codes = None   # the whole decision logs: only the Python steps and the kept logs read them
         if self.loop == "c" and self.compress:
-            steps, total = self.cloop.steps(slots, w)
+            steps, total = self.cloop.steps(slots)
         else:
-            steps, total = episode_steps(codes, zd, n, self.crashed[slots], self.params, self.compress)
-        outcome = self._outcome(slots, codes, zd, n)
+            w = max(int(n.max()), 1)
+            codes = self.codes[slots, :w]
+            steps, total = episode_steps(codes, self.decision_z[slots, :w], n, self.crashed[slots], self.params,
+                                         self.compress)
+        outcome = self._outcome(slots, last, last_z, n)
         if self.keep_logs is not None:
-            self._write_logs(slots, codes, n, outcome, total)
+            self._write_logs(slots, self.codes[slots, :max(int(n.max()), 1)], n, outcome, total)
+        t0 = self._spent("steps", t0)
         ntr = ag.n_train[j]
         train = k < ntr
         if train.any():
@@ -294,6 +304,7 @@ class BatchTrainer:
             after = self.critic.update(ts, st)
             changes = (after != before).sum(axis=1)
             meanq = self.critic.q[ts].mean(axis=(1, 2))
+        t0 = self._spent("critic", t0)
         ti = 0
         for idx, s in enumerate(slots.tolist()):
             c = self._cur[s]
@@ -314,7 +325,7 @@ class BatchTrainer:
                 vs = np.unique(steps.states[idx, :steps.n_steps[idx]])
                 c["eval_visits"][vs] += 1
                 if outcome[idx] in (int(Outcome.CORRECT_SAVE), int(Outcome.FALSE_SAVE)):
-                    c["eval_save"][decision_parts(int(codes[idx, n[idx] - 1]))[0]] += 1
+                    c["eval_save"][decision_parts(int(last[idx]))[0]] += 1
         self.episode[slots] += 1
         done = self.episode[slots] >= ntr + ag.n_eval[j]
         if done.any():
@@ -322,16 +333,22 @@ class BatchTrainer:
                 self._close(s)
             self._assign(slots[done])
         self.need_policy[slots[~done]] = True
+        self._spent("results", t0)
 
-    def _outcome(self, slots, codes, zd, n) -> np.ndarray:
-        """Outcome of each episode: the core's own RL_EPISODE summary (checked against the log)."""
+    def _spent(self, phase: str, t0: float) -> float:
+        """Add the process CPU time since t0 to phase (self.cpu); returns now."""
+        now = time.process_time()
+        self.cpu[phase] += now - t0
+        return now
+
+    def _outcome(self, slots, last, last_z, n) -> np.ndarray:
+        """Outcome of each episode: the core's own RL_EPISODE summary (checked against the log:
+        each episode's last decision code and height)."""
         out = self._summary_outcome[slots].astype(np.int64)
         if self.check_summary:
-            last = codes[np.arange(len(slots)), np.maximum(n - 1, 0)] if codes.shape[1] else np.zeros(len(slots))
             saved = (n > 0) & (decision_parts(last)[1] == Column.SAVE)
-            zs = zd[np.arange(len(slots)), np.maximum(n - 1, 0)]
             want = np.where(self.crashed[slots], int(Outcome.CRASH),
-                            np.where(saved, np.where(zs <= self.z_ge32, int(Outcome.CORRECT_SAVE),
+                            np.where(saved, np.where(last_z <= self.z_ge32, int(Outcome.CORRECT_SAVE),
                                                      int(Outcome.FALSE_SAVE)), int(Outcome.TIMEOUT)))
             if np.any(want != out):
                 raise AssertionError(f"core summaries {out.tolist()} differ from the decision logs {want.tolist()}")
@@ -422,8 +439,10 @@ class BatchTrainer:
     # --- the same ticks in C (harness.batch.cloop.CLoop) --------------------------------
     def ticks_c(self, ticks: int) -> None:
         """``ticks`` calls of tick() with no round falling inside them, as one C call."""
+        t0 = time.process_time()
         self.agent_ticks += self.cloop.run(ticks)
         self.ticks += ticks
+        self._spent("ticks", t0)
 
     def run(self, max_ticks: int | None = None) -> dict[int, AgentResult]:
         """Run every agent of the queue to the end; return {gid: AgentResult}."""

@@ -77,9 +77,12 @@ def split_agents(agents, block: int) -> list[dict]:
 
 def run_task(task: Task) -> dict:
     """Run one task (in whatever process); JSON-able result {gid: per-agent summary}."""
+    import time
+
     from harness.batch.agents import Agents
     from harness.batch.trainer import BatchTrainer
 
+    c0 = time.process_time()
     params = Params(task.profile, task.source)
     agents = Agents.from_dict(task.agents)
     logs = None if task.keep_logs is None else Path(task.keep_logs) / task.study
@@ -94,8 +97,12 @@ def run_task(task: Task) -> dict:
             "eval_visits": r.eval_visits.tolist(), "eval_save_state": r.eval_save_state.tolist(),
             "last_change": int(r.last_change), "mean_q": np.round(r.mean_q, 6).tolist(),
             "policy_changes": r.policy_changes.tolist(), "ticks": int(r.ticks)}
+    # process CPU seconds per phase of the trainer (BatchTrainer.cpu) and of the whole task
+    cpu = {k: round(v, 3) for k, v in tr.cpu.items()}
+    cpu["task"] = round(time.process_time() - c0, 3)
     return {"key": task.key(), "study": task.study, "tag": task.tag, "agents": out,
-            "slot_ticks": int(tr.ticks) * int(tr.n), "agent_ticks": int(tr.agent_ticks), "wall_s": tr.wall}
+            "slot_ticks": int(tr.ticks) * int(tr.n), "agent_ticks": int(tr.agent_ticks), "wall_s": tr.wall,
+            "cpu_s": cpu, "agent_episodes": int(task.work())}
 
 
 @dataclass
