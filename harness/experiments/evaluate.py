@@ -17,13 +17,19 @@ from harness.experiments.tasks import merge_agents, params_of, runner_of, tasks_
 EVAL_SEED_OFFSET = 7919   # evaluation draws are independent of the training seeds
 
 
-def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate",
-                    extra_changes: dict | None = None) -> dict:
+def evaluate_tasks(args, policy, blocks: int, per_block: int, study: str = "evaluate",
+                   extra_changes: dict | None = None) -> list:
+    """The tasks of one policy's evaluation: one greedy agent per block."""
     params = params_of(args, extra_changes)
     n = blocks
     ag = Agents.table1(np.arange(n), 0, per_block, params, q0=np.broadcast_to(q_for_policy(policy), (n, *np.shape(q_for_policy(policy)))))
     seed = (args.seed + EVAL_SEED_OFFSET) % (1 << 32)
-    res = merge_agents(runner.run(tasks_for(study, args, ag, params, seed=seed), desc=study))
+    return tasks_for(study, args, ag, params, seed=seed)
+
+
+def evaluate_policy(args, runner, policy, blocks: int, per_block: int, study: str = "evaluate",
+                    extra_changes: dict | None = None) -> dict:
+    res = merge_agents(runner.run(evaluate_tasks(args, policy, blocks, per_block, study, extra_changes), desc=study))
     r = np.concatenate([res[g]["eval_reward"] for g in sorted(res)])
     c = np.concatenate([np.asarray(res[g]["eval_outcome"]) == int(Outcome.CORRECT_SAVE) for g in sorted(res)])
     st = metrics.block_stats(r, c, per_block)

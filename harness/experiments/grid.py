@@ -58,24 +58,39 @@ def _scores(res: dict, sl: list[dict]) -> list[dict]:
     return out
 
 
+def initial_tasks(args) -> list:
+    """Initial training: every set from Q = 0 in the default environment."""
+    params = params_of(args)
+    return tasks_for("grid", args, _set_agents(sets(args.sets), args, params), params)
+
+
+def base_tasks(args) -> list:
+    """The base agents of continued training (Table 1's initial row, default environment)."""
+    params = params_of(args)
+    base = Agents.table1(np.arange(args.agents), args.episodes, 0, params, **TABLE1["initial"])
+    return tasks_for("grid", args, base, params, tag="base")
+
+
+def continued_tasks(args, base_results: list[dict]) -> list:
+    """Continued training: every set from the base agents' Q tables, with e shifted by CONTINUED_SHIFT."""
+    base_res = merge_agents(base_results)
+    q0 = np.array([base_res[g]["q"] for g in sorted(base_res)])
+    params2 = params_of(args, {"ground_effect__e": params_of(args).ground_effect.e + CONTINUED_SHIFT})
+    parts = []
+    for i, hs in enumerate(sets(args.sets)):
+        parts.append(Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
+                                   params2, q0=q0, **hs))
+    return tasks_for("grid", args, Agents.concat(parts), params2, tag="continued")
+
+
 def run(args) -> dict:
     runner = runner_of(args)
     params = params_of(args)
     sl = sets(args.sets)
-    init = _scores(merge_agents(runner.run(tasks_for("grid", args, _set_agents(sl, args, params), params),
-                                           desc="grid initial")), sl)
-    # continued training: base agents (Table 1 initial row, default environment)
-    base = Agents.table1(np.arange(args.agents), args.episodes, 0, params, **TABLE1["initial"])
-    base_res = merge_agents(runner.run(tasks_for("grid", args, base, params, tag="base"), desc="grid base"))
-    q0 = np.array([base_res[g]["q"] for g in sorted(base_res)])
+    init = _scores(merge_agents(runner.run(initial_tasks(args), desc="grid initial")), sl)
+    base_results = runner.run(base_tasks(args), desc="grid base")
     e2 = params.ground_effect.e + CONTINUED_SHIFT
-    params2 = params_of(args, {"ground_effect__e": e2})
-    parts = []
-    for i, hs in enumerate(sl):
-        parts.append(Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
-                                   params2, q0=q0, **hs))
-    cont = _scores(merge_agents(runner.run(tasks_for("grid", args, Agents.concat(parts), params2, tag="continued"),
-                                           desc="grid continued")), sl)
+    cont = _scores(merge_agents(runner.run(continued_tasks(args, base_results), desc="grid continued")), sl)
     d = out_dir(args, "grid")
     hdr = list(LEVELS) + ["mean_reward", "mean_correct_pct"]
     write_csv(d / "initial.csv", hdr, [tuple(r[k] for k in LEVELS) + (r["mean_reward"], r["mean_correct"]) for r in init])

@@ -7,6 +7,11 @@ experiment runs or any result is read. Then, per seed (``--seeds``), the headlin
 once (the first seed) the grid and the modelling variants. Every headline is reported as mean,
 spread and range over the seeds, and judged on the mean; a criterion never met in some seed is
 a MISS. An experiment's numbers depend only on its seed (harness.batch: per-agent streams).
+
+Scheduling: every task of every part and seed first runs on one pool (``jobs``,
+``Runner.run_jobs``: longest first, an evaluation as soon as its training is done), into the
+parts' caches; then each part runs as before and finds its tasks there. The numbers are the
+same as running the parts one after the other; only the cores stay busy to the end.
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ from pathlib import Path
 from harness.experiments import evaluate, grid, snr, train, training_length
 from harness.experiments.published import CLAIMS, TABLE1, tolerance_markdown
 from harness.experiments.report import fmt, over_seeds, seeded_verdict, write_json
-from harness.experiments.tasks import runner_of
+from harness.experiments.tasks import Job, merge_agents, runner_of
 from harness.experiments.variants import VARIANTS
 
 HEADLINE = ("train", "evaluate", "snr", "episodes")
@@ -50,6 +55,9 @@ def run(args) -> dict:
     (d / "TOLERANCES.md").write_text(TOLERANCES_HEAD + tolerance_markdown() + "\n")   # before any result
     seeds = seeds_of(args)
     times: dict = {}
+    t = time.perf_counter()
+    runner_of(args).run_jobs(jobs(args, only), desc="paper")   # every task, one pool; the parts read the cache
+    times["tasks of every part (one pool)"] = time.perf_counter() - t
 
     def timed(name, fn):
         t = time.perf_counter()
@@ -70,6 +78,44 @@ def run(args) -> dict:
     write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
     return out
+
+
+def jobs(args, only: set) -> list[Job]:
+    """Every task of ``run`` (the same parts, seeds and arguments) as jobs for Runner.run_jobs."""
+    seeds = seeds_of(args)
+    out = []
+    for s in seeds:
+        a = seed_args(args, s, len(seeds) > 1)
+        if "train" in only or "evaluate" in only:
+            out.append(_train_job(a, "train", None, "evaluate" if "evaluate" in only else None))
+        if "snr" in only:
+            out.append(Job(snr.snr_tasks(a), Path(a.out)))
+        if "episodes" in only:
+            out.append(Job(training_length.episodes_tasks(a), Path(a.out)))
+    first = seed_args(args, seeds[0], False)
+    if "grid" in only:
+        g = copy.copy(first)
+        g.agents = args.grid_agents
+        out += [Job(grid.initial_tasks(g), Path(g.out)),
+                Job(grid.base_tasks(g), Path(g.out), lambda res: [Job(grid.continued_tasks(g, res), Path(g.out))])]
+    if "variants" in only:
+        for v in args.variants:
+            a, ch = _variant_args(first, v)
+            out.append(_train_job(a, f"variants/{v}", ch, f"variants/{v}_evaluate"))
+        for v in args.snr_variants:
+            a, ch = _variant_args(first, v, agents=args.snr_variant_agents)
+            out.append(Job(snr.snr_tasks(a, f"variants/{v}_snr", ch), Path(a.out)))
+    return out
+
+
+def _train_job(a, study: str, changes: dict | None, evaluate_study: str | None) -> Job:
+    """A training study's tasks; then (evaluate_study) its top policy's evaluation (evaluate.run)."""
+    tasks, params = train.train_tasks(a, study, changes)
+
+    def then(results):
+        policy = train.analyse(merge_agents(results), params)["top_policy"]
+        return [Job(evaluate.evaluate_tasks(a, policy, a.blocks, a.per_block, evaluate_study, changes), Path(a.out))]
+    return Job(tasks, Path(a.out), then if evaluate_study else None)
 
 
 def headline(a, only: set, timed) -> dict:

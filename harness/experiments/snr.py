@@ -78,17 +78,21 @@ def band_claims(per_level: list[dict]) -> tuple[dict, dict]:
     return vals, why
 
 
+def snr_tasks(args, name: str = "snr", extra_changes: dict | None = None) -> list:
+    """The noise study's tasks: args.agents agents at each selected level."""
+    params = params_of(args, extra_changes)
+    sig, _ = levels(params)
+    ag = Agents.concat([Agents.table1(li * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
+                                      params, sigma=sig[li]) for li in pick(len(sig), args.levels)])
+    return tasks_for(name, args, ag, params)
+
+
 def run(args, name: str = "snr", extra_changes: dict | None = None, title: str | None = None) -> dict:
     runner = runner_of(args)
     params = params_of(args, extra_changes)
     sig, db = levels(params)
     sel = pick(len(sig), args.levels)
-    parts = []
-    for li in sel:
-        parts.append(Agents.table1(li * GID_STRIDE + np.arange(args.agents), args.episodes, args.eval_episodes,
-                                   params, sigma=sig[li]))
-    ag = Agents.concat(parts)
-    res = merge_agents(runner.run(tasks_for(name, args, ag, params), desc=name))
+    res = merge_agents(runner.run(snr_tasks(args, name, extra_changes), desc=name))
     rows, per_level = [], []
     for li in sel:
         sub = {g: a for g, a in res.items() if g // GID_STRIDE == li}

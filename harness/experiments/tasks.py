@@ -14,11 +14,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -116,24 +116,30 @@ class Runner:
     stats: dict = field(default_factory=lambda: {"tasks_run": 0, "tasks_cached": 0, "agent_ticks": 0,
                                                  "slot_ticks": 0, "task_wall_s": 0.0})
 
-    def _path(self, task: Task) -> Path:
-        return Path(self.cache_dir) / task.study / "tasks" / f"{task.key()}.json"
+    def _path(self, task: Task, cache_dir: Path | None = None) -> Path:
+        return Path(cache_dir or self.cache_dir) / task.study / "tasks" / f"{task.key()}.json"
+
+    def _cached(self, task: Task, cache_dir: Path | None = None) -> dict | None:
+        """The task's stored result, or None (not run yet, or a torn write, removed)."""
+        p = self._path(task, cache_dir)
+        if not p.is_file():
+            return None
+        try:
+            res = json.loads(p.read_text())
+        except json.JSONDecodeError:
+            p.unlink()   # a torn write: run it again
+            return None
+        self.stats["tasks_cached"] += 1
+        return res
 
     def run(self, tasks: Iterable[Task], desc: str = "tasks") -> list[dict]:
         tasks = list(tasks)
         results: list[dict | None] = [None] * len(tasks)
         todo = []
         for i, t in enumerate(tasks):
-            p = self._path(t)
-            if p.is_file():
-                try:
-                    results[i] = json.loads(p.read_text())
-                    self.stats["tasks_cached"] += 1
-                    self._count(results[i], cached=True)
-                    continue
-                except json.JSONDecodeError:
-                    p.unlink()   # a torn write: run it again
-            todo.append(i)
+            results[i] = self._cached(t)
+            if results[i] is None:
+                todo.append(i)
         if todo:
             from tqdm import tqdm
 
@@ -155,8 +161,8 @@ class Runner:
             self.stats["slot_ticks"] += res["slot_ticks"]
             self.stats["task_wall_s"] += res["wall_s"]
 
-    def _store(self, task: Task, res: dict) -> None:
-        p = self._path(task)
+    def _store(self, task: Task, res: dict, cache_dir: Path | None = None) -> None:
+        p = self._path(task, cache_dir)
         p.parent.mkdir(parents=True, exist_ok=True)
         tmp = p.with_suffix(".tmp")
         tmp.write_text(json.dumps(res))
@@ -186,6 +192,109 @@ class Runner:
             futs = {ex.submit(run_task, t): i for t, i in zip(tasks, ids)}
             for f in as_completed(futs):
                 yield futs[f], f.result()
+
+
+    def run_jobs(self, jobs: Iterable["Job"], desc: str = "tasks") -> None:
+        """Every task of ``jobs``, and of the jobs their ``then`` returns, on one pool (one Dask
+        cluster), into the cache: no core idles between the parts of a study, and one pool starts.
+
+        A worker takes, of the tasks ready, first those of a job with a follow-up (they unlock
+        work), then the longest (``Task.work``), so that the short ones fill the end. A job's
+        ``then`` runs (in this process) as soon as its last task is done. The tasks and their
+        results are the ones ``run`` gives; only the order in which they run differs."""
+        from tqdm import tqdm
+
+        bar = tqdm(total=0, desc=desc, unit="agent", disable=not self.progress, smoothing=0.05)
+        ready: list[tuple] = []          # (priority, sequence, task, job state, index)
+        seq = iter(range(1 << 62))
+
+        def add(job: Job) -> None:
+            st = {"job": job, "results": [None] * len(job.tasks), "left": len(job.tasks)}
+            if not job.tasks:
+                follow(st)
+            for i, t in enumerate(job.tasks):
+                res = self._cached(t, job.cache_dir)
+                if res is not None:
+                    done(st, i, res)
+                else:
+                    ready.append(((job.then is None, -t.work()), next(seq), t, st, i))
+                    bar.total += t.n_agents()
+            bar.refresh()
+
+        def done(st: dict, i: int, res: dict) -> None:
+            st["results"][i] = res
+            st["left"] -= 1
+            if st["left"] == 0:
+                follow(st)
+
+        def follow(st: dict) -> None:
+            if st["job"].then is not None:
+                for j in st["job"].then(st["results"]):
+                    add(j)
+
+        def finished(t: Task, st: dict, i: int, res: dict) -> None:
+            self._store(t, res, st["job"].cache_dir)
+            self.stats["tasks_run"] += 1
+            self._count(res)
+            bar.update(t.n_agents())
+            done(st, i, res)
+
+        for j in jobs:
+            add(j)
+        n = self.workers or os.cpu_count() or 1
+
+        def take():
+            ready.sort(key=lambda r: r[:2])
+            return ready.pop(0)[2:]
+        if self.scheduler is not None:
+            self._run_jobs_dask(ready, take, finished)
+        elif n == 1:
+            while ready:
+                t, st, i = take()
+                finished(t, st, i, run_task(t))
+        else:
+            import multiprocessing as mp
+
+            with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as ex:
+                running: dict = {}
+                while ready or running:
+                    while ready and len(running) < n:   # n in flight: a task released later can go first
+                        t, st, i = take()
+                        running[ex.submit(run_task, t)] = (t, st, i)
+                    fin, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for f in fin:
+                        t, st, i = running.pop(f)
+                        finished(t, st, i, f.result())
+        bar.close()
+
+    def _run_jobs_dask(self, ready: list, take, finished) -> None:
+        """run_jobs on the Dask cluster: every ready task submitted at once, with its priority."""
+        from dask.distributed import Client, wait as dask_wait
+
+        client = self.scheduler if isinstance(self.scheduler, Client) else Client(str(self.scheduler))
+        try:
+            running: dict = {}
+            while ready or running:
+                while ready:
+                    rank = len(ready)
+                    t, st, i = take()
+                    running[client.submit(run_task, t, pure=False, priority=rank)] = (t, st, i)
+                fin, _ = dask_wait(list(running), return_when="FIRST_COMPLETED")
+                for f in fin:
+                    t, st, i = running.pop(f)
+                    finished(t, st, i, f.result())
+        finally:
+            if not isinstance(self.scheduler, Client):
+                client.close()
+
+
+@dataclass
+class Job:
+    """Tasks for ``Runner.run_jobs`` with their cache folder (the ``--out`` of the study that
+    reads them) and what follows: ``then(results)`` (in task order) -> more jobs."""
+    tasks: list[Task]
+    cache_dir: Path
+    then: Callable[[list[dict]], list["Job"]] | None = None
 
 
 def merge_agents(results: list[dict]) -> dict[int, dict]:

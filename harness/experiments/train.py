@@ -13,13 +13,18 @@ from harness.experiments.report import comparison_table, fmt, scale_note, write_
 from harness.experiments.tasks import merge_agents
 
 
+def train_tasks(args, study: str = "train", extra_changes: dict | None = None, gid0: int = 0) -> tuple[list, object]:
+    """The training study's tasks and its profile."""
+    params = params_of(args, extra_changes)
+    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params)
+    return tasks_for(study, args, ag, params), params
+
+
 def train_agents(args, runner, study: str = "train", extra_changes: dict | None = None,
                  gid0: int = 0) -> tuple[dict, object]:
     """Run the training study; return ({gid: agent}, params)."""
-    params = params_of(args, extra_changes)
-    ag = Agents.table1(np.arange(gid0, gid0 + args.agents), args.episodes, args.eval_episodes, params)
-    res = runner.run(tasks_for(study, args, ag, params), desc=study)
-    return merge_agents(res), params
+    tasks, params = train_tasks(args, study, extra_changes, gid0)
+    return merge_agents(runner.run(tasks, desc=study)), params
 
 
 def analyse(agents: dict, params) -> dict:

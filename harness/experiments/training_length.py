@@ -14,13 +14,18 @@ GID_STRIDE = 10000
 PAPER_KEYS = {50: "optimal_after_50", 100: "optimal_after_100", 500: "optimal_after_500"}
 
 
+def episodes_tasks(args) -> list:
+    """The tasks of Fig 14's study: args.agents agents per training length of args.ns."""
+    params = params_of(args)
+    ag = Agents.concat([Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), int(n), args.eval_episodes,
+                                      params) for i, n in enumerate(args.ns)])
+    return tasks_for("episodes", args, ag, params)
+
+
 def run(args) -> dict:
     runner = runner_of(args)
-    params = params_of(args)
     ns = [int(x) for x in args.ns]
-    ag = Agents.concat([Agents.table1((i + 1) * GID_STRIDE + np.arange(args.agents), n, args.eval_episodes, params)
-                         for i, n in enumerate(ns)])
-    res = merge_agents(runner.run(tasks_for("episodes", args, ag, params), desc="episodes"))
+    res = merge_agents(runner.run(episodes_tasks(args), desc="episodes"))
     groups = {n: metrics.summarise({g: a for g, a in res.items() if g // GID_STRIDE == i + 1})
               for i, n in enumerate(ns)}
     ref_n = 500 if 500 in groups else max(ns)
