@@ -372,3 +372,85 @@ def test_editing_the_profile_file_reruns_the_study(tmp_path):
     assert runner_stats() == (0, 1)
     prof.write_text(prof.read_text().replace("hover_low = -25.0", "hover_low = -30.0"))
     assert runner_stats() == (1, 0)
+
+
+PAPER_SMALL = ["paper", "--seeds", "2", "--agents", "2", "--episodes", "3", "--eval-episodes", "2", "--levels", "2",
+               "--sets", "2", "--grid-agents", "1", "--blocks", "2", "--per-block", "2", "--ns", "3", "--variants",
+               "save_climb", "--snr-variants", "eps_tick", "--snr-variant-agents", "1", "--no-progress"]
+
+
+def test_paper_on_one_pool_equals_the_parts_run_one_after_the_other(tmp_path, monkeypatch):
+    """`paper` runs every task of every part and seed on one pool first (Runner.run_jobs, with the
+    evaluations and the grid's continued training released by their trainings), then the parts
+    read them from the cache: no part runs a task of its own, and every task result, summary and
+    report equals the one of the parts run one after the other (in process: the worker count
+    never changes a result, test_same_results_for_workers_scheduler_split_and_resume)."""
+    import json
+
+    from harness.experiments.cli import main
+
+    assert main(PAPER_SMALL + ["--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
+    monkeypatch.setattr(Runner, "run_jobs", lambda self, jobs, desc="": None)   # the parts alone
+    assert main(PAPER_SMALL + ["--out", str(tmp_path / "parts"), "--workers", "1"]) == 0
+
+    def tasks(root):
+        out = {}
+        for p in root.rglob("tasks/*.json"):
+            r = json.loads(p.read_text())
+            out.update({(str(p.parent.parent.relative_to(root)), r["tag"], g): a for g, a in r["agents"].items()})
+        return out
+    pool, parts = tasks(tmp_path / "pool"), tasks(tmp_path / "parts")
+    assert len(pool) > 30 and pool == parts
+    def without_runner(o, runners):   # the runner's counts and timings, kept aside
+        if isinstance(o, dict):
+            runners.extend([o["runner"]] if "runner" in o else [])
+            return {k: without_runner(v, runners) for k, v in o.items() if k != "runner"}
+        return [without_runner(v, runners) for v in o] if isinstance(o, list) else o
+
+    def summary(f, run, runners):
+        return without_runner(json.loads(f.read_text().replace(str(tmp_path / run), "")), runners)
+    summaries = sorted((tmp_path / "pool").rglob("summary.json"))
+    assert len(summaries) >= 10
+    pool_runners: list = []
+    for p in summaries:
+        q = tmp_path / "parts" / p.relative_to(tmp_path / "pool")
+        assert summary(p, "pool", pool_runners) == summary(q, "parts", []), p
+    assert len(pool_runners) >= 10 and all(r["tasks_run"] == 0 for r in pool_runners)
+    for p in (tmp_path / "pool").rglob("REPORT.md"):
+        q = tmp_path / "parts" / p.relative_to(tmp_path / "pool")
+        a, b = ([ln.replace(str(tmp_path / d), "") for ln in f.read_text().splitlines() if not ln.startswith("Wall time")]
+                for f, d in ((p, "pool"), (q, "parts")))
+        assert a == b, p
+
+
+def test_run_jobs_runs_follow_ups_first_then_the_longest(tmp_path, monkeypatch):
+    """Runner.run_jobs on one worker: the tasks of a job with a follow-up first, then the longest;
+    a follow-up released when its job's last task ends, with its job's results in task order;
+    a cached task is not run again."""
+    from harness.experiments import tasks as tasks_mod
+    from harness.experiments.tasks import Job
+
+    order = []
+
+    def fake_run_task(t):
+        order.append(t.tag)
+        return {"key": t.key(), "study": t.study, "tag": t.tag, "agents": {}, "agent_ticks": 0, "slot_ticks": 0,
+                "wall_s": 0.0}
+    monkeypatch.setattr(tasks_mod, "run_task", fake_run_task)
+
+    def task(tag, n_agents):
+        return Task("s", P.to_dict(), 1, Agents.table1(np.arange(n_agents), 2, 1, P).to_dict(), tag=tag)
+    seen = []
+
+    def then(results):
+        seen.append([r["tag"] for r in results])
+        return [Job([task("eval", 4)], tmp_path)]
+    r = Runner(tmp_path, workers=1, progress=False)
+    r.run_jobs([Job([task("small", 1), task("big", 5)], tmp_path),
+                Job([task("train_a", 2), task("train_b", 3)], tmp_path, then)])
+    assert order == ["train_b", "train_a", "big", "eval", "small"]   # eval: released, then by length
+    assert seen == [["train_a", "train_b"]]
+    again = Runner(tmp_path, workers=1, progress=False)
+    order.clear()
+    again.run_jobs([Job([task("big", 5)], tmp_path)])
+    assert order == [] and again.stats["tasks_cached"] == 1
