@@ -209,11 +209,17 @@ class QLambdaCritic:
         agents = np.asarray(agents, dtype=np.int64)
         cfg = self.config
         k = len(agents)
-        q = self.q[agents]                      # (k, S, 3) copy, written back at the end
+        # the rows sorted by episode length (longest first): the episodes still running at step t
+        # are the first m rows, so each step works on views of them alone (a row whose episode is
+        # over only ever got identities: E *= 1, Q += 0 E)
+        order = np.argsort(-np.asarray(steps.n_steps), kind="stable")
+        n_steps = steps.n_steps[order]
+        q = self.q[agents[order]]               # (k, S, 3) copy, written back at the end
         e = np.zeros_like(q)
-        alpha = cfg.alpha(self.episode[agents])  # (k,)
+        alpha = cfg.alpha(self.episode[agents])[order]   # (k,)
         rows = np.arange(k)
         gl = cfg.gamma * cfg.lambda_
+        gl = gl[order] if np.ndim(gl) else gl
         repeat = steps.repeat if steps.repeat is not None else np.ones_like(steps.states)
         if cfg.gamma != 1.0 and np.any(repeat > 1):
             raise ValueError("compressed steps need gamma = 1 (delta of a greedy self-loop is 0 only then)")
@@ -221,30 +227,34 @@ class QLambdaCritic:
         if by_flag and steps.explore is None:
             raise ValueError("trace_cut 'explore' needs the logged exploration flags (Steps.explore); "
                              "pass them or use trace_cut 'greedy'")
-        for t in range(steps.states.shape[1]):
-            live = t < steps.n_steps
-            if not live.any():
+        S, A, R, rep = steps.states[order], steps.actions[order], steps.rewards[order], repeat[order]
+        X = steps.explore[order] if by_flag else None
+        last_col = S.shape[1] - 1
+        running = np.searchsorted(-n_steps, -np.arange(S.shape[1]), side="left")  # rows with n_steps > t
+        for t in range(S.shape[1]):
+            m = int(running[t])
+            if m == 0:
                 break
-            s = steps.states[:, t]
-            a = steps.actions[:, t]
-            q_sa = q[rows, s, a]
-            kept = steps.explore[:, t] == 0 if by_flag else q_sa == q[rows, s].max(axis=1)
+            qm, em, r = q[:m], e[:m], rows[:m]
+            s, a = S[:m, t], A[:m, t]
+            q_sa = qm[r, s, a]
+            kept = X[:m, t] == 0 if by_flag else q_sa == qm[r, s].max(axis=1)
+            glm = gl[:m] if np.ndim(gl) else gl
             # Eq 3: decay traces after a greedy action, cut them after an exploratory one
-            decay = np.where(kept, gl, 0.0) * live
-            e *= np.where(live, decay, 1.0)[:, None, None]
-            e[rows[live], s[live], a[live]] = 1.0  # replacing trace: min(E + 1, 1)
-            terminal = t == steps.n_steps - 1
-            s_next = steps.states[:, min(t + 1, steps.states.shape[1] - 1)]
-            boot = np.where(terminal, 0.0, cfg.gamma * q[rows, s_next].max(axis=1))
-            delta = np.where(live, steps.rewards[:, t] + boot - q_sa, 0.0)
+            em *= np.where(kept, glm, 0.0)[:, None, None]
+            em[r, s, a] = 1.0  # replacing trace: min(E + 1, 1)
+            terminal = t == n_steps[:m] - 1
+            s_next = S[:m, min(t + 1, last_col)]
+            boot = np.where(terminal, 0.0, cfg.gamma * qm[r, s_next].max(axis=1))
+            delta = R[:m, t] + boot - q_sa
             # Eq 4: every (s, a) moves along its trace
-            q += (alpha * delta)[:, None, None] * e
-            extra = np.where(live, repeat[:, t] - 1, 0)
+            qm += (alpha[:m] * delta)[:, None, None] * em
+            extra = rep[:m, t] - 1
             if extra.any():
-                self._self_loops(q, e, s, a, extra, alpha, gl, kept if by_flag else None, cfg.trace_min)
+                self._self_loops(qm, em, s, a, extra, alpha[:m], glm, kept if by_flag else None, cfg.trace_min)
             if cfg.trace_min > 0:
-                e[e < cfg.trace_min] = 0.0
-        self.q[agents] = q
+                em[em < cfg.trace_min] = 0.0
+        self.q[agents[order]] = q
         self.episode[agents] += 1
         return self.greedy(agents)
 
