@@ -1,28 +1,28 @@
 """Benchmark of `make paper`: the whole study's wall time on an idle 2-core machine, estimated
-from a representative fraction (or measured end to end with --full).
+from a representative sample (or measured end to end with --full).
 
-The fraction is the study itself with every part at 1/--divide of its agents (100 -> 10 agents
-per part, level, N and variant, 10 -> 1 per grid set, 100 -> 10 evaluation blocks) and the full
-episode counts, run as `make paper` runs it (harness.experiments.paper.jobs on one pool). Every
-task reports its process CPU time, split into phases (harness.batch.trainer.BatchTrainer.cpu:
-C ticks, steps, critic, per-agent results, next policies). Process CPU time, not wall time:
-other programs share the machine while it runs.
+The sample: one full-size task of each kind of work in the study (train, evaluate, snr,
+episodes, grid), with as many agents as the study's largest task of that part but drawn evenly
+across all of the part's agents (every noise level, training length, grid set), full episode
+counts, run as `make paper` runs them (Runner.run_jobs; the evaluation of the sample's top
+policy after its training). Every task reports its process CPU time, split into phases
+(harness.batch.trainer.BatchTrainer.cpu: C ticks, steps, critic, per-agent results, next
+policies). Process CPU time, not wall time: other programs share the machine while it runs.
 
-Estimate, per part: CPU seconds per agent-episode of the fraction x the part's agent-episodes in
-the full study (counted from the study's own task lists at --seeds, plus --extra-headlines more
-seeds' headline experiments, e.g. the reconciled configuration). Then the full study's tasks
-(those costs) are scheduled as Runner.run_jobs schedules them on --cores workers (a list
-schedule: follow-ups released when their training ends, longest first); its makespan, plus the
-main process's CPU (storing results, the analysis after the pool) scaled from the fraction, is
-the estimate. Fewer agents per task means fewer slots to share a learning round's fixed Python
-cost, so the fraction's CPU per agent-episode, and the estimate, err on the high side.
+Estimate: CPU seconds per agent-episode of each kind x the agent-episodes of the full study's
+tasks (its own task lists at --seeds, plus --extra-headlines more seeds' headline experiments,
+e.g. the reconciled configuration; the variants at the cost of train / evaluate / snr, the
+grid's continued training at its initial training's). Those tasks are then scheduled as
+Runner.run_jobs schedules them on --cores workers (follow-ups released when their training
+ends, longest first): the makespan. Added: the main process's CPU shared with the workers,
+/ cores: a tiny run of the whole study at --seeds (1 agent, few episodes: its fixed costs,
+figures and reports) plus the result JSON written and read, per agent-episode of the sample.
 
 Writes bench/results/paper.json.
 """
 from __future__ import annotations
 
 import argparse
-import copy
 import heapq
 import json
 import os
@@ -49,6 +49,11 @@ def study_args(argv: list[str]):
     profile_from_args(a)
     a.workers = a.workers or os.cpu_count() or 1
     return a
+
+
+#: the kind of work whose sample's cost a part's training tasks are counted at
+KIND = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "episodes", "grid": "grid",
+        "variants": "train", "snr_variants": "snr"}
 
 
 def part_of(study: str) -> str:
@@ -78,15 +83,16 @@ def full_study(seeds: int, extra_headlines: int, cores: int) -> tuple[list, dict
         works = [t.work() for t in j.tasks]
         follow = None
         if j.then is not None:
-            follow = ("grid", works_of["grid"], None) if part == "grid" else \
-                ("evaluate" if part == "train" else "variants", ev_work, None)
+            follow = ("grid", "grid", works_of["grid"], None) if part == "grid" else \
+                ("evaluate" if part == "train" else "variants", "evaluate", ev_work, None)
         works_of.setdefault(part, works)     # the grid: its initial training comes first (paper.jobs)
-        trees.append((part, works, follow))
+        trees.append((part, KIND[part], works, follow))
     per_part: dict = {}
 
     def count(tree):
-        part, works, follow = tree
-        per_part[part] = per_part.get(part, 0.0) + sum(works)
+        part, kind, works, follow = tree
+        key = (part, kind)
+        per_part[key] = per_part.get(key, 0.0) + sum(works)
         if follow:
             count(follow)
     for t in trees:
@@ -103,12 +109,12 @@ def schedule(trees: list, cost: dict, cores: int) -> float:
 
     def add(tree):
         nonlocal seq
-        part, works, follow = tree
+        part, kind, works, follow = tree
         jid = len(jobs)
         jobs[jid] = [len(works), follow]
         for w in works:
             seq += 1
-            ready.append(((follow is None, -w), seq, w * cost[part], jid))
+            ready.append(((follow is None, -w), seq, w * cost[kind], jid))
     for t in trees:
         add(t)
     now, running = 0.0, []         # heap of (end time, job id)
@@ -124,36 +130,75 @@ def schedule(trees: list, cost: dict, cores: int) -> float:
     return now
 
 
-def measure_fraction(divide: int, workers: int) -> dict:
-    """Run the study at 1/divide of its agents on one pool; per part: CPU, agent-episodes, phases."""
-    from harness.experiments import paper
+def sample_jobs(a) -> list:
+    """The sample (module docstring): per kind of work, one task like the part's largest, its
+    agents drawn evenly from all of the part's agents; the training's top policy then evaluated."""
+    import numpy as np
+
+    from harness.batch.agents import Agents
+    from harness.experiments import evaluate, paper, train
+    from harness.experiments.tasks import Job, Task, merge_agents, params_of
+
+    def spread(tasks) -> Task:
+        ag = Agents.concat([Agents.from_dict(t.agents) for t in tasks])
+        n = max(t.n_agents() for t in tasks)
+        t0 = tasks[0]
+        return Task(t0.study, t0.profile, t0.seed, ag.take(np.arange(n) * len(ag) // n).to_dict(), t0.slots, t0.tag)
+
+    def then(results):
+        policy = train.analyse(merge_agents(results), params_of(a))["top_policy"]
+        return [Job(evaluate.evaluate_tasks(a, policy, a.blocks, a.per_block)[:1], Path(a.out))]
+    out, seen = [], set()
+    for j in paper.jobs(a, {"train", "snr", "episodes", "grid"}):
+        kind = part_of(j.tasks[0].study)
+        if kind not in seen:
+            seen.add(kind)
+            out.append(Job([spread(j.tasks)], Path(a.out), then if kind == "train" else None))
+    return out
+
+
+def measure_sample(workers: int) -> dict:
+    """Run the sample; per kind: CPU, agent-episodes, steps, phases; and the CPU of writing and
+    reading its result JSON (the main process's share that grows with the study)."""
     from harness.experiments.tasks import runner_of
 
     with tempfile.TemporaryDirectory() as d:
-        a = study_args(["--agents", str(100 // divide), "--grid-agents", str(max(1, 10 // divide)),
-                        "--snr-variant-agents", str(max(1, 25 // divide)), "--blocks", str(100 // divide),
-                        "--workers", str(workers), "--out", d, "--no-progress"])
-        c0, w0 = time.process_time(), time.perf_counter()
-        runner_of(a).run_jobs(paper.jobs(a, set(paper.PARTS)), desc="fraction")
-        main_pool_cpu, pool_wall = time.process_time() - c0, time.perf_counter() - w0
-        c1 = time.process_time()
-        b = copy.copy(a)
-        paper.run(b)                 # the analysis after the pool (every task cached now)
-        main_after_cpu = time.process_time() - c1
-        parts: dict = {}
-        for f in Path(d).rglob("tasks/*.json"):
+        a = study_args(["--workers", str(workers), "--out", d, "--no-progress"])
+        w0 = time.perf_counter()
+        runner_of(a).run_jobs(sample_jobs(a), desc="sample")
+        wall = time.perf_counter() - w0
+        kinds: dict = {}
+        c0 = time.process_time()
+        files = list(Path(d).rglob("tasks/*.json"))
+        for f in files:
             r = json.loads(f.read_text())
-            p = parts.setdefault(part_of(r["study"]), {"tasks": 0, "agent_episodes": 0, "agent_steps": 0,
-                                                        "cpu_s": 0.0, **{k: 0.0 for k in PHASES}})
-            p["tasks"] += 1
-            p["agent_episodes"] += r["agent_episodes"]
-            p["agent_steps"] += r["agent_ticks"]
-            p["cpu_s"] += r["cpu_s"]["task"]
-            for k in PHASES:
-                p[k] += r["cpu_s"][k]
-    return {"parts": parts, "main_pool_cpu_s": main_pool_cpu, "main_after_cpu_s": main_after_cpu,
-            "pool_wall_s": pool_wall, "args": {"agents": a.agents, "grid_agents": a.grid_agents,
-                                               "snr_variant_agents": a.snr_variant_agents, "blocks": a.blocks}}
+            json.dumps(r)
+            k = kinds.setdefault(part_of(r["study"]), {"tasks": 0, "agents": 0, "agent_episodes": 0, "agent_steps": 0,
+                                                        "cpu_s": 0.0, **{p: 0.0 for p in PHASES}})
+            k["tasks"] += 1
+            k["agents"] += len(r["agents"])
+            k["agent_episodes"] += r["agent_episodes"]
+            k["agent_steps"] += r["agent_ticks"]
+            k["cpu_s"] += r["cpu_s"]["task"]
+            for p in PHASES:
+                k[p] += r["cpu_s"][p]
+        json_cpu = time.process_time() - c0
+    return {"kinds": kinds, "wall_s": wall, "json_cpu_s_per_agent_episode":
+            json_cpu / sum(k["agent_episodes"] for k in kinds.values())}
+
+
+def measure_main_fixed(seeds: int, workers: int) -> float:
+    """The main process's CPU of the whole study at --seeds with 1 agent and few episodes per
+    part (its fixed costs: task lists, analyses, figures, reports, one pool)."""
+    from harness.experiments import paper
+
+    with tempfile.TemporaryDirectory() as d:
+        a = study_args(["--seeds", str(seeds), "--agents", "1", "--episodes", "20", "--eval-episodes", "5",
+                        "--ns", "5", "10", "--grid-agents", "1", "--sets", "10", "--snr-variant-agents", "1",
+                        "--blocks", "1", "--per-block", "5", "--workers", str(workers), "--out", d, "--no-progress"])
+        c0 = time.process_time()
+        paper.run(a)
+        return time.process_time() - c0
 
 
 def main(argv=None) -> int:
@@ -176,45 +221,46 @@ def main(argv=None) -> int:
                "command": f"python bench/bench_paper.py --full --seeds {args.seeds}", "machine": machine,
                "seeds": args.seeds, "target_s": args.budget, "meets_target": bool(wall <= args.budget)}
     else:
-        fr = measure_fraction(args.divide, args.workers or os.cpu_count() or 1)
+        workers = args.workers or os.cpu_count() or 1
+        sm = measure_sample(workers)
+        fixed = measure_main_fixed(args.seeds + args.extra_headlines, workers)
         trees, full = full_study(args.seeds, args.extra_headlines, args.cores)
-        parts = fr["parts"]
-        cost = {p: v["cpu_s"] / v["agent_episodes"] for p, v in parts.items()}
-        cpu_full = {p: cost[p] * full[p] for p in full}
-        frac_ae = sum(v["agent_episodes"] for v in parts.values())
-        scale = sum(full.values()) / frac_ae
-        main_cpu = (fr["main_pool_cpu_s"] + fr["main_after_cpu_s"]) * scale   # grows with the results' size
-        total_cpu = sum(cpu_full.values()) + main_cpu
+        kinds = sm["kinds"]
+        cost = {k: v["cpu_s"] / v["agent_episodes"] for k, v in kinds.items()}
+        study_ae = sum(full.values())
+        per_part: dict = {}
+        for (part, kind), ae in full.items():
+            p = per_part.setdefault(part, {"agent_episodes": 0, "cpu_s": 0.0})
+            p["agent_episodes"] += int(ae)
+            p["cpu_s"] = round(p["cpu_s"] + ae * cost[kind], 1)
+        workers_cpu = sum(v["cpu_s"] for v in per_part.values())
+        main_cpu = fixed + sm["json_cpu_s_per_agent_episode"] * study_ae
         span = schedule(trees, cost, args.cores)
-        bound = sum(cpu_full.values()) / args.cores
+        bound = workers_cpu / args.cores
         est = span + main_cpu / args.cores
-        frac_cpu = sum(v["cpu_s"] for v in parts.values())
         out = {
             "name": "paper", "value": round(est, 1),
             "unit": f"s (estimated wall time of make paper PAPER_SEEDS={args.seeds} on an idle {args.cores}-core machine)",
-            "command": f"python bench/bench_paper.py --divide {args.divide} --seeds {args.seeds} "
-                       f"--extra-headlines {args.extra_headlines}",
+            "command": f"python bench/bench_paper.py --seeds {args.seeds} --extra-headlines {args.extra_headlines}",
             "machine": machine, "seeds": args.seeds, "extra_headlines": args.extra_headlines, "cores": args.cores,
             "target_s": args.budget, "meets_target": bool(est <= args.budget),
-            "fraction": {**fr["args"], "divide": args.divide, "agent_episodes": frac_ae, "cpu_s": round(frac_cpu, 1),
-                         "pool_wall_s": round(fr["pool_wall_s"], 1),
-                         "main_process_cpu_s": round(fr["main_pool_cpu_s"] + fr["main_after_cpu_s"], 1)},
-            "per_part": {p: {"agent_episodes_fraction": v["agent_episodes"],
-                             "cpu_us_per_agent_episode": round(1e6 * cost[p], 1),
-                             "agent_steps_per_cpu_s": round(v["agent_steps"] / v["cpu_s"]),
-                             "mean_episode_ticks": round(v["agent_steps"] / v["agent_episodes"], 1),
-                             "phases_pct": {k: round(100 * v[k] / v["cpu_s"], 1) for k in PHASES},
-                             "agent_episodes_study": int(full.get(p, 0)),
-                             "cpu_s_study": round(cpu_full.get(p, 0.0), 1)} for p, v in sorted(parts.items())},
-            "study_agent_episodes": int(sum(full.values())),
-            "study_cpu_s": round(total_cpu, 1),
+            "sample": {k: {"agents": v["agents"], "agent_episodes": v["agent_episodes"], "cpu_s": round(v["cpu_s"], 1),
+                           "cpu_us_per_agent_episode": round(1e6 * cost[k], 1),
+                           "agent_steps_per_cpu_s": round(v["agent_steps"] / v["cpu_s"]),
+                           "agent_steps_per_tick_cpu_s": round(v["agent_steps"] / v["ticks"]),
+                           "mean_episode_ticks": round(v["agent_steps"] / v["agent_episodes"], 1),
+                           "phases_pct": {p: round(100 * v[p] / v["cpu_s"], 1) for p in PHASES}}
+                       for k, v in sorted(kinds.items())},
+            "sample_wall_s": round(sm["wall_s"], 1),
+            "study_per_part": per_part, "study_agent_episodes": int(study_ae),
+            "workers_cpu_s": round(workers_cpu, 1), "main_process_cpu_s": round(main_cpu, 1),
+            "main_process_fixed_cpu_s": round(fixed, 1),
             "lower_bound_s": round(bound, 1), "schedule_makespan_s": round(span, 1),
             "scheduling_efficiency": round(bound / span, 4),
-            "main_process_cpu_s_study": round(main_cpu, 1),
-            "note": "process CPU per agent-episode of each part at 1/divide of the agents and full episode counts, "
-                    "times the study's agent-episodes per part; scheduled on the cores as Runner.run_jobs does "
-                    "(value = makespan + the main process's CPU / cores); every task's CPU includes its start "
-                    "(profile, trainer, result JSON). A machine shared with other programs runs longer."}
+            "note": "value = makespan of the study's tasks (CPU per agent-episode of the sample's kind) on the cores "
+                    "as Runner.run_jobs schedules them + the main process's CPU / cores; each task's CPU includes "
+                    "its start (profile, trainer, result JSON). A machine shared with other programs runs longer; "
+                    "CPU times measured on a loaded machine run high (shared caches)."}
     p = ROOT / "bench" / "results" / "paper.json"
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps(out, indent=1) + "\n")

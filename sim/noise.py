@@ -107,8 +107,13 @@ def episode_generator(noise_seed: int, vehicle: int, episode: int) -> Generator:
     return Generator(PCG64(SeedSequence([int(noise_seed), int(vehicle), int(episode)])))
 
 
+def stationary_start(w0: np.ndarray, chol: np.ndarray) -> np.ndarray:
+    """The filter state (lfilter's zi) of an episode's start from its first 2 standard normals."""
+    return chol @ w0
+
+
 def _init_state(gen: Generator, chol: np.ndarray) -> np.ndarray:
-    return chol @ gen.standard_normal(2)
+    return stationary_start(gen.standard_normal(2), chol)
 
 
 def episode_noise(noise_seed: int, vehicle: int, episode: int, n_ticks: int, params,
@@ -188,6 +193,11 @@ class StateNoise:
             self._gens[i] = g
             out.append(g)
         return out
+
+    @property
+    def chol(self) -> np.ndarray:
+        """Cholesky factor of the filter's stationary covariance (stationary_start)."""
+        return self._chol
 
     @property
     def zi(self) -> np.ndarray:

@@ -2,9 +2,10 @@
 
 The Python loop (BatchTrainer.tick: sim.noise.StateNoise, the C core and the C plant one tick
 per call, harness.batch.episode_steps in numpy) is the reference; the C loop must give the
-same bits: the same sensor values every tick of every episode (noise drawn in C from the same numpy
-generators, filtered as scipy's lfilter does), the same semi-Markov steps and rewards, and
-therefore the same Q tables, rewards, outcomes and logs.
+same bits: the same sensor values every tick of every episode (noise drawn in C by numpy's own
+standard normal from the episode's PCG64 generator, built in C as numpy builds it, filtered as
+scipy's lfilter does), the same semi-Markov steps and rewards, and therefore the same Q tables,
+rewards, outcomes and logs.
 """
 from __future__ import annotations
 
@@ -130,3 +131,29 @@ def test_c_rewards_equal_the_reward_owner_over_random_decisions():
         np.testing.assert_array_equal(steps.actions[i, :m], a[i, :m])
         np.testing.assert_array_equal(steps.rewards[i, :m], want[i, :m])
         assert total[i] == want[i, :m].sum() + (P.rewards.crash if crashed[i] and m == 0 else 0.0)
+
+
+def test_c_episode_generator_is_numpys():
+    """episode_rng.c's generator of (seed, vehicle, episode) draws what numpy's
+    Generator(PCG64(SeedSequence([seed, vehicle, episode]))) draws (sim.noise.episode_generator),
+    over the whole range of each entropy word: the first two standard normals of 3000 episodes
+    per seed, the ziggurat's rare branches (next_double) included; the runs of ticks after them:
+    test_c_loop_reproduces_the_python_loop_tick_for_tick."""
+    from harness.batch import cloop
+    from sim.noise import episode_generator
+
+    ffi, lib = cloop.build(P, {"AOA_LOG_RING": 1})
+    rng = np.random.default_rng(5)
+    k = 3000
+    vehicle = np.concatenate([[0, 1, 2**31 - 1], rng.integers(0, 2**31, k - 3)]).astype(np.int64)
+    episode = np.concatenate([[0, 65000, 7], rng.integers(0, 65001, k - 3)]).astype(np.int64)
+    for seed in (0, 1, 2**32 - 1):
+        slots = np.arange(k, dtype=np.int64)
+        rngs, gen = ffi.new("char[]", k * lib.aoa_rng_size()), ffi.new("void *[]", k)
+        w0 = np.empty((k, 2))
+        lib.aoa_rng_start(rngs, gen, ffi.cast("int64_t *", slots.ctypes.data), k, seed,
+                          ffi.cast("int64_t *", vehicle.ctypes.data), ffi.cast("int64_t *", episode.ctypes.data),
+                          ffi.cast("double *", w0.ctypes.data))
+        want = np.array([episode_generator(seed, v, e).standard_normal(2) for v, e in zip(vehicle, episode)])
+        np.testing.assert_array_equal(w0, want)
+        assert (np.abs(w0) > 3.6541528853610088).any()   # beyond the ziggurat's last layer: its tail drawn

@@ -19,6 +19,7 @@ from harness.build import core_parts
 from harness.critic import Steps
 from sim import cplant
 from sim.cffi_build import digest, load_or_build
+from sim.noise import stationary_start
 from sim.plant import MODE_OF_COMMAND
 
 SRC_DIR = Path(__file__).resolve().parent
@@ -29,7 +30,7 @@ PROTOCOL_MACROS = [("AOA_BATCH_N_FLAGS", str(len(Explore))), ("AOA_BATCH_SAVE", 
 
 
 def _cdef() -> str:
-    text = (SRC_DIR / "batch_loop.h").read_text()
+    text = "\n".join((SRC_DIR / h).read_text() for h in ("batch_loop.h", "episode_rng.h"))
     return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
 
 
@@ -48,11 +49,13 @@ def build(params=None, defines: dict[str, int] | None = None, verbose: bool = Fa
     c = core_parts(params, None, defines)
     np_inc, np_lib = numpy_random()
     plant_src = [cplant.SRC_DIR / n for n in cplant.SOURCES]
-    tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", Path(__file__)],
+    tag = digest(plant_src + [SRC_DIR / n for n in ("batch_loop.h", "batch_loop.c", "episode_rng.h", "episode_rng.c")]
+                 + [Path(__file__)],
                  c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
     cdef = "\n".join([c["cdef"], cplant.cdef(), _cdef()])
-    source = c["headers"] + '#include "plant.h"\n#include "batch_loop.h"\n'
-    sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(SRC_DIR / "batch_loop.c")]
+    source = c["headers"] + '#include "plant.h"\n#include "batch_loop.h"\n#include "episode_rng.h"\n'
+    sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(SRC_DIR / "batch_loop.c"),
+                              str(SRC_DIR / "episode_rng.c")]
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
                          c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), np_inc], CFLAGS, c["macros"] + PROTOCOL_MACROS,
                          verbose, extra_objects=[np_lib])
@@ -88,6 +91,7 @@ class CLoop:
             b.nb[k], b.na[k] = bk, ak
         b.noise_mean = tr.noise.mean
         self.gen = ffi.new("void *[]", n)
+        self.rngs = ffi.new("char[]", n * self.lib.aoa_rng_size())   # each slot's episode generator (episode_rng.h)
         self.nz = np.zeros((n, 2))
         self.active = np.zeros(n, np.uint8)
 
@@ -114,11 +118,20 @@ class CLoop:
         self.start_noise(np.arange(n), np.zeros(n, np.int64))   # every slot has a stream from the start
 
     def start_noise(self, slots, episodes) -> None:
-        """The slots' episode generators and filter states (sim.noise contract); C draws the rest."""
-        gens = self.tr.noise.start(slots, episodes)
-        self.nz[slots] = self.tr.noise.zi[slots]
-        for s, g in zip(slots.tolist(), gens):
-            self.gen[s] = self.ffi.cast("void *", bitgen_address(g))
+        """The slots' episode generators and filter states as sim.noise.StateNoise.start sets
+        them (the sim.noise contract), the generators built in C (episode_rng.h); C draws the rest."""
+        ffi, noise = self.ffi, self.tr.noise
+        slots = np.ascontiguousarray(slots, np.int64)
+        vehicle = np.ascontiguousarray(noise.vehicle_ids[slots], np.int64)
+        episodes = np.ascontiguousarray(episodes, np.int64)
+        w0 = np.empty((len(slots), 2))
+
+        def i64(a):
+            return ffi.cast("int64_t *", a.ctypes.data)
+        self.lib.aoa_rng_start(self.rngs, self.gen, i64(slots), len(slots), noise.noise_seed, i64(vehicle),
+                               i64(episodes), ffi.cast("double *", w0.ctypes.data))
+        for s, w in zip(slots.tolist(), w0):
+            self.nz[s] = stationary_start(w, noise.chol)
 
     def run(self, ticks: int) -> int:
         """``ticks`` ticks of every slot with an agent, one C call; returns the agent-steps of
