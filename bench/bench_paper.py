@@ -157,6 +157,22 @@ def sample_jobs(a) -> list:
     return out
 
 
+def schedule_parts_in_turn(trees: list, cost: dict, cores: int) -> float:
+    """Makespan [s] of the same tasks part after part, each on its own pool (longest first), a
+    follow-up after its training: how `paper` ran before Runner.run_jobs."""
+    total = 0.0
+    for part, kind, works, follow in trees:
+        while True:
+            free = [0.0] * cores
+            for w in sorted(works, reverse=True):
+                free[free.index(min(free))] += w * cost[kind]
+            total += max(free)
+            if follow is None:
+                break
+            part, kind, works, follow = follow
+    return total
+
+
 def measure_sample(workers: int) -> dict:
     """Run the sample; per kind: CPU, agent-episodes, steps, phases; and the CPU of writing and
     reading its result JSON (the main process's share that grows with the study)."""
@@ -236,6 +252,7 @@ def main(argv=None) -> int:
         workers_cpu = sum(v["cpu_s"] for v in per_part.values())
         main_cpu = fixed + sm["json_cpu_s_per_agent_episode"] * study_ae
         span = schedule(trees, cost, args.cores)
+        in_turn = schedule_parts_in_turn(trees, cost, args.cores)
         bound = workers_cpu / args.cores
         est = span + main_cpu / args.cores
         out = {
@@ -257,6 +274,7 @@ def main(argv=None) -> int:
             "main_process_fixed_cpu_s": round(fixed, 1),
             "lower_bound_s": round(bound, 1), "schedule_makespan_s": round(span, 1),
             "scheduling_efficiency": round(bound / span, 4),
+            "parts_in_turn_makespan_s": round(in_turn, 1),
             "note": "value = makespan of the study's tasks (CPU per agent-episode of the sample's kind) on the cores "
                     "as Runner.run_jobs schedules them + the main process's CPU / cores; each task's CPU includes "
                     "its start (profile, trainer, result JSON). A machine shared with other programs runs longer; "

@@ -1,8 +1,10 @@
 # The paper's simulation study (van Dam & van Kampen 2020, section V.B): results/paper/REPORT.md
-# PAPER_SEEDS: seeds of the headline experiments (train, evaluate, snr, episodes). One by default:
-# bench/bench_paper.py extrapolates 5 seeds to 29-44 min on this 2-core machine when idle (over the
-# 30-minute budget but for the most favourable estimate; docs/experiments.md), about 12 min for one.
-PAPER_SEEDS ?= 1
+# PAPER_SEEDS: seeds of the headline experiments (train, evaluate, snr, episodes); five by default
+# (PAPER_SEEDS=1 for one). Every task of every part and seed runs on one pool, longest first.
+# bench/bench_paper.py estimates five seeds at 1566 s (26 min) on this 2-core machine when idle,
+# 1782 s with one more seed's headline experiments (e.g. a reconciled configuration), one seed at
+# about 12 min (docs/experiments.md).
+PAPER_SEEDS ?= 5
 .PHONY: paper
-paper: setup  ## the whole simulation study of the paper into results/paper/REPORT.md (PAPER_SEEDS=5 for 5 seeds; resumes from its cache)
+paper: setup  ## the whole simulation study of the paper into results/paper/REPORT.md (5 seeds; PAPER_SEEDS=1 for one; resumes from its cache)
 	$(PY) -m harness experiments paper --seeds $(PAPER_SEEDS) $(PAPER_ARGS)

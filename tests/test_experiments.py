@@ -271,10 +271,11 @@ def test_paper_writes_the_tolerances_before_any_experiment(tmp_path, monkeypatch
 
     seen = []
 
-    def first_experiment(a, only, timed):
+    def first_experiment(a, only, timed=None):
         seen.append((tmp_path / "paper" / "TOLERANCES.md").read_text())
         raise RuntimeError("stop here")
 
+    monkeypatch.setattr(paper, "jobs", first_experiment)   # the study's tasks, built then run on one pool
     monkeypatch.setattr(paper, "headline", first_experiment)
     args = argparse.Namespace(only=None, out=str(tmp_path), seeds=None, seed=1)
     with pytest.raises(RuntimeError, match="stop here"):

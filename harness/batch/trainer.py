@@ -282,14 +282,12 @@ class BatchTrainer:
         n = self.ndec[slots]
         last_i = np.maximum(n - 1, 0)
         last, last_z = self.codes[slots, last_i], self.decision_z[slots, last_i]   # each episode's last decision
-        codes = None   # the whole decision logs: only the Python steps and the kept logs read them
         if self.loop == "c" and self.compress:
             steps, total = self.cloop.steps(slots)
-        else:
+        else:   # the Python reference, on the whole decision logs
             w = max(int(n.max()), 1)
-            codes = self.codes[slots, :w]
-            steps, total = episode_steps(codes, self.decision_z[slots, :w], n, self.crashed[slots], self.params,
-                                         self.compress)
+            steps, total = episode_steps(self.codes[slots, :w], self.decision_z[slots, :w], n, self.crashed[slots],
+                                         self.params, self.compress)
         outcome = self._outcome(slots, last, last_z, n)
         if self.keep_logs is not None:
             self._write_logs(slots, self.codes[slots, :max(int(n.max()), 1)], n, outcome, total)

@@ -56,7 +56,8 @@ def run(args) -> dict:
     seeds = seeds_of(args)
     times: dict = {}
     t = time.perf_counter()
-    runner_of(args).run_jobs(jobs(args, only), desc="paper")   # every task, one pool; the parts read the cache
+    work = jobs(args, only)                          # every task of every part and seed
+    runner_of(args).run_jobs(work, desc="paper")     # on one pool; the parts below read them from the cache
     times["tasks of every part (one pool)"] = time.perf_counter() - t
 
     def timed(name, fn):
