@@ -455,3 +455,28 @@ def test_run_jobs_runs_follow_ups_first_then_the_longest(tmp_path, monkeypatch):
     order.clear()
     again.run_jobs([Job([task("big", 5)], tmp_path)])
     assert order == [] and again.stats["tasks_cached"] == 1
+
+
+def test_run_jobs_on_dask_stores_what_run_computes(tmp_path):
+    """Runner.run_jobs on a Dask cluster (every ready task submitted with its priority, a
+    follow-up submitted when its job ends) stores the results Runner.run computes in process."""
+    import json
+
+    from dask.distributed import Client, LocalCluster
+
+    from harness.experiments.tasks import Job
+
+    first = _tasks(Agents.table1(np.arange(4), 3, 2, P), 2, study="first")
+    follow = _tasks(Agents.table1(np.arange(10, 13), 2, 2, P), 2, study="follow")
+    released = []
+
+    def then(results):
+        released.append(len(results))
+        return [Job(follow, tmp_path / "dask")]
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cl, \
+            Client(cl) as client:
+        Runner(tmp_path / "dask", scheduler=client, progress=False).run_jobs([Job(first, tmp_path / "dask", then)])
+    assert released == [2]
+    want = merge_agents(Runner(tmp_path / "local", workers=1, progress=False).run(first + follow))
+    got = merge_agents([json.loads(p.read_text()) for p in (tmp_path / "dask").rglob("tasks/*.json")])
+    assert got == want and len(got) == 7
