@@ -20,6 +20,7 @@ from harness.build import core_parts
 from harness.critic import Steps
 from sim import cfullchain, cplant
 from sim.cffi_build import digest, load_or_build
+from sim.noise import stationary_start
 from sim.plant import MODE_OF_COMMAND
 
 SRC_DIR = Path(__file__).resolve().parent
@@ -31,7 +32,7 @@ PROTOCOL_MACROS = [("AOA_BATCH_N_FLAGS", str(len(Explore))), ("AOA_BATCH_SAVE", 
 
 
 def _cdef() -> str:
-    text = (SRC_DIR / "batch_loop.h").read_text()
+    text = "\n".join((SRC_DIR / h).read_text() for h in ("batch_loop.h", "episode_rng.h"))
     return "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith("#"))
 
 
@@ -50,12 +51,14 @@ def build(params=None, defines: dict[str, int] | None = None, verbose: bool = Fa
     c = core_parts(params, None, defines)
     np_inc, np_lib = numpy_random()
     plant_src = [cplant.SRC_DIR / n for n in sorted(set(cplant.SOURCES) | set(cfullchain.SOURCES))]
-    tag = digest(plant_src + [SRC_DIR / "batch_loop.h", SRC_DIR / "batch_loop.c", GLUE_DIR / "chain_glue.h",
-                              Path(__file__)], c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
+    tag = digest(plant_src + [SRC_DIR / n for n in ("batch_loop.h", "batch_loop.c", "episode_rng.h", "episode_rng.c")]
+                 + [GLUE_DIR / "chain_glue.h", Path(__file__)],
+                 c["tag"], CFLAGS, np.__version__, PROTOCOL_MACROS)
     cdef = "\n".join([c["cdef"], cplant.cdef(), cfullchain.cdef(), _cdef()])
-    source = c["headers"] + '#include "plant.h"\n#include "fullchain.h"\n#include "batch_loop.h"\n'
+    source = (c["headers"] + '#include "plant.h"\n#include "fullchain.h"\n#include "batch_loop.h"\n'
+              '#include "episode_rng.h"\n')
     sources = c["sources"] + [str(cplant.SRC_DIR / "plant.c"), str(cplant.SRC_DIR / "fullchain.c"),
-                              str(SRC_DIR / "batch_loop.c")]
+                              str(SRC_DIR / "batch_loop.c"), str(SRC_DIR / "episode_rng.c")]
     return load_or_build(f"_aoa_batch_{tag}", cdef, source, sources,
                          c["include_dirs"] + [str(cplant.SRC_DIR), str(SRC_DIR), str(GLUE_DIR), np_inc], CFLAGS,
                          c["macros"] + PROTOCOL_MACROS, verbose, extra_objects=[np_lib])
@@ -92,6 +95,7 @@ class CLoop:
             b.nb[k], b.na[k] = bk, ak
         b.noise_mean = tr.noise.mean
         self.gen = ffi.new("void *[]", n)
+        self.rngs = ffi.new("char[]", n * self.lib.aoa_rng_size())   # each slot's episode generator (episode_rng.h)
         self.nz = np.zeros((n, 2))
         self.active = np.zeros(n, np.uint8)
 
@@ -130,11 +134,20 @@ class CLoop:
         self.gen[slot] = self.ffi.cast("void *", bitgen_address(gen))
 
     def start_noise(self, slots, episodes) -> None:
-        """The slots' episode generators and filter states (sim.noise contract); C draws the rest."""
-        gens = self.tr.noise.start(slots, episodes)
-        self.nz[slots] = self.tr.noise.zi[slots]
-        for s, g in zip(slots.tolist(), gens):
-            self.gen[s] = self.ffi.cast("void *", bitgen_address(g))
+        """The slots' episode generators and filter states as sim.noise.StateNoise.start sets
+        them (the sim.noise contract), the generators built in C (episode_rng.h); C draws the rest."""
+        ffi, noise = self.ffi, self.tr.noise
+        slots = np.ascontiguousarray(slots, np.int64)
+        vehicle = np.ascontiguousarray(noise.vehicle_ids[slots], np.int64)
+        episodes = np.ascontiguousarray(episodes, np.int64)
+        w0 = np.empty((len(slots), 2))
+
+        def i64(a):
+            return ffi.cast("int64_t *", a.ctypes.data)
+        self.lib.aoa_rng_start(self.rngs, self.gen, i64(slots), len(slots), noise.noise_seed, i64(vehicle),
+                               i64(episodes), ffi.cast("double *", w0.ctypes.data))
+        for s, w in zip(slots.tolist(), w0):
+            self.nz[s] = stationary_start(w, noise.chol)
 
     def run(self, ticks: int) -> int:
         """``ticks`` ticks of every slot with an agent, one C call; returns the agent-steps of
@@ -150,19 +163,25 @@ class CLoop:
         done, b.agent_ticks = int(b.agent_ticks), 0
         return done
 
-    def steps(self, slots, w: int):
-        """harness.batch.episode_steps.episode_steps of the slots' decision logs, computed in C: (Steps, totals)."""
+    def steps(self, slots):
+        """harness.batch.episode_steps.episode_steps of the slots' decision logs, computed in C: (Steps, totals).
+
+        Two calls: the first counts each episode's compressed steps, the second fills arrays just
+        that wide (not as wide as the longest decision log: a round's episodes hold up to
+        thousands of decisions but a few dozen steps)."""
         ffi = self.ffi
         k = len(slots)
         slots = np.ascontiguousarray(slots, np.int64)
-        S, A, rep, X = (np.empty((k, w), np.int64) for _ in range(4))
-        R = np.empty((k, w))
         ng = np.empty(k, np.int64)
 
         def i64(a):
             return ffi.cast("int64_t *", a.ctypes.data)
-        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, w, i64(S), i64(A),
+        null = ffi.NULL
+        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, 0, null, null, null, null, i64(ng), null)
+        wc = max(int(ng.max()), 1) if k else 1
+        S, A, rep, X = (np.empty((k, wc), np.int64) for _ in range(4))
+        R = np.empty((k, wc))
+        self.lib.aoa_batch_steps(self.b, self.rewards, i64(slots), k, wc, i64(S), i64(A),
                                  ffi.cast("double *", R.ctypes.data), i64(rep), i64(ng), i64(X))
-        wc = max(int(ng.max()), 1)
-        steps = Steps(S[:, :wc], A[:, :wc], R[:, :wc], ng, rep[:, :wc], X[:, :wc])
+        steps = Steps(S, A, R, ng, rep, X)
         return steps, episode_totals(steps, self.tr.crashed[slots], self.tr.params)
