@@ -58,6 +58,7 @@ def derived(params) -> dict[str, Any]:
         "n_actions": N_ACTIONS,
         "hover_ticks": ep.hover_ticks,
         "save_ticks": ep.save_ticks,
+        "decision_ticks": ep.decision_ticks,
         "timeout_ticks": int(round(ep.timeout * freq)),
         "init_ticks": int(round(ep.init_hover_time * freq)),
         "init_settle_ticks": int(round(ep.init_settle_time * freq)),

@@ -73,6 +73,8 @@ def core_defines(params) -> tuple[Define, ...]:
     out = [
         _ticks("HOVER_TICKS", d["hover_ticks"], "hover action length", "episode.hover_ticks"),
         _ticks("SAVE_TICKS", d["save_ticks"], "save action length", "episode.save_ticks"),
+        _ticks("DECISION_TICKS", d["decision_ticks"], "no-action length: ticks between two decisions",
+               "episode.decision_ticks"),
         _ticks("TIMEOUT_TICKS", d["timeout_ticks"], "episode time limit", "episode.timeout"),
         _ticks("INIT_TICKS", d["init_ticks"], "rotor-gain initialisation hover (Eq 10)", "episode.init_hover_time"),
         _ticks("INIT_SETTLE_TICKS", d["init_settle_ticks"], "first ticks of the Eq 10 hover left out of its mean "

@@ -20,7 +20,7 @@ MAX_BINS = MAX_STATES // N_PREV
 class Action(enum.IntEnum):
     """Wire / log codes of the actions."""
     NONE = 0       # no decision this tick (agent inactive or frozen)
-    NO_ACTION = 1  # follow the flight plan for one tick
+    NO_ACTION = 1  # follow the flight plan for episode.decision_ticks ticks (1 by default)
     SAVE = 2       # full thrust for save_ticks, ends the episode
     HOVER = 3      # zero vertical speed for hover_ticks
     ABORTED = 4    # the safety controller ended the episode
@@ -64,7 +64,7 @@ class Phase(enum.IntEnum):
     INIT = 1        # 2 s hover, rotor-gain initialisation (Eq 10)
     WAIT_POLICY = 2 # hovering at the start point until a valid policy arrives
     DESCEND = 3     # flight-plan descent, agent not yet initialised (z > z_expl)
-    ACTIVE = 4      # agent deciding every tick
+    ACTIVE = 4      # agent deciding (every decision_ticks ticks)
     HOVERING = 5    # agent frozen in a hover action
     SAVING = 6      # agent frozen in a save action
     RETURN = 7      # episode over, climbing back to the start point

@@ -107,6 +107,10 @@ FIELDS: tuple[Field, ...] = (
     _f("episode", "timeout", "s", 0.5, 600.0, "episode time limit"),
     _i("episode", "hover_ticks", "ticks", 1, 100000, "hover action length"),
     _i("episode", "save_ticks", "ticks", 1, 100000, "save action length"),
+    _i("episode", "decision_ticks", "ticks", 1, 512,
+       "ticks from a no-action decision to the next decision (one semi-Markov step; eps-greedy draws only "
+       "on decisions): 1 = every 512 Hz tick (paper, IV); 32 = 16 Hz, the authors' flight module "
+       "(flight-plan exceptions at Paparazzi's NAV_FREQ)"),
     _s("episode", "save_form", ("full_thrust", "throttle", "climb"), "what a save commands"),
     _f("episode", "save_throttle", "", 0.0, 1.0, "throttle of save_form = throttle"),
     _f("episode", "save_climb_speed", "m/s", 0.0, 5.0, "climb speed of save_form = climb"),

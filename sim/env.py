@@ -14,11 +14,11 @@ all height tests use float32(z) against float32 thresholds, as on board. On tick
    vehicle then restarts from a full reset (at once with ``reset_batch=1``, else batched with
    others, see ``BatchEnv``) and its next episode begins with tick 0;
 2. the agent becomes active on the first tick with ``z_t <= z_expl`` (evaluation:
-   z_expl = start_height, so tick 0) and decides on every tick ``t >= next_decision``;
+   z_expl = start_height, so tick 0) and decides on the ticks ``t >= next_decision``;
    its state signal is ``float32(F_ext,z/m(z_t) + noise_t)`` (Eq 18 at the true height plus
    the vehicle's filtered noise for tick t, ``sim.noise``);
 3. an action decided on tick t applies from tick t: no-action (climb mode at -descent_speed,
-   also the command before the agent is active) until t+1, hover (climb mode at 0 m/s) until
+   also the command before the agent is active) until t + decision_ticks (1: every tick), hover (climb mode at 0 m/s) until
    t + hover_ticks, save (save_form: THROTTLE 1.0 / THROTTLE save_throttle / CLIMB
    +save_climb_speed) until the episode ends;
 4. one plant tick.
@@ -197,7 +197,7 @@ class BatchEnv:
         self.start32 = np.float32(ep.start_height)
         self.MODE, self.VZ, self.THR = decision_commands(params)
         self.DUR = np.zeros(len(Column), dtype=np.int64)
-        self.DUR[[Column.NO_ACTION, Column.SAVE, Column.HOVER]] = 1, BIG, ep.hover_ticks
+        self.DUR[[Column.NO_ACTION, Column.SAVE, Column.HOVER]] = ep.decision_ticks, BIG, ep.hover_ticks
         self.save_ticks = int(ep.save_ticks)
         self.max_episodes = (np.full(n, BIG, dtype=np.int64) if max_episodes is None
                              else np.broadcast_to(np.asarray(max_episodes, dtype=np.int64), (n,)).copy())

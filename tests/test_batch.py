@@ -143,14 +143,18 @@ def _q_for(policy):
     return q
 
 
-def test_fixed_policy_reproduces_the_reference_environment():
+@pytest.mark.parametrize("decision_ticks", [1, 32])
+def test_fixed_policy_reproduces_the_reference_environment(decision_ticks):
+    """The C core in the batch loop against sim.env's episode protocol; decision_ticks = 32:
+    16 Hz decisions, a no-action lasting 32 ticks."""
+    p = P.replace(episode__decision_ticks=decision_ticks)
     policy = np.ones(27, np.int64)
     policy[12:15] = 2          # save from the bin -0.65..-0.55 on
     policy[9:12] = 3           # hover one bin above
     n, eps, seed = 6, 5, 11
-    ag = Agents.table1(np.arange(n), 0, eps, P, q0=np.broadcast_to(_q_for(policy), (n, 27, 3)))
-    res = BatchTrainer(P, ag, seed=seed, check_summary=True).run()
-    ref = run_episodes(P, n, eps, policy, seed=seed, evaluation=True)
+    ag = Agents.table1(np.arange(n), 0, eps, p, q0=np.broadcast_to(_q_for(policy), (n, 27, 3)))
+    res = BatchTrainer(p, ag, seed=seed, check_summary=True).run()
+    ref = run_episodes(p, n, eps, policy, seed=seed, evaluation=True)
     for v in range(n):
         sel = ref["vehicle"] == v
         # the C core commands float32 set-points (-0.3f m/s), the reference float64: heights agree to ~1 ulp
@@ -199,6 +203,33 @@ def test_the_batch_honours_gamma(tmp_path):
         assert not problems
         np.testing.assert_allclose(critic.q[0], q[gamma], rtol=0, atol=1e-12)
     assert not np.array_equal(q[1.0], q[0.9])
+
+
+def test_16_hz_decisions_reach_the_logs_and_the_ground_critic(tmp_path):
+    """decision_ticks = 32: the core's CSV logs show decisions 32 ticks apart after a no-action
+    (and hover_ticks after a hover), and the ground critic replaying those logs learns the batch
+    critic's Q (whose steps come from the in-memory decisions, compressed: runs of no-action
+    self-transitions summed in another order, so equal to ~1e-8 here, as with decision_ticks = 1)."""
+    from harness.episode_log import read_episode_file
+    from harness.replay import replay
+
+    p, n = P.replace(episode__decision_ticks=32), 12
+    logs = tmp_path / "logs"
+    res = BatchTrainer(p, Agents.table1([3], n, 0, p), seed=6, keep_logs=logs).run()
+    files = [logs / "agent3" / f"ep{k}.csv" for k in range(n)]
+    gaps = 0
+    for f in files:
+        cols = read_episode_file(f, p)[0]
+        dec = np.flatnonzero(np.isin(cols["action"], [1, 2, 3]))
+        for k in range(len(dec) - 1):
+            want = {1: 32, 3: p.episode.hover_ticks}[int(cols["action"][dec[k]])]
+            assert cols["tick"][dec[k + 1]] - cols["tick"][dec[k]] == want
+            gaps += 1
+    assert gaps > 50
+    critic, problems = replay(files, p, n_episodes=n)
+    assert not problems
+    np.testing.assert_allclose(critic.q[0], res[3].q, rtol=0, atol=1e-6)
+    assert np.abs(res[3].q).max() > 10   # it learned something
 
 
 def test_the_agent_table_round_trips_and_joins():

@@ -7,6 +7,11 @@ episode timing of docs/contracts.md / sim/env.py (crash, save end, timeout,
 exploring start, hover/save freezing) with ReferenceActor making the decisions;
 every tick the C module's state, action code, explore flag and command must be
 the reference's, and every episode's z_expl and outcome too. >= 100 episodes.
+
+With episode.decision_ticks = 32 (16 Hz decisions, the authors' flight module) two
+expectations that need neither actor: a decision after a no-action comes exactly 32
+ticks later, and the core's random stream has advanced by 1 draw per episode start plus
+2 per decision, no more (eps-greedy draws are counted per decision, not per tick).
 """
 from __future__ import annotations
 
@@ -28,13 +33,16 @@ TIMEOUT = int(round(EP.timeout * EP.freq))
 CLIMB, THROTTLE = 1, 3
 
 
-@pytest.mark.parametrize("eps_draw, faults", [("tick", False), ("state_change", False), ("tick", True)])
-def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
+@pytest.mark.parametrize("eps_draw, faults, decision_ticks",
+                         [("tick", False, 1), ("state_change", False, 1), ("tick", True, 1), ("tick", False, 32)])
+def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks):
     """faults: 3 % of the state signals are NaN, +-inf or 3e38 (the paper-mode NaN contract:
     unknown -> bin 0 in C as in sim.actor; docs/contracts.md "State bins")."""
     n, episodes_each = 8, 15
     seeds = agent_seeds(2024, n)
-    params = P.replace(learning__eps_draw=eps_draw)
+    params = P.replace(learning__eps_draw=eps_draw, episode__decision_ticks=decision_ticks)
+    tally = XorShift32(seeds)                  # advanced by the expected number of draws only
+    last_dec = np.full(n, -1, dtype=np.int64)  # tick of the vehicle's last no-action decision
     core = Core(n, params, seeds=seeds, inject=True, log=False)
     ref = ReferenceActor(params, seeds)
     critic = XorShift32(agent_seeds(77, n))
@@ -55,7 +63,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
     evaluation = np.zeros(n, dtype=bool)
     pending = {}  # vehicle -> the policy sent, until its episode starts
     n_checked = {"decisions": 0, "eps": 0, "episode": 0, "hover": 0, "save": 0, "ticks": 0, "faults": 0,
-                 "unknown_decisions": 0}
+                 "unknown_decisions": 0, "no_action_gaps": 0}
     outcomes = []
     ticks = 0
     while done.min() < episodes_each:
@@ -98,6 +106,8 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
                 if not ev:
                     assert out["z_expl"][i] == zx
                 live[i], t_ep[i], gate[i], next_dec[i] = True, 0, (np.inf if ev else zx), 0  # evaluation: tick 0
+                tally.next(np.array([i]))  # the z_expl draw
+                last_dec[i] = -1
                 end_tick[i], z_save[i], cur[i], sent[i] = TIMEOUT, np.nan, 0, False
             if not live[i]:
                 continue
@@ -123,6 +133,12 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
                 assert (out["state"][i], out["action"][i], out["explore"][i]) == (s, INDEX_TO_CODE[a], flag), \
                     (i, t, out["state"][i], out["action"][i], out["explore"][i], s, a, flag)
                 n_checked["decisions"] += 1
+                if last_dec[i] >= 0:  # the previous decision was a no-action: one semi-Markov step
+                    assert t - last_dec[i] == decision_ticks, (i, t, last_dec[i])
+                    n_checked["no_action_gaps"] += 1
+                last_dec[i] = t if a == 0 else -1
+                if eps_draw == "tick":
+                    tally.next_pair(np.array([i]))
                 n_checked["unknown_decisions"] += not (abs(f[i]) < 1e6)
                 n_checked["eps"] += flag == 2
                 n_checked["episode"] += flag == 1
@@ -137,7 +153,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
                     end_tick[i] = min(t + EP.save_ticks, TIMEOUT)
                     n_checked["save"] += 1
                 else:
-                    next_dec[i] = t + 1
+                    next_dec[i] = t + decision_ticks
             else:
                 assert out["state"][i] == -1 and out["action"][i] == 0, (i, t, out["state"][i], out["action"][i])
             # the command that reaches guidance this tick
@@ -146,11 +162,14 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults):
             else:
                 assert cmd["mode"][i] == CLIMB
                 assert cmd["vz_sp"][i] == np.float32(0.0 if cur[i] == 2 else -P.guidance.descent_speed)
+            if eps_draw == "tick":
+                assert out["rng"][i] == tally.state[i], (i, t)
             t_ep[i] += 1
         # kinematic plant from the module's commands (+ tiny noise so the height is never stale)
         vz = np.where(cmd["mode"] == CLIMB, cmd["vz_sp"], np.where(cmd["mode"] == THROTTLE, 1.0, 0.0))
         z = z + vz * DT + 1e-6 * rng.standard_normal(n)
     assert done.sum() >= 100
+    assert n_checked["no_action_gaps"] > 100
     assert not faults or n_checked["unknown_decisions"] > 50
     # the run exercised every path
     assert n_checked["eps"] > 0 and n_checked["episode"] > 0 and n_checked["hover"] > 0 and n_checked["save"] > 0

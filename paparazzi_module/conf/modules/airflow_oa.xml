@@ -18,6 +18,7 @@
     </description>
     <define name="AIRFLOW_OA_HOVER_TICKS" value="256" unit="ticks" description="hover action length"/>
     <define name="AIRFLOW_OA_SAVE_TICKS" value="512" unit="ticks" description="save action length"/>
+    <define name="AIRFLOW_OA_DECISION_TICKS" value="1" unit="ticks" description="no-action length: ticks between two decisions"/>
     <define name="AIRFLOW_OA_TIMEOUT_TICKS" value="5120" unit="ticks" description="episode time limit"/>
     <define name="AIRFLOW_OA_INIT_TICKS" value="1024" unit="ticks" description="rotor-gain initialisation hover (Eq 10)"/>
     <define name="AIRFLOW_OA_INIT_SETTLE_TICKS" value="256" unit="ticks" description="first ticks of the Eq 10 hover left out of its mean (the filters settle)"/>

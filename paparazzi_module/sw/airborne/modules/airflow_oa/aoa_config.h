@@ -21,6 +21,9 @@
 #ifndef AIRFLOW_OA_SAVE_TICKS
 #define AIRFLOW_OA_SAVE_TICKS 512u  /* ticks: save action length (episode.save_ticks) */
 #endif
+#ifndef AIRFLOW_OA_DECISION_TICKS
+#define AIRFLOW_OA_DECISION_TICKS 1u  /* ticks: no-action length: ticks between two decisions (episode.decision_ticks) */
+#endif
 #ifndef AIRFLOW_OA_TIMEOUT_TICKS
 #define AIRFLOW_OA_TIMEOUT_TICKS 5120u  /* ticks: episode time limit (episode.timeout) */
 #endif
@@ -186,6 +189,7 @@
 /* ---- the core's typed names ---- */
 #define AOA_HOVER_TICKS ((uint32_t)(AIRFLOW_OA_HOVER_TICKS))
 #define AOA_SAVE_TICKS ((uint32_t)(AIRFLOW_OA_SAVE_TICKS))
+#define AOA_DECISION_TICKS ((uint32_t)(AIRFLOW_OA_DECISION_TICKS))
 #define AOA_TIMEOUT_TICKS ((uint32_t)(AIRFLOW_OA_TIMEOUT_TICKS))
 #define AOA_INIT_TICKS ((uint32_t)(AIRFLOW_OA_INIT_TICKS))
 #define AOA_INIT_SETTLE_TICKS ((uint32_t)(AIRFLOW_OA_INIT_SETTLE_TICKS))

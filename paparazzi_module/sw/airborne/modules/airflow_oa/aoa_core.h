@@ -34,7 +34,8 @@
  *        after its first AOA_INIT_SETTLE_TICKS)
  *        -> RETURN (to start_height) -> WAIT_POLICY (hover until a policy is accepted)
  *        -> DESCEND (tick 0: climb at -descent_speed) -> ACTIVE (z <= z_expl, or
- *        evaluation) <-> HOVERING / SAVING -> RETURN on save end, crash (z <= z_term),
+ *        evaluation; a decision every AOA_DECISION_TICKS ticks of no-action)
+ *        <-> HOVERING / SAVING -> RETURN on save end, crash (z <= z_term),
  *        timeout (AOA_TIMEOUT_TICKS ticks) or invalid/stale height (aborted).
  */
 #ifndef AOA_CORE_H
@@ -278,7 +279,7 @@ typedef struct aoa_s {
   /* episode / safety controller */
   uint32_t episode;
   uint32_t ep_tick;
-  uint32_t frozen_until;      /* ep_tick of the next decision after hover/save */
+  uint32_t frozen_until;      /* ep_tick of the next decision (after no-action, hover) or of the save's end */
   aoa_real z_expl;
   aoa_real z_save;            /* height at the save decision */
   aoa_real z_good;            /* last trusted height */

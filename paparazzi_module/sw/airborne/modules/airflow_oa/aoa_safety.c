@@ -222,8 +222,10 @@ static void aoa_episode_tick(aoa_t *m, uint8_t z_ok, aoa_real z)
   if (m->phase == AOA_PHASE_HOVERING && m->ep_tick >= m->frozen_until) {
     m->phase = AOA_PHASE_ACTIVE;
   }
-  if (m->phase == AOA_PHASE_ACTIVE) {
+  if (m->phase == AOA_PHASE_ACTIVE && m->ep_tick >= m->frozen_until) {
+    /* a decision; a no-action holds the flight plan for AOA_DECISION_TICKS ticks (one semi-Markov step) */
     int32_t a = aoa_actor_decide(m);
+    m->frozen_until = m->ep_tick + AOA_DECISION_TICKS;
     m->ep_reward = m->ep_reward + aoa_decision_reward(a, z);
     if (a == AOA_ACTION_HOVER) {
       m->phase = AOA_PHASE_HOVERING;
