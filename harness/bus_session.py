@@ -6,7 +6,9 @@ processes on a fresh Ivy bus, runs N training episodes (default 50, the
 paper's in-flight count) and then M greedy evaluation episodes (default 20),
 with Table 1's hyper-parameters on the Bebop 1 profile, in the full chain by default (the true
 vehicle, its sensors and the module's own estimator, docs/fullchain.md; --chain paper injects
-Eq 18 plus the paper's noise instead).
+Eq 18 plus the paper's noise instead). By default the agent flies the reconciled configuration
+(harness.experiments.reconcile.RECONCILED: the readings the paper leaves open that make its claims
+and the main job agree; --config paper for the paper's text taken literally); --set comes on top.
 Writes runs/<timestamp>/: the drone's flash (episode logs), the ground's
 checkpoint and fetched logs, summary.json, and figures: the learning curve,
 the final policy (as the paper's Fig 10) and the Q convergence (Fig 11).
@@ -117,7 +119,13 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--chain", choices=("full", "paper"), default="full",
                     help="full (default): the true vehicle, its sensors, the module's own estimator; "
                          "paper: Eq 18 plus the paper's noise injected")
+    ap.add_argument("--config", choices=("reconciled", "paper"), default="reconciled",
+                    help="reconciled (default): the reconciled configuration of the paper's open choices "
+                         "(docs/experiments.md); paper: the paper's text taken literally")
     args = ap.parse_args(argv)
+    if args.config == "reconciled":
+        from harness.experiments.reconcile import reconciled_sets
+        args.set_ = reconciled_sets() + list(args.set_ or [])
     profile_from_args(args)          # a bad profile or --set stops here, before the processes start
     out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
@@ -127,7 +135,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     mean = s["eval_mean_reward"]
-    print(f"{s['chain']} chain: {s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
+    print(f"{s['chain']} chain, {args.config} configuration ({' '.join(s['set']) or 'no changes'}): {s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
           f"{len(s['rejected'])} logs rejected, {len(s['lost'])} episodes lost")
     if mean is not None:
         print(f"evaluation: mean reward {mean:.1f}, correct saves {s['eval_correct_saves']:.0%} "

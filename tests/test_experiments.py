@@ -180,6 +180,14 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
     summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
     assert summary["variants"]["save_climb"]["evaluate"]["blocks"] == 2
     assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
+    # the reconciled configuration beside the paper-literal one: its own runs, with its profile
+    from harness.experiments.reconcile import RECONCILED
+    assert "## Paper-literal and reconciled, side by side" in rep and RECONCILED["name"] in rep
+    assert summary["reconciled"]["changes"] == RECONCILED["changes"]
+    assert {r["key"] for r in summary["reconciled"]["rows"]} == {r["key"] for r in summary["claims"]
+                                                                  if not r["key"].startswith("table1_rank")}
+    lit, rec = (tmp_path / d / "train" / "agents.csv" for d in (".", "reconciled"))
+    assert rec.exists() and rec.read_text() != lit.read_text()
     for d in ("train", "evaluate", "snr", "episodes", "grid", "variants/save_climb", "variants/eps_tick_snr"):
         assert (tmp_path / d / "REPORT.md").is_file(), d
 
@@ -307,16 +315,20 @@ def test_results_depend_only_on_the_seed(tmp_path):
 
 
 def test_reconcile_searches_every_combination_and_names_the_conflicts():
-    """24 combinations of the open choices, the paper-literal one first (no profile change); the
-    report puts it beside the best and lists the claims no single combination meets together."""
+    """48 combinations of the open choices, the paper-literal one first (no profile change); the
+    report puts it beside the reconciled one (best without an option the paper contradicts) and
+    the best over all, and lists the claims no single combination meets together."""
     import argparse
 
     from codegen.schema import UsageError
-    from harness.experiments.reconcile import best, configurations, report
+    from harness.experiments.reconcile import best, configurations, contradicted, paper_rows, report
 
     confs = configurations()
-    assert len(confs) == 3 * 2 * 2 * 2 and len({n for n, _ in confs}) == 24
-    assert confs[0] == ("per_tick+paper+full_thrust+flags", {})
+    assert len(confs) == 3 * 2 * 2 * 2 * 2 and len({n for n, _ in confs}) == 48
+    assert confs[0] == ("per_tick+paper+full_thrust+flags+512hz", {})
+    assert dict(confs)["per_tick+paper+full_thrust+flags+16hz"] == {"episode__decision_ticks": 32}
+    assert contradicted("on_state_change+paper+climb+flags+16hz") == ["on_state_change"]
+    assert contradicted("per_tick+authors+climb+q+16hz") == []
     for _, ch in confs:
         P.replace(**ch)                                    # every combination is a valid profile
     with pytest.raises(UsageError, match="unknown"):
@@ -324,12 +336,19 @@ def test_reconcile_searches_every_combination_and_names_the_conflicts():
 
     def row(label, verdict):
         return {"label": label, "key": "share_optimal", "ours": "1", "paper": "22", "verdict": verdict}
+    assert [r["label"] for r in paper_rows([row("A", "PASS"), row("  variant, beating = > -450: A", "PASS")])] == ["A"]
     res = {"lit": {"rows": [row("A", "PASS"), row("B", "MISS"), row("C", "MISS")], "passes": 1, "judged": 3,
-                   "learn": {"share_80": 40.0}, "changes": {}},
+                   "learn": {"share_80": 40.0}, "changes": {}, "contradicts": []},
+           "open": {"rows": [row("A", "MISS"), row("B", "PASS"), row("C", "MISS")], "passes": 1, "judged": 3,
+                    "learn": {"share_80": 60.0}, "changes": {"episode__decision_ticks": 32}, "contradicts": []},
            "x": {"rows": [row("A", "MISS"), row("B", "PASS"), row("C", "MISS")], "passes": 1, "judged": 3,
-                 "learn": {"share_80": 90.0}, "changes": {"learning__eps_draw": "state_change"}}}
+                 "learn": {"share_80": 90.0}, "changes": {"learning__eps_draw": "state_change"},
+                 "contradicts": ["on_state_change"]}}
     assert best(res) == "x"                                 # tie on claims: the main job's reliability
-    md = report(res, argparse.Namespace(agents=1, episodes=1, levels=1, learn_seeds=20), [1])
+    assert best(res, allowed=True) == "open"                # x has an option the paper contradicts
+    md = report(res, argparse.Namespace(agents=1, episodes=1, levels=1, learn_seeds=20, blocks=1, per_block=1,
+                                        ns=[50]), [1])
+    assert "reconciled: open" in md and "best, any option: x" in md
     assert "Claims no configuration meets: C." in md
     assert "- A / B" in md                                  # each met, never together
 

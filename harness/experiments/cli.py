@@ -85,7 +85,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--snr-variant-agents", type=COUNT, default=25,
                    help="agents per noise level in a variant's noise study (default 25)")
     p.add_argument("--only", nargs="*", default=None,
-                   choices=["train", "evaluate", "snr", "episodes", "grid", "variants"], help="run only these parts")
+                   choices=["train", "evaluate", "snr", "episodes", "grid", "variants", "reconciled"],
+                   help="run only these parts")
     p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")
     _common(p, 100, 500, 100)
     p.add_argument("--levels", type=integer(1, 26), default=26)
@@ -93,7 +94,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--per-block", type=COUNT, default=100)
     p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000])
     p.add_argument("--configs", nargs="*", default=None, metavar="NAME",
-                   help="only these combinations (names as in the report, e.g. per_tick+paper+full_thrust+flags)")
+                   help="only these combinations (names as in the report, e.g. per_tick+paper+full_thrust+flags+512hz)")
     p.add_argument("--learn-seeds", type=COUNT, default=20,
                    help="seeds of the make-episodes-style learning check per combination (default 20)")
     return ap

@@ -21,7 +21,7 @@ from harness.experiments.tasks import runner_of
 from harness.experiments.variants import VARIANTS
 
 HEADLINE = ("train", "evaluate", "snr", "episodes")
-PARTS = HEADLINE + ("grid", "variants")
+PARTS = HEADLINE + ("grid", "variants", "reconciled")
 #: why a claim of the paper cannot be judged by this study
 FLIGHT_NOT_RUN = ("not a batch-mode claim: judged in the full chain by `python -m harness experiments flight` "
                   "(results/flight/REPORT.md)")
@@ -66,6 +66,8 @@ def run(args) -> dict:
         out["grid"] = timed("grid", lambda: grid.run(a))
     if "variants" in only:
         out["variants"], out["snr_variants"] = run_variants(first, timed)
+    if "reconciled" in only:
+        out["reconciled"] = run_reconciled(args, seeds, timed)
     out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"))
     write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
@@ -111,6 +113,30 @@ def over_seeds_report(args, mod) -> str:
                  f"{'seed<s>/' if len(seeds) > 1 else ''}{args.cmd}/REPORT.md. Tolerances: published.py.\n\n"
                  + "\n".join(tab) + "\n")
     return str(p)
+
+
+def run_reconciled(args, seeds: list[int], timed) -> dict:
+    """The headline experiments again, same scale and seeds, with the reconciled configuration
+    (reconcile.RECONCILED) on top of the profile: results/reconciled/[seed<s>/]<part>. Plus the
+    main job's share of seeds for both configurations."""
+    from harness.experiments.reconcile import RECONCILED, learn_share
+    from harness.experiments.tasks import params_of
+
+    ch = RECONCILED["changes"]
+    per_seed = {}
+    for s in seeds:
+        a = seed_args(args, s, False)
+        a.changes = {**(args.changes or {}), **ch}
+        a.out = str(Path(args.out) / "reconciled" / (f"seed{s}" if len(seeds) > 1 else ""))
+        per_seed[s] = headline(a, set(HEADLINE), lambda n, fn: timed(f"reconciled {n}", fn))
+    rows, _ = claims(per_seed, None)
+    learn = timed("main job, both configurations", lambda: {
+        "paper": learn_share(params_of(args), LEARN_SEEDS), "reconciled": learn_share(params_of(args, ch), LEARN_SEEDS)})
+    return {"name": RECONCILED["name"], "changes": ch, "why": RECONCILED["why"], "rows": rows, "learn": learn}
+
+
+#: seeds 1..N of the main-job check in the reconciled part (batch, 50 + 20 episodes each)
+LEARN_SEEDS = 20
 
 
 def run_variants(args, timed) -> tuple[dict, dict]:
@@ -243,11 +269,40 @@ the run (TOLERANCES.md, and the last section). {n_pass} of {len(out["claims"])} 
     if tr:
         parts.append(f"Top agent's key intervention state (seed {seeds[0]}): {tr['key_state']} = "
                      f"{tr['key_state_label']} (paper: -0.65 < F <= -0.55 after no-action, our state 12).\n")
-    parts += _grid_part(out.get("grid")) + _variant_parts(out, args)
+    parts += _reconciled_part(out) + _grid_part(out.get("grid")) + _variant_parts(out, args)
     parts.append("## Tolerances (fixed before the run, from published.py alone)\n\n" + tolerance_markdown() + "\n")
     parts.append("Wall time per part [s] (summed over seeds): " +
                  ", ".join(f"{k} {v:.0f}" for k, v in times.items()) + ".\n")
     return "\n".join(parts)
+
+
+def _reconciled_part(out: dict) -> list[str]:
+    rc = out.get("reconciled")
+    if not rc:
+        return []
+    mine = {(r["label"], r["key"]): r for r in rc["rows"]}
+    tab = ["| quantity | paper (accepted range) | paper-literal | verdict | reconciled | verdict |",
+           "|---|---|---|---|---|---|"]
+    for r in out["claims"]:
+        m = mine.get((r["label"], r["key"]))
+        if m is None:
+            continue
+        tab.append(f"| {r['label']} | {r['paper']} | {r['ours']} | {r['verdict']} | {m['ours']} | {m['verdict']} |")
+    lp, lr = rc["learn"]["paper"], rc["learn"]["reconciled"]
+    n = len(lp["correct_pct"])
+    tab.append(f"| main job: % of {n} seeds >= 80 % correct saves after 50 episodes (batch) | >= 80 | "
+               f"{fmt(lp['share_80'])} | {'PASS' if lp['share_80'] >= 80 else 'MISS'} | {fmt(lr['share_80'])} | "
+               f"{'PASS' if lr['share_80'] >= 80 else 'MISS'} |")
+    count = {k: sum(r["verdict"] == "PASS" for r in rows) for k, rows in
+             (("paper", [r for r in out["claims"] if (r["label"], r["key"]) in mine]), ("reconciled", rc["rows"]))}
+    return [f"""## Paper-literal and reconciled, side by side
+
+The headline experiments at the same scale and seeds with the reconciled configuration
+`{rc['name']}` (changes {rc['changes'] or '-'}; results/reconciled/): {rc['why']}
+Headline rows passed: paper-literal {count['paper']}, reconciled {count['reconciled']} of {len(rc['rows'])}.
+
+{chr(10).join(tab)}
+"""]
 
 
 def _grid_part(gr: dict | None) -> list[str]:

@@ -24,17 +24,36 @@ from codegen.schema import UsageError
 from harness.experiments import paper
 from harness.experiments.report import fmt, write_json
 
-#: choice -> options (name, profile changes); the first option is the paper's text
+#: how an option stands to the paper: its text, a reading the paper leaves open or states
+#: ambiguously (allowed in the reconciled configuration), or one the paper contradicts
+TEXT, OPEN, CONTRADICTS = "text", "open", "contradicts"
+#: choice -> options (name, profile changes, stance); the first option is the paper's text
 CHOICES = {
-    "exploration": (("per_tick", {}),                                   # eps 0.01 at every 512 Hz tick (IV.D)
-                    ("tenth_rate", {"learning__eps_step": 0.001}),     # 0.01 per decision at ~51 Hz
-                    ("on_state_change", {"learning__eps_draw": "state_change"})),
-    "exploring_start": (("paper", {}),                                  # U(0.45, 1.0) m (IV.D)
-                        ("authors", {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45})),
-    "save": (("full_thrust", {}), ("climb", {"episode__save_form": "climb"})),
-    "trace_cut": (("flags", {}), ("q", {"learning__trace_cut": "greedy"})),
+    "exploration": (("per_tick", {}, TEXT),                                # eps 0.01 at every decision (IV.D)
+                    ("tenth_rate", {"learning__eps_step": 0.001}, CONTRADICTS),  # Table 1 says 0.01
+                    ("on_state_change", {"learning__eps_draw": "state_change"}, CONTRADICTS)),  # IV.D: every step
+    "exploring_start": (("paper", {}, TEXT),                               # U(0.45, 1.0) m (IV.D)
+                        ("authors", {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45}, OPEN)),
+    "save": (("full_thrust", {}, TEXT), ("climb", {"episode__save_form": "climb"}, OPEN)),
+    "trace_cut": (("flags", {}, TEXT), ("q", {"learning__trace_cut": "greedy"}, OPEN)),
+    # the agent runs at 512 Hz (IV), but the authors' flight module executed its actions through
+    # Paparazzi flight-plan exceptions, evaluated at the navigation frequency (NAV_FREQ, 16 Hz)
+    "decision": (("512hz", {}, TEXT), ("16hz", {"episode__decision_ticks": 32}, OPEN)),
 }
 LEARN_TRAIN, LEARN_EVAL = 50, 20
+
+#: THE reconciled configuration (docs/experiments.md "One configuration for all claims"): what
+#: `make episodes` flies by default and what `make paper`'s reconciled part runs
+RECONCILED = {
+    "name": "per_tick+paper+full_thrust+flags+16hz",
+    "changes": {"episode__decision_ticks": 32},
+    "why": "PLACEHOLDER until the search is run",
+}
+
+
+def reconciled_sets() -> list[str]:
+    """RECONCILED's changes as --set items (SECTION__KEY=VALUE)."""
+    return [f"{k}={v}" for k, v in RECONCILED["changes"].items()]
 
 
 def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
@@ -43,7 +62,7 @@ def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
     for combo in itertools.product(*CHOICES.values()):
         name = "+".join(o[0] for o in combo)
         ch = {}
-        for _, c in combo:
+        for _, c, _ in combo:
             ch.update(c)
         out.append((name, ch))
     if names:
@@ -54,6 +73,12 @@ def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
                              f"e.g. {out[0][0]}")
         out = [c for c in out if c[0] in names]
     return out
+
+
+def contradicted(name: str) -> list[str]:
+    """The options of configuration ``name`` that the paper contradicts."""
+    return [n for opts, n in zip(CHOICES.values(), name.split("+"))
+            if {o[0]: o[2] for o in opts}[n] == CONTRADICTS]
 
 
 def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
@@ -88,10 +113,12 @@ def run(args) -> dict:
             a.out = str(Path(args.out) / "reconcile" / name / (f"seed{s}" if len(seeds) > 1 else ""))
             per_seed[s] = paper.headline(a, only, lambda _n, fn: fn())
         rows, why = paper.claims(per_seed, None)
-        p = params_of(args, ch)
-        results[name] = {"changes": ch, "rows": rows, "not_judged": why, "learn": learn_share(p, args.learn_seeds),
-                         "passes": sum(r["verdict"] == "PASS" for r in rows), "judged": len(rows),
-                         "wall_s": time.perf_counter() - t}
+        learn = learn_share(params_of(args, ch), args.learn_seeds)
+        judged = paper_rows(rows)
+        results[name] = {"changes": ch, "rows": rows, "not_judged": why, "learn": learn,
+                         "contradicts": contradicted(name),
+                         "passes": sum(r["verdict"] == "PASS" for r in judged) + (learn["share_80"] >= 80.0),
+                         "judged": len(judged) + 1, "wall_s": time.perf_counter() - t}
     d = Path(args.out) / "reconcile"
     d.mkdir(parents=True, exist_ok=True)
     write_json(d / "summary.json", results)
@@ -99,18 +126,31 @@ def run(args) -> dict:
     return results
 
 
-def best(results: dict) -> str:
-    """Most claims passed; ties: more seeds learning the main job, then the order of CHOICES."""
-    names = list(results)
-    return max(names, key=lambda n: (results[n]["passes"], results[n]["learn"]["share_80"], -names.index(n)))
+def paper_rows(rows: list[dict]) -> list[dict]:
+    """The rows judged by the paper's own definitions (variants such as "beating = > -450" are
+    reported beside them, never counted)."""
+    return [r for r in rows if not r["label"].lstrip().startswith("variant")]
+
+
+def best(results: dict, allowed: bool = False) -> str:
+    """The rule, fixed before the search: most claims passed (the paper's definitions, plus the
+    main job: >= 80 % of the seeds reach >= 80 % correct saves after 50 episodes, the paper's
+    in-flight result); ties: more seeds learning the main job, then the order of CHOICES (the
+    paper's option first). ``allowed``: only configurations without an option the paper
+    contradicts (the reconciled configuration)."""
+    names = [n for n in results if not (allowed and results[n].get("contradicts"))]
+    order = list(results)
+    return max(names, key=lambda n: (results[n]["passes"], results[n]["learn"]["share_80"], -order.index(n)))
 
 
 def report(results: dict, args, seeds: list[int]) -> str:
     names = list(results)
-    literal, top = names[0], best(results)
+    literal, rec, top = names[0], best(results, allowed=True), best(results)
     labels = [(r["label"], r["key"]) for r in results[literal]["rows"]]
-    cols = [literal] + ([top] if top != literal else [])
-    tab = ["| claim row | paper (accepted) | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
+    cols = list(dict.fromkeys([literal, rec, top]))
+    head = {literal: "paper-literal", rec: "reconciled", top: "best, any option"}
+    tab = ["| claim row | paper (accepted) | " + " | ".join(f"{head[n]}: {n}" for n in cols) + " |",
+           "|---|---|" + "---|" * len(cols)]
     for lab in labels:
         cells = []
         for n in cols:
@@ -119,29 +159,42 @@ def report(results: dict, args, seeds: list[int]) -> str:
         paper_txt = next(x["paper"] for x in results[literal]["rows"] if (x["label"], x["key"]) == lab)
         tab.append(f"| {lab[0]} | {paper_txt} | " + " | ".join(cells) + " |")
     tab.append(f"| main job: % of {args.learn_seeds} seeds >= 80 % correct saves after {LEARN_TRAIN} episodes "
-               "| >= 80 | "
-               + " | ".join(fmt(results[n]["learn"]["share_80"]) for n in cols) + " |")
-    allc = ["| configuration | claims passed | main job: % seeds >= 80 % | changes |", "|---|---|---|---|"]
+               "| >= 80 | " + " | ".join(f"{fmt(results[n]['learn']['share_80'])} **"
+                                         f"{'PASS' if results[n]['learn']['share_80'] >= 80 else 'MISS'}**"
+                                         for n in cols) + " |")
+    tab.append("| claims passed | | " + " | ".join(f"{results[n]['passes']} of {results[n]['judged']}"
+                                                   for n in cols) + " |")
+    allc = ["| configuration | claims passed | main job: % seeds >= 80 % | options the paper contradicts | changes |",
+            "|---|---|---|---|---|"]
     for n in sorted(names, key=lambda n: (-results[n]["passes"], -results[n]["learn"]["share_80"])):
         r = results[n]
-        allc.append(f"| {n} | {r['passes']} of {r['judged']} | {fmt(r['learn']['share_80'])} | {r['changes'] or '-'} |")
+        allc.append(f"| {n} | {r['passes']} of {r['judged']} | {fmt(r['learn']['share_80'])} | "
+                    f"{', '.join(r.get('contradicts', [])) or '-'} | {r['changes'] or '-'} |")
     # claims no configuration meets, and pairs of claims never met together
-    keyset = [lab for lab in labels]
+    keyset = [(r["label"], r["key"]) for r in paper_rows(results[literal]["rows"])]
     passed = {n: {(x["label"], x["key"]) for x in results[n]["rows"] if x["verdict"] == "PASS"} for n in names}
     never = [lab[0] for lab in keyset if not any(lab in passed[n] for n in names)]
     met = [lab for lab in keyset if lab[0] not in never]
     conflicts = [f"{a[0]} / {b[0]}" for a, b in itertools.combinations(met, 2)
                  if not any(a in passed[n] and b in passed[n] for n in names)]
-    choices = "; ".join(f"{k}: " + ", ".join(o[0] for o in v) + f" (paper: {v[0][0]})" for k, v in CHOICES.items())
+    choices = "; ".join(f"{k}: " + ", ".join(f"{o[0]} ({o[2]})" for o in v) for k, v in CHOICES.items())
     return f"""# One configuration for all claims (reconcile)
 
-Choices searched, every combination ({len(names)} run): {choices}. Each combination runs the
-headline experiments ({args.agents} agents x {args.episodes} episodes, {args.levels} noise levels,
-seeds {", ".join(map(str, seeds))}) and is judged on all claims at once with the tolerances of
-published.py. Best = most claims passed, then the main job's reliability ({args.learn_seeds} seeds of
-`make episodes`-style learning in batch), then the paper's option.
+Choices searched, every combination ({len(names)} run), each option marked as the paper's text,
+a reading it leaves open or states ambiguously, or one it contradicts: {choices}.
+Each combination runs the headline experiments ({args.agents} agents x {args.episodes} episodes,
+{args.levels} noise levels, {args.blocks * args.per_block:,} evaluation episodes of the top policy, training
+lengths {", ".join(map(str, args.ns))}; seeds {", ".join(map(str, seeds))}) and is judged on all claims at once with
+the tolerances of published.py, plus the main job ({args.learn_seeds} seeds of `make episodes`-style
+learning in batch).
 
-## The paper-literal configuration ({literal}) and the best ({top})
+The rule, fixed before the search: most claims passed (the paper's definitions; variants such as
+"beating = > -450" are shown, not counted; the main job counts as one claim), ties broken by the
+main job's share of seeds, then by the order of the options (the paper's first). The
+**reconciled** configuration is the best by this rule among those without an option the paper
+contradicts; the best over every option is shown beside it.
+
+## Paper-literal ({literal}), reconciled ({rec}) and best over every option ({top})
 
 {chr(10).join(tab)}
 
