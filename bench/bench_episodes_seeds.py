@@ -44,15 +44,20 @@ def on_bus(changes: dict, seed: int, chain: str, n_train: int, n_eval: int) -> d
     with tempfile.TemporaryDirectory() as d:
         s = run(Path(d) / "run", n_train, n_eval, seed=seed, progress=False, chain=chain,
                 changes=[f"{k}={v}" for k, v in changes.items()])
+    if s["eval_correct_saves"] is None:   # no evaluation episode reached the ground
+        return {"seed": seed, "correct_pct": None, "mean_reward": None, "episodes": s["episodes"],
+                "rejected": len(s["rejected"]), "lost": len(s["lost"])}
     return {"seed": seed, "correct_pct": float(100 * s["eval_correct_saves"]),
-            "mean_reward": float(s["eval_mean_reward"])}
+            "mean_reward": float(s["eval_mean_reward"]), "rejected": len(s["rejected"]), "lost": len(s["lost"])}
 
 
 def distribution(runs: list[dict]) -> dict:
     import numpy as np
 
-    c = np.array([r["correct_pct"] for r in runs])
-    return {"share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean()), "median": float(np.median(c)),
+    c = np.array([r["correct_pct"] for r in runs if r["correct_pct"] is not None])
+    if not c.size:
+        return {"share_80": None, "failed": len(runs), "runs": runs}
+    return {"failed": len(runs) - c.size, "share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean()), "median": float(np.median(c)),
             "min": float(c.min()), "max": float(c.max()), "seed_1": runs[0], "runs": runs}
 
 

@@ -348,7 +348,7 @@ def test_reconcile_searches_every_combination_and_names_the_conflicts():
     assert best(res, allowed=True) == "open"                # x has an option the paper contradicts
     md = report(res, argparse.Namespace(agents=1, episodes=1, levels=1, learn_seeds=20, blocks=1, per_block=1,
                                         ns=[50]), [1])
-    assert "reconciled: open" in md and "best, any option: x" in md
+    assert "| reconciled: open |" in md and "| best, any option: x |" in md
     assert "Claims no configuration meets: C." in md
     assert "- A / B" in md                                  # each met, never together
 

@@ -45,9 +45,16 @@ LEARN_TRAIN, LEARN_EVAL = 50, 20
 #: THE reconciled configuration (docs/experiments.md "One configuration for all claims"): what
 #: `make episodes` flies by default and what `make paper`'s reconciled part runs
 RECONCILED = {
-    "name": "per_tick+paper+full_thrust+flags+16hz",
-    "changes": {"episode__decision_ticks": 32},
-    "why": "PLACEHOLDER until the search is run",
+    "name": "per_tick+authors+full_thrust+q+16hz",
+    "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45, "learning__trace_cut": "greedy",
+                "episode__decision_ticks": 32},
+    "why": ("the best by reconcile's rule (most claims passed, the main job counted as one) among the 16 "
+            "combinations of the choices the paper leaves open, with its exploration (Table 1's eps_step at "
+            "every decision): 9 of 20 claims against 6 for the paper's text taken literally, in a search of 20 "
+            "agents x 500 episodes, 9 noise levels, seed 1 (docs/reconcile_report.md). It meets Fig 11's "
+            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state "
+            "and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: 50 %) except "
+            "eps-greedy drawn only on a state change, which the paper contradicts."),
 }
 
 
@@ -148,7 +155,8 @@ def report(results: dict, args, seeds: list[int]) -> str:
     literal, rec, top = names[0], best(results, allowed=True), best(results)
     labels = [(r["label"], r["key"]) for r in results[literal]["rows"]]
     cols = list(dict.fromkeys([literal, rec, top]))
-    head = {literal: "paper-literal", rec: "reconciled", top: "best, any option"}
+    head = {n: " = ".join(role for role, m in (("paper-literal", literal), ("reconciled", rec),
+                                               ("best, any option", top)) if m == n) for n in cols}
     tab = ["| claim row | paper (accepted) | " + " | ".join(f"{head[n]}: {n}" for n in cols) + " |",
            "|---|---|" + "---|" * len(cols)]
     for lab in labels:
