@@ -1,6 +1,8 @@
 """Build the generated C core as a cffi extension (API mode), cached by content.
 
-`build(params)` renders the templates (codegen.render) into build/host/overlay,
+`build(params)` renders the templates (codegen.render) into a fresh folder, then keeps it as
+build/host/overlay_<vehicle>_<hash of its sources> (never rewritten: processes rendering other
+profiles of the same vehicle at the same time cannot swap each other's sources),
 derives the cffi declarations from the generated headers themselves (the
 preprocessor expands aoa_types.h + aoa_core.h + aoa_filters.h with AOA_CDEF,
 static inline bodies become prototypes; nothing is retyped here), compiles
@@ -11,7 +13,9 @@ file, so an unchanged core is never rebuilt and a changed one never reused.
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 from sim.cffi_build import BUILD_DIR, digest, load_or_build
@@ -76,21 +80,34 @@ def _digest(overlay: Path, defines: dict[str, int]) -> str:
 def core_parts(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None) -> dict:
     """What goes into a core extension: {tag, cdef, headers, sources, include_dirs, macros}.
 
-    Renders the core (unless overlay is given) into build/host/overlay_<vehicle>.
+    Renders the core (unless overlay is given) into build/host/overlay_<vehicle>_<hash>.
     """
-    from codegen.render import render
     from codegen.schema import load_params
     defines = dict(defines or {})
     if overlay is None:
         params = load_params("bebop1") if params is None else params
         name = Path(str(params.vehicle.name)).name
-        overlay = BUILD_DIR / f"overlay_{name}"
-        render(params, overlay, only="aoa_*")  # the core alone (rendering is deterministic)
+        overlay = _render_once(params, name)
     overlay = Path(overlay)
     return {"tag": _digest(overlay, defines), "cdef": cdef_text(overlay, defines=defines),
             "headers": "".join(f'#include "{h}"\n' for h in HEADERS),
             "sources": [str(p) for p in core_sources(overlay)], "include_dirs": [str(core_dir(overlay))],
             "macros": [(k, str(v)) for k, v in sorted(defines.items())]}
+
+
+def _render_once(params, name: str) -> Path:
+    """The core alone rendered into a private folder, kept under the hash of its sources (the
+    same profile gives the same bytes: rendering is deterministic); an existing one is reused."""
+    from codegen.render import render
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=BUILD_DIR, prefix=f".render_{name}_"))
+    render(params, tmp, only="aoa_*")
+    overlay = BUILD_DIR / f"overlay_{name}_{_digest(tmp, {})}"
+    try:
+        tmp.rename(overlay)
+    except OSError:  # already there (another process, or an earlier run): the same bytes
+        shutil.rmtree(tmp, ignore_errors=True)
+    return overlay
 
 
 def build(params=None, overlay: Path | None = None, defines: dict[str, int] | None = None,
@@ -110,5 +127,5 @@ if __name__ == "__main__":
     from codegen.schema import load_params
     ffi, lib = build(load_params(a.params), verbose=False)
     if a.cdef:
-        print(cdef_text(BUILD_DIR / f"overlay_{load_params(a.params).vehicle.name}"))
+        print(core_parts(load_params(a.params))["cdef"])
     print("ok", lib)

@@ -103,3 +103,22 @@ def test_c_unit_tests_under_sanitizers(core, tmp_path):
         assert res.returncode == 0, res.stderr
         run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
         assert run.returncode == 0, run.stdout + run.stderr
+
+
+def test_a_rendered_core_is_never_rewritten_by_another_profile():
+    """Two profiles of one vehicle render into two folders named by their sources' hash, and
+    rendering the second leaves the first's sources as they were: processes building other
+    profiles at the same time (a study's workers) cannot swap each other's core (the shared
+    build/host/overlay_<vehicle> they used to share did; one agent's results changed with it)."""
+    from harness.build import core_parts
+
+    p = load_params("bebop1")
+    a = core_parts(p)
+    config = Path(a["include_dirs"][0]) / "aoa_config.h"
+    before = config.read_text()
+    assert "AIRFLOW_OA_DECISION_TICKS 1u" in before
+    b = core_parts(p.replace(episode__decision_ticks=32))
+    assert b["include_dirs"] != a["include_dirs"] and b["tag"] != a["tag"]
+    assert "AIRFLOW_OA_DECISION_TICKS 32u" in (Path(b["include_dirs"][0]) / "aoa_config.h").read_text()
+    assert config.read_text() == before
+    assert core_parts(p)["include_dirs"] == a["include_dirs"]      # the same profile: the same folder
