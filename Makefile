@@ -25,7 +25,7 @@ test: setup  ## run the whole test suite
 bench: setup  ## run the benchmarks; results in bench/results/<name>.json
 	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b; done
 
-episodes: setup  ## the main job: train (50) and evaluate (20) an agent in the full chain, drone + critic over a real Ivy bus
+episodes: setup  ## the main job: train (50) and evaluate (20) an agent in the full chain, drone + critic over a real Ivy bus (reconciled configuration)
 	$(PY) -m harness episodes --chain full
 
 -include mk/*.mk

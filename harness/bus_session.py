@@ -135,7 +135,8 @@ def _main(argv: list[str] | None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     mean = s["eval_mean_reward"]
-    print(f"{s['chain']} chain, {args.config} configuration ({' '.join(s['set']) or 'no changes'}): {s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
+    print(f"{s['chain']} chain, {args.config} configuration ({' '.join(s['set']) or 'no changes'}): "
+          f"{s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
           f"{len(s['rejected'])} logs rejected, {len(s['lost'])} episodes lost")
     if mean is not None:
         print(f"evaluation: mean reward {mean:.1f}, correct saves {s['eval_correct_saves']:.0%} "

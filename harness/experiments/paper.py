@@ -22,6 +22,8 @@ from harness.experiments.variants import VARIANTS
 
 HEADLINE = ("train", "evaluate", "snr", "episodes")
 PARTS = HEADLINE + ("grid", "variants", "reconciled")
+#: seeds 1..N of the main-job check in the reconciled part (batch, 50 + 20 episodes each)
+LEARN_SEEDS = 20
 #: why a claim of the paper cannot be judged by this study
 FLIGHT_NOT_RUN = ("not a batch-mode claim: judged in the full chain by `python -m harness experiments flight` "
                   "(results/flight/REPORT.md)")
@@ -131,12 +133,9 @@ def run_reconciled(args, seeds: list[int], timed) -> dict:
         per_seed[s] = headline(a, set(HEADLINE), lambda n, fn: timed(f"reconciled {n}", fn))
     rows, _ = claims(per_seed, None)
     learn = timed("main job, both configurations", lambda: {
-        "paper": learn_share(params_of(args), LEARN_SEEDS), "reconciled": learn_share(params_of(args, ch), LEARN_SEEDS)})
+        "paper": learn_share(params_of(args), LEARN_SEEDS),
+        "reconciled": learn_share(params_of(args, ch), LEARN_SEEDS)})
     return {"name": RECONCILED["name"], "changes": ch, "why": RECONCILED["why"], "rows": rows, "learn": learn}
-
-
-#: seeds 1..N of the main-job check in the reconciled part (batch, 50 + 20 episodes each)
-LEARN_SEEDS = 20
 
 
 def run_variants(args, timed) -> tuple[dict, dict]:
@@ -293,13 +292,15 @@ def _reconciled_part(out: dict) -> list[str]:
     tab.append(f"| main job: % of {n} seeds >= 80 % correct saves after 50 episodes (batch) | >= 80 | "
                f"{fmt(lp['share_80'])} | {'PASS' if lp['share_80'] >= 80 else 'MISS'} | {fmt(lr['share_80'])} | "
                f"{'PASS' if lr['share_80'] >= 80 else 'MISS'} |")
-    count = {k: sum(r["verdict"] == "PASS" for r in rows) for k, rows in
+    from harness.experiments.reconcile import paper_rows
+    count = {k: sum(r["verdict"] == "PASS" for r in paper_rows(rows)) for k, rows in
              (("paper", [r for r in out["claims"] if (r["label"], r["key"]) in mine]), ("reconciled", rc["rows"]))}
     return [f"""## Paper-literal and reconciled, side by side
 
 The headline experiments at the same scale and seeds with the reconciled configuration
 `{rc['name']}` (changes {rc['changes'] or '-'}; results/reconciled/): {rc['why']}
-Headline rows passed: paper-literal {count['paper']}, reconciled {count['reconciled']} of {len(rc['rows'])}.
+Headline rows passed (the paper's definitions; variants not counted): paper-literal {count['paper']},
+reconciled {count['reconciled']} of {len(paper_rows(rc['rows']))}.
 
 {chr(10).join(tab)}
 """]

@@ -42,8 +42,9 @@ CHOICES = {
 }
 LEARN_TRAIN, LEARN_EVAL = 50, 20
 
-#: THE reconciled configuration (docs/experiments.md "One configuration for all claims"): what
-#: `make episodes` flies by default and what `make paper`'s reconciled part runs
+#: THE reconciled configuration, chosen by ``best(..., allowed=True)`` in the search of
+#: docs/reconcile_report.md (docs/experiments.md, "reconcile"): what `make episodes` flies by
+#: default, what `make paper`'s reconciled part runs and bench/bench_episodes_seeds.py measures
 RECONCILED = {
     "name": "per_tick+authors+full_thrust+q+16hz",
     "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45, "learning__trace_cut": "greedy",
@@ -52,8 +53,8 @@ RECONCILED = {
             "combinations of the choices the paper leaves open, with its exploration (Table 1's eps_step at "
             "every decision): 9 of 20 claims against 6 for the paper's text taken literally, in a search of 20 "
             "agents x 500 episodes, 9 noise levels, seed 1 (docs/reconcile_report.md). It meets Fig 11's "
-            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state "
-            "and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: 50 %) except "
+            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state, "
+            "the low-SNR end and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: 50 %) except "
             "eps-greedy drawn only on a state change, which the paper contradicts."),
 }
 
