@@ -5,7 +5,7 @@ plant and critic, harness.batch; the Ivy-bus run draws the batch agent's streams
 to the start point instead of teleporting, so seed s here is close to, not bit for bit,
 `make episodes --seed s`) for seeds 1..N and reports the distribution of correct saves and the
 share of seeds reaching >= 80 %, for the paper-literal and the reconciled configuration
-(harness.experiments.reconcile.RECONCILED). ``--bus K`` also runs seeds 1..K through the real
+(harness.experiments.reconciled.RECONCILED). ``--bus K`` also runs seeds 1..K through the real
 bus (`python -m harness episodes`, full chain by default, about 10 s each).
 
 Writes bench/results/episodes_seeds.json. Usage: python bench/bench_episodes_seeds.py [--seeds 20]
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from codegen.schema import load_params, parse_changes
-    from harness.experiments.reconcile import RECONCILED
+    from harness.experiments.reconciled import RECONCILED
 
     extra = parse_changes(args.set_)
     t = time.perf_counter()

@@ -7,7 +7,7 @@ paper's in-flight count) and then M greedy evaluation episodes (default 20),
 with Table 1's hyper-parameters on the Bebop 1 profile, in the full chain by default (the true
 vehicle, its sensors and the module's own estimator, docs/fullchain.md; --chain paper injects
 Eq 18 plus the paper's noise instead). By default the agent flies the reconciled configuration
-(harness.experiments.reconcile.RECONCILED: the readings the paper leaves open that make its claims
+(harness.experiments.reconciled.RECONCILED: the readings the paper leaves open that make its claims
 and the main job agree; --config paper for the paper's text taken literally); --set comes on top.
 Writes runs/<timestamp>/: the drone's flash (episode logs), the ground's
 checkpoint and fetched logs, summary.json, and figures: the learning curve,
@@ -124,7 +124,7 @@ def _main(argv: list[str] | None) -> int:
                          "(docs/experiments.md); paper: the paper's text taken literally")
     args = ap.parse_args(argv)
     if args.config == "reconciled":
-        from harness.experiments.reconcile import reconciled_sets
+        from harness.experiments.reconciled import reconciled_sets
         args.set_ = reconciled_sets() + list(args.set_ or [])
     profile_from_args(args)          # a bad profile or --set stops here, before the processes start
     out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -181,7 +181,7 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
     assert summary["variants"]["save_climb"]["evaluate"]["blocks"] == 2
     assert set(summary["snr_variants"]["eps_tick"]["thresholds"]) == {"snr_all_save", "snr_some_beat", "snr_most_beat"}
     # the reconciled configuration beside the paper-literal one: its own runs, with its profile
-    from harness.experiments.reconcile import RECONCILED
+    from harness.experiments.reconciled import RECONCILED
     assert "## Paper-literal and reconciled, side by side" in rep and RECONCILED["name"] in rep
     assert summary["reconciled"]["changes"] == RECONCILED["changes"]
     assert {r["key"] for r in summary["reconciled"]["rows"]} == {r["key"] for r in summary["claims"]
@@ -321,7 +321,8 @@ def test_reconcile_searches_every_combination_and_names_the_conflicts():
     import argparse
 
     from codegen.schema import UsageError
-    from harness.experiments.reconcile import best, configurations, contradicted, paper_rows, report
+    from harness.experiments.reconcile import best, configurations, contradicted, report
+    from harness.experiments.reconciled import paper_rows
 
     confs = configurations()
     assert len(confs) == 3 * 2 * 2 * 2 * 2 and len({n for n, _ in confs}) == 48

@@ -119,9 +119,9 @@ def over_seeds_report(args, mod) -> str:
 
 def run_reconciled(args, seeds: list[int], timed) -> dict:
     """The headline experiments again, same scale and seeds, with the reconciled configuration
-    (reconcile.RECONCILED) on top of the profile: results/reconciled/[seed<s>/]<part>. Plus the
+    (reconciled.RECONCILED) on top of the profile: results/reconciled/[seed<s>/]<part>. Plus the
     main job's share of seeds for both configurations."""
-    from harness.experiments.reconcile import RECONCILED, learn_share
+    from harness.experiments.reconciled import RECONCILED, learn_share
     from harness.experiments.tasks import params_of
 
     ch = RECONCILED["changes"]
@@ -292,7 +292,7 @@ def _reconciled_part(out: dict) -> list[str]:
     tab.append(f"| main job: % of {n} seeds >= 80 % correct saves after 50 episodes (batch) | >= 80 | "
                f"{fmt(lp['share_80'])} | {'PASS' if lp['share_80'] >= 80 else 'MISS'} | {fmt(lr['share_80'])} | "
                f"{'PASS' if lr['share_80'] >= 80 else 'MISS'} |")
-    from harness.experiments.reconcile import paper_rows
+    from harness.experiments.reconciled import paper_rows
     count = {k: sum(r["verdict"] == "PASS" for r in paper_rows(rows)) for k, rows in
              (("paper", [r for r in out["claims"] if (r["label"], r["key"]) in mine]), ("reconciled", rc["rows"]))}
     return [f"""## Paper-literal and reconciled, side by side

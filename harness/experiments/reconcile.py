@@ -18,10 +18,9 @@ import itertools
 import time
 from pathlib import Path
 
-import numpy as np
-
 from codegen.schema import UsageError
 from harness.experiments import paper
+from harness.experiments.reconciled import LEARN_TRAIN, learn_share, paper_rows
 from harness.experiments.report import fmt, write_json
 
 #: how an option stands to the paper: its text, a reading the paper leaves open or states
@@ -40,28 +39,6 @@ CHOICES = {
     # Paparazzi flight-plan exceptions, evaluated at the navigation frequency (NAV_FREQ, 16 Hz)
     "decision": (("512hz", {}, TEXT), ("16hz", {"episode__decision_ticks": 32}, OPEN)),
 }
-LEARN_TRAIN, LEARN_EVAL = 50, 20
-
-#: THE reconciled configuration, chosen by ``best(..., allowed=True)`` in the search of
-#: docs/reconcile_report.md (docs/experiments.md, "reconcile"): what `make episodes` flies by
-#: default, what `make paper`'s reconciled part runs and bench/bench_episodes_seeds.py measures
-RECONCILED = {
-    "name": "per_tick+authors+full_thrust+q+16hz",
-    "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45, "learning__trace_cut": "greedy",
-                "episode__decision_ticks": 32},
-    "why": ("the best by reconcile's rule (most claims passed, the main job counted as one) among the 16 "
-            "combinations of the choices the paper leaves open, with its exploration (Table 1's eps_step at "
-            "every decision): 9 of 20 claims against 6 for the paper's text taken literally, in a search of 20 "
-            "agents x 500 episodes, 9 noise levels, seed 1 (docs/reconcile_report.md). It meets Fig 11's "
-            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state, "
-            "the low-SNR end and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: 50 %) except "
-            "eps-greedy drawn only on a state change, which the paper contradicts."),
-}
-
-
-def reconciled_sets() -> list[str]:
-    """RECONCILED's changes as --set items (SECTION__KEY=VALUE)."""
-    return [f"{k}={v}" for k, v in RECONCILED["changes"].items()]
 
 
 def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
@@ -87,21 +64,6 @@ def contradicted(name: str) -> list[str]:
     """The options of configuration ``name`` that the paper contradicts."""
     return [n for opts, n in zip(CHOICES.values(), name.split("+"))
             if {o[0]: o[2] for o in opts}[n] == CONTRADICTS]
-
-
-def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
-    """`make episodes`-style agents in batch, seeds 1..N: % correct saves of each, and the share
-    of seeds with >= 80 %."""
-    from codegen.protocol import Outcome
-    from harness.batch.agents import Agents
-    from harness.batch.trainer import BatchTrainer
-
-    c = []
-    for s in range(1, seeds + 1):
-        r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=s).run()[0]
-        c.append(float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))))
-    c = np.array(c)
-    return {"correct_pct": c.tolist(), "share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean())}
 
 
 def run(args) -> dict:
@@ -132,12 +94,6 @@ def run(args) -> dict:
     write_json(d / "summary.json", results)
     (d / "REPORT.md").write_text(report(results, args, seeds))
     return results
-
-
-def paper_rows(rows: list[dict]) -> list[dict]:
-    """The rows judged by the paper's own definitions (variants such as "beating = > -450" are
-    reported beside them, never counted)."""
-    return [r for r in rows if not r["label"].lstrip().startswith("variant")]
 
 
 def best(results: dict, allowed: bool = False) -> str:

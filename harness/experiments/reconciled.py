@@ -1,0 +1,55 @@
+"""The reconciled configuration of the paper's open choices, in one place, and what measures it.
+
+``RECONCILED`` is chosen by ``harness.experiments.reconcile`` (its search and rule; the search
+that chose it: docs/reconcile_report.md, docs/experiments.md "reconcile") and read by
+`make episodes` (``python -m harness episodes --config reconciled``, the default), by `make
+paper`'s reconciled part and by bench/bench_episodes_seeds.py. ``learn_share`` is the main job's
+check: `make episodes`-style agents (50 training, 20 greedy episodes) in batch over seeds 1..N.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+LEARN_TRAIN, LEARN_EVAL = 50, 20
+
+#: THE reconciled configuration, chosen by ``reconcile.best(..., allowed=True)`` in the search of
+#: docs/reconcile_report.md (docs/experiments.md, "reconcile"): what `make episodes` flies by
+#: default, what `make paper`'s reconciled part runs and bench/bench_episodes_seeds.py measures
+RECONCILED = {
+    "name": "per_tick+authors+full_thrust+q+16hz",
+    "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45, "learning__trace_cut": "greedy",
+                "episode__decision_ticks": 32},
+    "why": ("the best by reconcile's rule (most claims passed, the main job counted as one) among the 16 "
+            "combinations of the choices the paper leaves open, with its exploration (Table 1's eps_step at "
+            "every decision): 9 of 20 claims against 6 for the paper's text taken literally, in a search of 20 "
+            "agents x 500 episodes, 9 noise levels, seed 1 (docs/reconcile_report.md). It meets Fig 11's "
+            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state, "
+            "the low-SNR end and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: "
+            "50 %) except eps-greedy drawn only on a state change, which the paper contradicts."),
+}
+
+
+def reconciled_sets() -> list[str]:
+    """RECONCILED's changes as --set items (SECTION__KEY=VALUE)."""
+    return [f"{k}={v}" for k, v in RECONCILED["changes"].items()]
+
+
+def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
+    """`make episodes`-style agents in batch, seeds 1..N: % correct saves of each, and the share
+    of seeds with >= 80 %."""
+    from codegen.protocol import Outcome
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
+
+    c = []
+    for s in range(1, seeds + 1):
+        r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=s).run()[0]
+        c.append(float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))))
+    c = np.array(c)
+    return {"correct_pct": c.tolist(), "share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean())}
+
+
+def paper_rows(rows: list[dict]) -> list[dict]:
+    """The rows judged by the paper's own definitions (variants such as "beating = > -450" are
+    reported beside them, never counted)."""
+    return [r for r in rows if not r["label"].lstrip().startswith("variant")]
