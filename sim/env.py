@@ -18,9 +18,10 @@ all height tests use float32(z) against float32 thresholds, as on board. On tick
    its state signal is ``float32(F_ext,z/m(z_t) + noise_t)`` (Eq 18 at the true height plus
    the vehicle's filtered noise for tick t, ``sim.noise``);
 3. an action decided on tick t applies from tick t: no-action (climb mode at -descent_speed,
-   also the command before the agent is active) until t + decision_ticks (1: every tick), hover (climb mode at 0 m/s) until
-   t + hover_ticks, save (save_form: THROTTLE 1.0 / THROTTLE save_throttle / CLIMB
-   +save_climb_speed) until the episode ends;
+   also the command before the agent is active) until t + decision_ticks (1 by default: every
+   tick; 32: 16 Hz, one semi-Markov step), hover (climb mode at 0 m/s) until t + hover_ticks,
+   save (save_form: THROTTLE 1.0 / THROTTLE save_throttle / CLIMB +save_climb_speed) until the
+   episode ends;
 4. one plant tick.
 
 Rewards (semi-Markov): each decision gets Eq 20 from float32(z) at its decision tick; a crash
