@@ -397,7 +397,7 @@ def test_editing_the_profile_file_reruns_the_study(tmp_path):
 
 PAPER_SMALL = ["paper", "--seeds", "2", "--agents", "2", "--episodes", "3", "--eval-episodes", "2", "--levels", "2",
                "--sets", "2", "--grid-agents", "1", "--blocks", "2", "--per-block", "2", "--ns", "3", "--variants",
-               "save_climb", "--snr-variants", "eps_tick", "--snr-variant-agents", "1", "--no-progress"]
+               "save_climb", "--snr-variants", "eps_tick", "--snr-variant-agents", "1", "--reconciled-seeds", "2", "--no-progress"]
 
 
 def test_paper_on_one_pool_equals_the_parts_run_one_after_the_other(tmp_path, monkeypatch):

@@ -92,6 +92,8 @@ def parser() -> argparse.ArgumentParser:
                    help="modelling variants whose noise study runs too (default eps_tick eps_state)")
     p.add_argument("--snr-variant-agents", type=COUNT, default=25,
                    help="agents per noise level in a variant's noise study (default 25)")
+    p.add_argument("--reconciled-seeds", type=COUNT, default=1,
+                   help="the reconciled part's seeds: the first N of --seeds (default 1: the 30-minute budget)")
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "grid", "variants", "reconciled"],
                    help="run only these parts")

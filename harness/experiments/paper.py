@@ -78,7 +78,7 @@ def run(args) -> dict:
     if "variants" in only:
         out["variants"], out["snr_variants"] = run_variants(first, timed)
     if "reconciled" in only:
-        out["reconciled"] = run_reconciled(args, seeds, timed)
+        out["reconciled"] = run_reconciled(args, reconciled_seeds(args), timed)
     out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"))
     write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
@@ -110,6 +110,12 @@ def jobs(args, only: set) -> list[Job]:
         for v in args.snr_variants:
             a, ch = _variant_args(first, v, agents=args.snr_variant_agents)
             out.append(Job(snr.snr_tasks(a, f"variants/{v}_snr", ch), Path(a.out)))
+    if "reconciled" in only:
+        rs = reconciled_seeds(args)
+        for s in rs:
+            a = reconciled_args(args, s, len(rs) > 1)
+            out += [_train_job(a, "train", None, "evaluate"), Job(snr.snr_tasks(a), Path(a.out)),
+                    Job(training_length.episodes_tasks(a), Path(a.out))]
     return out
 
 
@@ -164,8 +170,23 @@ def over_seeds_report(args, mod) -> str:
     return str(p)
 
 
+def reconciled_seeds(args) -> list[int]:
+    """The reconciled part's seeds: the first --reconciled-seeds of the study's (the time budget)."""
+    return seeds_of(args)[:max(1, getattr(args, "reconciled_seeds", 1))]
+
+
+def reconciled_args(args, seed: int, several: bool):
+    """One seed of the headline experiments with reconciled.RECONCILED on top of the profile."""
+    from harness.experiments.reconciled import RECONCILED
+
+    a = seed_args(args, seed, False)
+    a.changes = {**(args.changes or {}), **RECONCILED["changes"]}
+    a.out = str(Path(args.out) / "reconciled" / (f"seed{seed}" if several else ""))
+    return a
+
+
 def run_reconciled(args, seeds: list[int], timed) -> dict:
-    """The headline experiments again, same scale and seeds, with the reconciled configuration
+    """The headline experiments again, same scale, with the reconciled configuration
     (reconciled.RECONCILED) on top of the profile: results/reconciled/[seed<s>/]<part>. Plus the
     main job's share of seeds for both configurations."""
     from harness.experiments.reconciled import RECONCILED, learn_share
@@ -174,15 +195,13 @@ def run_reconciled(args, seeds: list[int], timed) -> dict:
     ch = RECONCILED["changes"]
     per_seed = {}
     for s in seeds:
-        a = seed_args(args, s, False)
-        a.changes = {**(args.changes or {}), **ch}
-        a.out = str(Path(args.out) / "reconciled" / (f"seed{s}" if len(seeds) > 1 else ""))
-        per_seed[s] = headline(a, set(HEADLINE), lambda n, fn: timed(f"reconciled {n}", fn))
+        per_seed[s] = headline(reconciled_args(args, s, len(seeds) > 1), set(HEADLINE),
+                               lambda n, fn: timed(f"reconciled {n}", fn))
     rows, _ = claims(per_seed, None)
     learn = timed("main job, both configurations", lambda: {
         "paper": learn_share(params_of(args), LEARN_SEEDS),
         "reconciled": learn_share(params_of(args, ch), LEARN_SEEDS)})
-    return {"name": RECONCILED["name"], "changes": ch, "why": RECONCILED["why"], "rows": rows, "learn": learn}
+    return {"name": RECONCILED["name"], "seeds": seeds, "changes": ch, "why": RECONCILED["why"], "rows": rows, "learn": learn}
 
 
 def run_variants(args, timed) -> tuple[dict, dict]:
@@ -344,8 +363,9 @@ def _reconciled_part(out: dict) -> list[str]:
              (("paper", [r for r in out["claims"] if (r["label"], r["key"]) in mine]), ("reconciled", rc["rows"]))}
     return [f"""## Paper-literal and reconciled, side by side
 
-The headline experiments at the same scale and seeds with the reconciled configuration
-`{rc['name']}` (changes {rc['changes'] or '-'}; results/reconciled/): {rc['why']}
+The headline experiments at the same scale with the reconciled configuration, seed(s)
+{', '.join(map(str, rc.get('seeds', [])))} (the paper-literal: {', '.join(map(str, out['seeds']))}; `--reconciled-seeds`,
+one by default for the 30-minute budget), `{rc['name']}` (changes {rc['changes'] or '-'}; results/reconciled/): {rc['why']}
 Headline rows passed (the paper's definitions; variants not counted): paper-literal {count['paper']},
 reconciled {count['reconciled']} of {len(paper_rows(rc['rows']))}.
 
