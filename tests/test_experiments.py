@@ -174,7 +174,12 @@ def test_paper_runs_every_part_into_one_report(tmp_path):
     for c in CLAIMS:
         assert c.text in rep, c.key
         assert (c.key in judged) != (c.key in summary_claims["not_judged"]), c.key
-    assert "flight_top_agent" in summary_claims["not_judged"] and "| NOT RUN |" in rep
+    # section VI is judged in the full chain (the flight part), per seed, on the seed's top policy
+    assert {"flight_top_agent", "flight_from_scratch"} <= judged and "| NOT RUN |" in rep
+    fl = json.loads((tmp_path / "flight" / "flight.json").read_text())
+    assert fl["policy"] == json.loads((tmp_path / "train" / "top_policy.json").read_text())["policy"]
+    row = next(r for r in summary_claims["claims"] if r["key"] == "flight_top_agent")
+    assert row["values"] == [100.0 * fl["a_full_chain"]["correct_saves"]]
     assert tolerance_markdown() in rep
     assert (tmp_path / "paper" / "TOLERANCES.md").read_text().endswith(tolerance_markdown() + "\n")
     summary = json.loads((tmp_path / "paper" / "summary.json").read_text())

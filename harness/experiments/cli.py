@@ -95,7 +95,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--reconciled-seeds", type=COUNT, default=1,
                    help="the reconciled part's seeds: the first N of --seeds (default 1: the 30-minute budget)")
     p.add_argument("--only", nargs="*", default=None,
-                   choices=["train", "evaluate", "snr", "episodes", "grid", "variants", "reconciled"],
+                   choices=["train", "evaluate", "snr", "episodes", "flight", "grid", "variants", "reconciled"],
                    help="run only these parts")
     p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")
     _common(p, 100, 500, 100)

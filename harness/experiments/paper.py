@@ -16,6 +16,7 @@ same as running the parts one after the other; only the cores stay busy to the e
 from __future__ import annotations
 
 import copy
+import json
 import time
 from pathlib import Path
 
@@ -26,12 +27,12 @@ from harness.experiments.tasks import Job, merge_agents, runner_of
 from harness.experiments.variants import VARIANTS
 
 HEADLINE = ("train", "evaluate", "snr", "episodes")
-PARTS = HEADLINE + ("grid", "variants", "reconciled")
+PARTS = HEADLINE + ("flight", "grid", "variants", "reconciled")
 #: seeds 1..N of the main-job check in the reconciled part (batch, 50 + 20 episodes each)
 LEARN_SEEDS = 20
 #: why a claim of the paper cannot be judged by this study
-FLIGHT_NOT_RUN = ("not a batch-mode claim: judged in the full chain by `python -m harness experiments flight` "
-                  "(results/flight/REPORT.md)")
+FLIGHT_NOT_RUN = ("the flight part was not run (--only); it flies the full chain (harness/experiments/flight.py, "
+                  "into <out>[/seed<s>]/flight/)")
 
 
 def seeds_of(args) -> list[int]:
@@ -142,7 +143,27 @@ def headline(a, only: set, timed) -> dict:
         r["snr"] = timed("snr", lambda: snr.run(a))
     if "episodes" in only:
         r["episodes"] = timed("episodes", lambda: training_length.run(a))
+    if "flight" in only:
+        r["flight"] = timed("flight", lambda: run_flight(a))
     return r
+
+
+def run_flight(a) -> dict:
+    """Section VI in the full chain (harness.experiments.flight) for this seed: (a) flies the
+    seed's top policy from `train` (else flight trains its own paper-mode study) 20 greedy
+    episodes, (c) 20 agents from scratch, 50 episodes (the paper's flights; fewer at a smaller
+    --agents / --episodes / --eval-episodes); into <out>/flight/."""
+    from codegen.schema import load_params
+    from harness.experiments import flight
+    from harness.experiments.tasks import params_of
+
+    pfile = Path(a.out) / "train" / "top_policy.json"
+    policy = [int(x) for x in json.loads(pfile.read_text())["policy"]] if pfile.is_file() else None
+    truth = load_params(getattr(a, "truth", None) or f"{Path(str(a.params)).stem}_truth")
+    return flight.run(Path(a.out) / "flight", params_of(a), truth, policy, str(pfile) if policy else "",
+                      seeds=min(20, a.agents), n_train=min(50, a.episodes), n_eval=min(20, a.eval_episodes),
+                      seed=a.seed, progress=not a.no_progress, study_agents=min(20, a.agents),
+                      study_episodes=a.episodes)
 
 
 def over_seeds_report(args, mod) -> str:
@@ -195,7 +216,7 @@ def run_reconciled(args, seeds: list[int], timed) -> dict:
     ch = RECONCILED["changes"]
     per_seed = {}
     for s in seeds:
-        per_seed[s] = headline(reconciled_args(args, s, len(seeds) > 1), set(HEADLINE),
+        per_seed[s] = headline(reconciled_args(args, s, len(seeds) > 1), set(HEADLINE) | {"flight"},
                                lambda n, fn: timed(f"reconciled {n}", fn))
     rows, _ = claims(per_seed, None)
     learn = timed("main job, both configurations", lambda: {
@@ -246,6 +267,12 @@ def seed_rows(r: dict) -> list[tuple[str, str, object]]:
         rows += snr.claim_rows(r["snr"])
     if "episodes" in r:
         rows += training_length.claim_rows(r["episodes"])
+    if "flight" in r:
+        fl = r["flight"]
+        rows += [(f"full chain: the top policy's correct saves in {fl['n_eval']} greedy episodes [%]", "flight_top_agent",
+                  100.0 * fl["a_full_chain"]["correct_saves"]),
+                 (f"full chain: {len(fl['c_scratch'])} agents from scratch, {fl['n_train']} episodes: median correct "
+                  "saves [%]", "flight_from_scratch", 100.0 * fl["c_correct_saves"]["median"])]
     return rows
 
 
