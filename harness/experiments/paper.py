@@ -69,7 +69,17 @@ def run(args) -> dict:
         times[name] = times.get(name, 0.0) + time.perf_counter() - t
         return r
 
-    per_seed = {s: headline(seed_args(args, s, len(seeds) > 1), only, timed) for s in seeds}
+    hl = only - {"flight"}
+    per_seed = {s: headline(seed_args(args, s, len(seeds) > 1), hl, timed) for s in seeds}
+    rseeds = reconciled_seeds(args) if "reconciled" in only else []
+    rec = {s: headline(reconciled_args(args, s, len(rseeds) > 1), set(HEADLINE),
+                       lambda n, fn: timed(f"reconciled {n}", fn)) for s in rseeds}
+    if "flight" in only:   # after train (its top policies): every flight at once, one per core
+        flights = timed("flight", lambda: run_flights(args, seeds, rseeds))
+        for s in seeds:
+            per_seed[s]["flight"] = flights[s]
+        for s in rseeds:
+            rec[s]["flight"] = flights[("reconciled", s)]
     first = seed_args(args, seeds[0], False)
     out: dict = {"seeds": seeds, "per_seed": per_seed}
     if "grid" in only:
@@ -79,7 +89,7 @@ def run(args) -> dict:
     if "variants" in only:
         out["variants"], out["snr_variants"] = run_variants(first, timed)
     if "reconciled" in only:
-        out["reconciled"] = run_reconciled(args, reconciled_seeds(args), timed)
+        out["reconciled"] = reconciled_summary(args, rec, timed)
     out["claims"], out["not_judged"] = claims(per_seed, out.get("grid"))
     write_json(d / "summary.json", out)
     (d / "REPORT.md").write_text(report(out, args, times))
@@ -143,9 +153,27 @@ def headline(a, only: set, timed) -> dict:
         r["snr"] = timed("snr", lambda: snr.run(a))
     if "episodes" in only:
         r["episodes"] = timed("episodes", lambda: training_length.run(a))
-    if "flight" in only:
-        r["flight"] = timed("flight", lambda: run_flight(a))
     return r
+
+
+def run_flights(args, seeds: list[int], rseeds: list[int]) -> dict:
+    """run_flight for every seed (keys: the seed) and every reconciled seed (keys: ("reconciled",
+    seed)), in parallel processes (--workers, default one per core): each flight is one process's
+    full chain, independent of the others. After `train`: (a) flies its top policies."""
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    work = {s: seed_args(args, s, len(seeds) > 1) for s in seeds}
+    work.update({("reconciled", s): reconciled_args(args, s, len(rseeds) > 1) for s in rseeds})
+    for a in work.values():
+        a.no_progress = True
+    n = min(len(work), args.workers or os.cpu_count() or 1)
+    if n <= 1:
+        return {k: run_flight(a) for k, a in work.items()}
+    with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as ex:
+        futures = {k: ex.submit(run_flight, a) for k, a in work.items()}
+        return {k: f.result() for k, f in futures.items()}
 
 
 def run_flight(a) -> dict:
@@ -206,18 +234,15 @@ def reconciled_args(args, seed: int, several: bool):
     return a
 
 
-def run_reconciled(args, seeds: list[int], timed) -> dict:
-    """The headline experiments again, same scale, with the reconciled configuration
-    (reconciled.RECONCILED) on top of the profile: results/reconciled/[seed<s>/]<part>. Plus the
-    main job's share of seeds for both configurations."""
+def reconciled_summary(args, per_seed: dict, timed) -> dict:
+    """The reconciled part: its headline experiments (run() ran them with reconciled_args, same
+    scale, on reconciled_seeds) judged, plus the main job's share of seeds for both
+    configurations."""
     from harness.experiments.reconciled import RECONCILED, learn_share
     from harness.experiments.tasks import params_of
 
     ch = RECONCILED["changes"]
-    per_seed = {}
-    for s in seeds:
-        per_seed[s] = headline(reconciled_args(args, s, len(seeds) > 1), set(HEADLINE) | {"flight"},
-                               lambda n, fn: timed(f"reconciled {n}", fn))
+    seeds = list(per_seed)
     rows, _ = claims(per_seed, None)
     learn = timed("main job, both configurations", lambda: {
         "paper": learn_share(params_of(args), LEARN_SEEDS),
