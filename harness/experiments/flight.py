@@ -32,10 +32,7 @@ from harness.episode_log import load_episode
 from harness.experiments import published as pub
 from harness.experiments.published import TABLE1
 from harness.fullchain import ChainFlight
-from harness.module import Core
 from sim.actor import INDEX_TO_CODE, build_episode_policy
-from sim.noise import StateNoise
-from sim.plant import MODE_OF_COMMAND, VerticalPlant
 from sim.rng import XorShift32, agent_seed
 
 EPISODE_PHASES = (Phase.DESCEND, Phase.ACTIVE, Phase.HOVERING, Phase.SAVING)
@@ -156,31 +153,13 @@ def _episode_rows(rows: list[str], ep: dict, names: list[str]) -> tuple[dict[str
 
 
 def paper_mode_eval(params, policy, n_episodes: int, seed: int) -> list[str]:
-    """The same greedy policy in paper mode (Eq 18 + the paper's noise injected, no delay)."""
-    core = Core(1, params, seeds=np.array([seed], np.uint32), inject=True, log=False)
-    plant, noise = VerticalPlant(1, params), StateNoise(1, params, seed)
-    outcomes, sent, seq = [], 0, 0
-    mode = np.zeros(1, np.int64)
-    while len(outcomes) < n_episodes:
-        out = core.out
-        if out["phase"][0] == Phase.WAIT_POLICY and not out["has_pending"][0] and sent == len(outcomes):
-            from harness.module import policy_payload
-            seq += 1
-            sent += 1
-            core.uplink(0, policy_payload(1, seq, sent, policy, flags=1))
-            noise.reset(np.array([0]), np.array([sent]))
-        s = core.sensors
-        s["z"][0], s["vz"][0] = plant.z[0], plant.vz[0]
-        s["f_ext_inject"][0] = plant.f_ext[0] + noise.sample()[0]
-        cmd = core.step()
-        np.take(MODE_OF_COMMAND, cmd["mode"], out=mode)
-        plant.step(mode, cmd["vz_sp"].astype(np.float64), cmd["throttle"])
-        if mode[0] == VerticalPlant.HOVER:
-            plant.set_hover_height(cmd["z_sp"].astype(np.float64))
-        ep = core.episode(0)
-        if ep is not None:
-            outcomes.append(Outcome(ep["outcome"]).name)
-    return outcomes
+    """The same greedy policy in paper mode (Eq 18 + the paper's noise injected, no delay): one
+    agent of the batch trainer (harness.batch), no training, n_episodes greedy episodes."""
+    from harness.batch.agents import Agents, q_for_policy
+    from harness.batch.trainer import BatchTrainer
+    ag = Agents.table1(np.arange(1), 0, n_episodes, params, q0=q_for_policy(policy)[None])
+    res = BatchTrainer(params, ag, seed=seed).run()[0]
+    return [Outcome(int(o)).name for o in res.eval_outcome]
 
 
 def simulation_top_agent(params, n_agents: int, n_train: int, n_eval: int, seed: int) -> dict:
