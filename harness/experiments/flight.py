@@ -337,7 +337,7 @@ def run(out: Path, params, truth, policy: list[int] | None, policy_source: str, 
         f"Butterworth4: its lag is about 145 ms, 4.4 cm of height at 0.3 m/s. Estimate minus the delayed truth "
         f"in the descent of the figure: mean {lag.mean():+.3f} N/kg (the chain's bias e: the rotors' thrust gain "
         f"in descent that Eq 12 does not model, and the Eq 10 window's offset), std {lag.std():.3f} N/kg. "
-        "Paper mode has neither the delay nor this bias (SPEC section 4: only the noise is filtered), so a "
+        "Paper mode has neither the delay nor this bias (docs/method.md: only the noise is filtered), so a "
         "policy that saves at the -0.6 N/kg bin in the simulator reaches that bin later, lower, in the chain.", "",
         "## Figures", ""] + [f"![{f}]({f})" for f in figs] + ["",
         "Reproduce: `python -m harness experiments flight --seed " + str(seed) + "`."]
