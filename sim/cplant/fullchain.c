@@ -63,137 +63,186 @@ static inline void rmat_n2b(double phi, double theta, double psi, double m[9])
 
 void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
 {
+  /* the constants and row pointers in locals: a store through a double * may alias any of fc's
+     doubles, so the compiler would reload them after every store */
   const double om = pl->omega[i];
   const int64_t tick = fc->tick[i];
   const long L = (long)fc->hist_len;
-  double ph, vib, a;
+  const long k = (long)(tick % L), next = k + 1 == L ? 0 : k + 1;   /* (tick + 1) % L */
+  const double acc_sigma = fc->acc_sigma, acc_lsb = fc->acc_lsb, acc_lsb_bfp = fc->acc_lsb_bfp;
+  const double gyro_sigma = fc->gyro_sigma, gyro_lsb = fc->gyro_lsb, gyro_lsb_bfp = fc->gyro_lsb_bfp;
+  const double *spec = &fc->spec[3 * i], *rates = &fc->rates[3 * i], *vel = &fc->vel[3 * i];
+  const double *att = &fc->att[3 * i], *om4 = &fc->omega4[4 * i];
+  double *acc_bfp = &fc->acc_bfp[3 * i], *rate_bfp = &fc->rate_bfp[3 * i], *dist = &fc->dist[3 * i];
+  double ph, vib, a0, a1, a2;
   double *b;
-  int j;
 
   /* rotor vibration: triangle wave at the mean rotor frequency */
   ph = fc->vib_phase[i] + om * fc->dt_cycles;
   ph = ph - floor(ph);
   fc->vib_phase[i] = ph;
   vib = (fabs(ph - 0.5) * 4.0 - 1.0) * fc->vib_amp;
-  for (j = 0; j < 3; j++) {
-    a = (fc->spec[3 * i + j] + fc->acc_bias[j]) + nz[j] * fc->acc_sigma;
-    if (j == 2) {
-      a = a + vib;
-    }
-    fc->acc_bfp[3 * i + j] = to_bfp(a, fc->acc_lsb, fc->acc_lsb_bfp);
-  }
-  for (j = 0; j < 3; j++) {
-    a = (fc->rates[3 * i + j] + fc->gyro_bias[j]) + nz[3 + j] * fc->gyro_sigma;
-    fc->rate_bfp[3 * i + j] = to_bfp(a, fc->gyro_lsb, fc->gyro_lsb_bfp);
-  }
+  a0 = (spec[0] + fc->acc_bias[0]) + nz[0] * acc_sigma;
+  a1 = (spec[1] + fc->acc_bias[1]) + nz[1] * acc_sigma;
+  a2 = ((spec[2] + fc->acc_bias[2]) + nz[2] * acc_sigma) + vib;
+  acc_bfp[0] = to_bfp(a0, acc_lsb, acc_lsb_bfp);
+  acc_bfp[1] = to_bfp(a1, acc_lsb, acc_lsb_bfp);
+  acc_bfp[2] = to_bfp(a2, acc_lsb, acc_lsb_bfp);
+  a0 = (rates[0] + fc->gyro_bias[0]) + nz[3] * gyro_sigma;
+  a1 = (rates[1] + fc->gyro_bias[1]) + nz[4] * gyro_sigma;
+  a2 = (rates[2] + fc->gyro_bias[2]) + nz[5] * gyro_sigma;
+  rate_bfp[0] = to_bfp(a0, gyro_lsb, gyro_lsb_bfp);
+  rate_bfp[1] = to_bfp(a1, gyro_lsb, gyro_lsb_bfp);
+  rate_bfp[2] = to_bfp(a2, gyro_lsb, gyro_lsb_bfp);
   /* ESC reports: integer rpm of each true rotor speed */
-  if (tick % fc->rpm_period == 0) {
-    for (j = 0; j < 4; j++) {
-      fc->rpm_obs[4 * i + j] = clip(rint(fc->omega4[4 * i + j] * fc->rads2rpm), 0.0, 32767.0);
-    }
+  if (fc->rpm_period == 1 || tick % fc->rpm_period == 0) {
+    const double s = fc->rads2rpm;
+    const double r0 = om4[0] * s, r1 = om4[1] * s, r2 = om4[2] * s, r3 = om4[3] * s;
+    double *rpm = &fc->rpm_obs[4 * i];
+    rpm[0] = clip(rint(r0), 0.0, 32767.0);
+    rpm[1] = clip(rint(r1), 0.0, 32767.0);
+    rpm[2] = clip(rint(r2), 0.0, 32767.0);
+    rpm[3] = clip(rint(r3), 0.0, 32767.0);
   }
   /* motion capture: the fix carries the state of hist_len - 1 ticks ago; INS pass-through */
-  fc->z_hist[i * L + (long)(tick % L)] = pl->z[i];
-  fc->vz_hist[i * L + (long)(tick % L)] = pl->vz[i];
-  b = &fc->body_hist[(i * L + (long)(tick % L)) * 6];
-  for (j = 0; j < 3; j++) {
-    b[j] = fc->vel[3 * i + j];
-    b[3 + j] = fc->att[3 * i + j];
+  {
+    const double z = pl->z[i], vz = pl->vz[i];
+    const double u = vel[0], v = vel[1], w = vel[2], phi = att[0], theta = att[1], psi = att[2];
+    fc->z_hist[i * L + k] = z;
+    fc->vz_hist[i * L + k] = vz;
+    b = &fc->body_hist[(i * L + k) * 6];
+    b[0] = u;
+    b[1] = v;
+    b[2] = w;
+    b[3] = phi;
+    b[4] = theta;
+    b[5] = psi;
   }
   if (tick % fc->mocap_period == 0) {
-    const long old = i * L + (long)((tick + 1) % L);
-    double m[9];
+    const long old = i * L + next;
+    const double speed_sigma = fc->speed_sigma;
+    double m[9], u, v, w, phi, theta, psi;
+    double *rm = &fc->ins_rmat[9 * i], *ia = &fc->ins_att[3 * i];
+    int j;
     fc->ins_z[i] = fc->z_hist[old] + nz[6] * fc->pos_sigma;
-    fc->ins_vz[i] = fc->vz_hist[old] + nz[7] * fc->speed_sigma;
+    fc->ins_vz[i] = fc->vz_hist[old] + nz[7] * speed_sigma;
     b = &fc->body_hist[old * 6];
-    rmat_n2b(b[3], b[4], b[5], m);
+    u = b[0];
+    v = b[1];
+    w = b[2];
+    phi = b[3];
+    theta = b[4];
+    psi = b[5];
+    rmat_n2b(phi, theta, psi, m);
     /* NED speed = R^T (u, v, w) */
-    fc->ins_vn[2 * i] = ((m[0] * b[0] + m[3] * b[1]) + m[6] * b[2]) + nz[8] * fc->speed_sigma;
-    fc->ins_vn[2 * i + 1] = ((m[1] * b[0] + m[4] * b[1]) + m[7] * b[2]) + nz[9] * fc->speed_sigma;
-    for (j = 0; j < 3; j++) {
-      fc->ins_att[3 * i + j] = b[3 + j];
-    }
+    fc->ins_vn[2 * i] = ((m[0] * u + m[3] * v) + m[6] * w) + nz[8] * speed_sigma;
+    fc->ins_vn[2 * i + 1] = ((m[1] * u + m[4] * v) + m[7] * w) + nz[9] * speed_sigma;
+    ia[0] = phi;
+    ia[1] = theta;
+    ia[2] = psi;
     for (j = 0; j < 9; j++) {
-      fc->ins_rmat[9 * i + j] = (double)(float)m[j];
+      rm[j] = (double)(float)m[j];
     }
   }
   /* the hover wobble's disturbance torque of this tick */
-  for (j = 0; j < 3; j++) {
-    fc->dist[3 * i + j] = fc->dist[3 * i + j] * fc->dist_a + nz[10 + j] * fc->dist_b[j];
+  {
+    const double da = fc->dist_a;
+    const double d0 = dist[0] * da + nz[10] * fc->dist_b[0];
+    const double d1 = dist[1] * da + nz[11] * fc->dist_b[1];
+    const double d2 = dist[2] * da + nz[12] * fc->dist_b[2];
+    dist[0] = d0;
+    dist[1] = d1;
+    dist[2] = d2;
   }
   fc->tick[i] = tick + 1;
 }
 
+/* one actuator (Butterworth2 section, as plant.c's sos_step) of rotor j: its new speed */
+static inline double rotor_step(const cplant_sos_t *c, double in, double *x1, double *x2, double *y2, double *om)
+{
+  double y = in * c->b0 + *x1 * c->b1;
+  y = y + *x2 * c->b0;
+  y = y - *om * c->a0;
+  y = y - *y2 * c->a1;
+  *x2 = *x1;
+  *x1 = in;
+  *y2 = *om;
+  *om = y;
+  return y;
+}
+
 /* the true vehicle of vehicle i for one tick at throttle command cmd (ChainVehicle.step):
-   horizontal speed hold, attitude PD, mixer, four actuators, Eq 5 and Eq 6, ground contact */
+   horizontal speed hold, attitude PD, mixer, four actuators, Eq 5 and Eq 6, ground contact.
+   Constants are read into locals first (a store through a double * may alias fc's doubles). */
 static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
 {
   double *att = &fc->att[3 * i], *rt = &fc->rates[3 * i], *vel = &fc->vel[3 * i], *spec = &fc->spec[3 * i];
   double *om = &fc->omega4[4 * i], *x1 = &fc->act_x1[4 * i], *x2 = &fc->act_x2[4 * i], *y2 = &fc->act_y2[4 * i];
   const double *sp = &fc->att_sp[3 * i], *rb = &fc->rate_bfp[3 * i], *vn = &fc->ins_vn[2 * i];
   const double *dist = &fc->dist[3 * i];
-  const double psi_ins = fc->ins_att[3 * i + 2], dt = fc->dt;
-  const double cap = pl->omega_cap;
-  const cplant_sos_t *c = &pl->act;
-  double set[3], ad[3], c4[4], t[4], ly[4];
+  const double psi_ins = fc->ins_att[3 * i + 2], dt = fc->dt, neg_k_g = fc->neg_k_g;
+  const double cap = pl->omega_cap, k = fc->k, l = fc->l;
+  const cplant_sos_t c = pl->act;
+  const double phi0 = att[0], theta0 = att[1], psi0 = att[2];
+  double set0, set1, ad0, ad1, ad2, c0, c1, c2, c3, t0, t1, t2, t3, ly0, ly1, ly2, ly3, o0, o1, o2, o3;
   double sps, cps, an, ae, om0, thrust, roll, pitch, yaw, sph, cph, sth, cth, inv_cth, tth, az;
   double p = rt[0], q = rt[1], r = rt[2], u = vel[0], v = vel[1], w = vel[2];
-  double ud, vd, wd, pd, qd, rd, vz_ned, z_ned;
-  int j;
+  double ud, vd, wd, pd, qd, rd, vz_ned, z_ned, s0, s1, s2, phi, theta, psi;
 
   /* horizontal loop (speed hold on the INS) -> attitude loop -> mixer */
   sps = sin_poly(psi_ins);
   cps = cos_poly(psi_ins);
-  an = vn[0] * fc->neg_k_g;
-  ae = vn[1] * fc->neg_k_g;
-  set[0] = sp[0] + (ae * cps - an * sps);
-  set[1] = sp[1] - (an * cps + ae * sps);
-  set[2] = sp[2];
-  for (j = 0; j < 3; j++) {
-    ad[j] = (set[j] - att[j]) * fc->kp[j] - rb[j] * (1.0 / 4096.0) * fc->kd[j];   /* = rb / 4096, exactly */
-    ad[j] = ad[j] * fc->mix[j];
-  }
+  an = vn[0] * neg_k_g;
+  ae = vn[1] * neg_k_g;
+  set0 = sp[0] + (ae * cps - an * sps);
+  set1 = sp[1] - (an * cps + ae * sps);
+  /* rb * (1 / 4096) = rb / 4096, exactly */
+  ad0 = ((set0 - phi0) * fc->kp[0] - rb[0] * (1.0 / 4096.0) * fc->kd[0]) * fc->mix[0];
+  ad1 = ((set1 - theta0) * fc->kp[1] - rb[1] * (1.0 / 4096.0) * fc->kd[1]) * fc->mix[1];
+  ad2 = ((sp[2] - psi0) * fc->kp[2] - rb[2] * (1.0 / 4096.0) * fc->kd[2]) * fc->mix[2];
   om0 = sqrt(cmd) * pl->map_scale;
   om0 = om0 > cap ? cap : om0;
-  c4[0] = ((om0 + ad[0]) + ad[1]) + ad[2];
-  c4[1] = ((om0 - ad[0]) + ad[1]) - ad[2];
-  c4[2] = ((om0 - ad[0]) - ad[1]) + ad[2];
-  c4[3] = ((om0 + ad[0]) - ad[1]) - ad[2];
-  /* four actuators (Butterworth2 section, as plant.c's sos_step) */
-  for (j = 0; j < 4; j++) {
-    double in = clip(c4[j], 0.0, cap), y;
-    y = in * c->b0 + x1[j] * c->b1;
-    y = y + x2[j] * c->b0;
-    y = y - om[j] * c->a0;
-    y = y - y2[j] * c->a1;
-    x2[j] = x1[j];
-    x1[j] = in;
-    y2[j] = om[j];
-    om[j] = y;
-    t[j] = om[j] * om[j];
-    ly[j] = t[j] * fc->l;
-    t[j] = t[j] * fc->k;
-  }
-  thrust = ((t[0] + t[1]) + t[2]) + t[3];
-  roll = ((t[0] - t[1]) - t[2]) + t[3];
-  pitch = ((t[0] + t[1]) - t[2]) - t[3];
-  yaw = ((ly[0] - ly[1]) + ly[2]) - ly[3];
-  sph = sin_poly(att[0]);
-  cph = cos_poly(att[0]);
-  sth = sin_poly(att[1]);
-  cth = cos_poly(att[1]);
+  c0 = ((om0 + ad0) + ad1) + ad2;
+  c1 = ((om0 - ad0) + ad1) - ad2;
+  c2 = ((om0 - ad0) - ad1) + ad2;
+  c3 = ((om0 + ad0) - ad1) - ad2;
+  /* four actuators */
+  o0 = rotor_step(&c, clip(c0, 0.0, cap), &x1[0], &x2[0], &y2[0], &om[0]);
+  o1 = rotor_step(&c, clip(c1, 0.0, cap), &x1[1], &x2[1], &y2[1], &om[1]);
+  o2 = rotor_step(&c, clip(c2, 0.0, cap), &x1[2], &x2[2], &y2[2], &om[2]);
+  o3 = rotor_step(&c, clip(c3, 0.0, cap), &x1[3], &x2[3], &y2[3], &om[3]);
+  t0 = o0 * o0;
+  t1 = o1 * o1;
+  t2 = o2 * o2;
+  t3 = o3 * o3;
+  ly0 = t0 * l;
+  ly1 = t1 * l;
+  ly2 = t2 * l;
+  ly3 = t3 * l;
+  t0 = t0 * k;
+  t1 = t1 * k;
+  t2 = t2 * k;
+  t3 = t3 * k;
+  thrust = ((t0 + t1) + t2) + t3;
+  roll = ((t0 - t1) - t2) + t3;
+  pitch = ((t0 + t1) - t2) - t3;
+  yaw = ((ly0 - ly1) + ly2) - ly3;
+  sph = sin_poly(phi0);
+  cph = cos_poly(phi0);
+  sth = sin_poly(theta0);
+  cth = cos_poly(theta0);
   /* specific force: thrust (1 + inflow w), F_ext, drag */
-  spec[0] = u * fc->neg_mu - fabs(u) * u * fc->kd_x;
-  spec[1] = v * fc->neg_mu - fabs(v) * v * fc->kd_y;
+  s0 = u * fc->neg_mu - fabs(u) * u * fc->kd_x;
+  s1 = v * fc->neg_mu - fabs(v) * v * fc->kd_y;
   az = thrust * -(w * pl->inflow + 1.0);
   if (pl->airflow) {
     az = az + pl->f_ext[i];
   }
-  spec[2] = az - fabs(w) * w * pl->kd_z;
+  s2 = az - fabs(w) * w * pl->kd_z;
   /* Eq 5 (body frame), Eq 6 (per unit inertia) */
-  ud = ((r * v - q * w) - sth * G) + spec[0];
-  vd = ((p * w - r * u) + cth * G * sph) + spec[1];
-  wd = ((q * u - p * v) + spec[2]) + cth * G * cph;
+  ud = ((r * v - q * w) - sth * G) + s0;
+  vd = ((p * w - r * u) + cth * G * sph) + s1;
+  wd = ((q * u - p * v) + s2) + cth * G * cph;
   pd = (q * fc->c_p * r + roll * fc->arm_x_ixx) + dist[0];
   qd = (p * fc->c_q * r + pitch * fc->arm_y_iyy) + dist[1];
   rd = -yaw + dist[2];
@@ -206,13 +255,13 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   w = w + wd * dt;
   inv_cth = 1.0 / cth;
   tth = sth * inv_cth;
-  att[0] = att[0] + (p + (q * sph + r * cph) * tth) * dt;
-  att[1] = att[1] + (q * cph - r * sph) * dt;
-  att[2] = att[2] + (q * sph + r * cph) * inv_cth * dt;
-  sph = sin_poly(att[0]);
-  cph = cos_poly(att[0]);
-  sth = sin_poly(att[1]);
-  cth = cos_poly(att[1]);
+  phi = phi0 + (p + (q * sph + r * cph) * tth) * dt;
+  theta = theta0 + (q * cph - r * sph) * dt;
+  psi = psi0 + (q * sph + r * cph) * inv_cth * dt;
+  sph = sin_poly(phi);
+  cph = cos_poly(phi);
+  sth = sin_poly(theta);
+  cth = cos_poly(theta);
   vz_ned = (-sth * u + sph * cth * v) + cph * cth * w;
   z_ned = pl->z_ned[i] + vz_ned * dt;
   if (z_ned >= 0.0) { /* ground contact: height 0, downward motion stopped, level on its legs */
@@ -222,10 +271,16 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
       wd = 0.0;
       vz_ned = 0.0;
     }
-    spec[2] = spec[2] > -G ? -G : spec[2];
-    att[0] = att[1] = att[2] = 0.0;
+    s2 = s2 > -G ? -G : s2;
+    phi = theta = psi = 0.0;
     p = q = r = u = v = 0.0;
   }
+  spec[0] = s0;
+  spec[1] = s1;
+  spec[2] = s2;
+  att[0] = phi;
+  att[1] = theta;
+  att[2] = psi;
   rt[0] = p;
   rt[1] = q;
   rt[2] = r;
@@ -235,10 +290,10 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   pl->z_ned[i] = z_ned;
   pl->w[i] = w;
   pl->wd[i] = wd;
-  pl->acc_z[i] = spec[2];
+  pl->acc_z[i] = s2;
   pl->z[i] = -z_ned;
   pl->vz[i] = -vz_ned;
-  pl->omega[i] = (((om[0] + om[1]) + om[2]) + om[3]) * 0.25;
+  pl->omega[i] = (((o0 + o1) + o2) + o3) * 0.25;
 }
 
 void cfull_step_one(cfull_t *fc, cplant_t *pl, long i, int64_t mode, double vz_sp, const cplant_in_t *throttle,
