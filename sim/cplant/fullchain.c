@@ -3,6 +3,7 @@
  * operations in the same order; rint is round-half-even as numpy's).
  */
 #include <math.h>
+#include <string.h>
 
 #include "plant.h"
 #include "fullchain.h"
@@ -17,12 +18,28 @@ static inline double clip(double x, double lo, double hi)
   return x > hi ? hi : x;
 }
 
+/* rint (round half to even) of |x| < 2^51 but a zero result is +0: x + 1.5 2^52 lands where the
+   doubles are the integers, so the addition rounds x to an integer as rint does (1.5 2^52 is even).
+   Larger |x|, infinities and NaN give a value of the same sign beyond any int16 (or NaN), which
+   the clip to an int16 maps as it maps rint's. Two instructions, not gcc's eight of rint. */
+static inline double rint_small(double x)
+{
+  return (x + 0x1.8p52) - 0x1.8p52;
+}
+
+/* rint of |x| < 2^51 exactly, the sign of a zero too (a rotor speed in rpm) */
+static inline double rint_rpm(double x)
+{
+  return copysign(rint_small(x), x);
+}
+
 /* raw counts of a sensor (int16) of reading a, then Paparazzi's BFP value (an int32: + 0.0
-   turns a -0 into 0, as the glue's float of the int gives) */
+   turns a -0 into 0, as the glue's float of the int gives; so rint_small's +0 for rint's -0
+   changes nothing) */
 static inline double to_bfp(double a, double lsb, double lsb_bfp)
 {
-  double counts = clip(rint(a / lsb), -32768.0, 32767.0);
-  return rint(counts * lsb_bfp) + 0.0;
+  double counts = clip(rint_small(a / lsb), -32768.0, 32767.0);
+  return rint_small(counts * lsb_bfp) + 0.0;
 }
 
 /* sin and cos as their Taylor polynomials (sim/chain_vehicle.py sin_poly, cos_poly) */
@@ -45,11 +62,42 @@ static inline double cos_poly(double x)
   return c * x2 + 1.0;
 }
 
+/* the trig cache (fullchain.h cfull_t.trig): its entry holds sin and cos of angle x when the key
+   has x's bits (a reset or any other writer of the angle just misses it) */
+static inline int same_bits(double a, double b)
+{
+  uint64_t x, y;
+  memcpy(&x, &a, sizeof x);
+  memcpy(&y, &b, sizeof y);
+  return x == y;
+}
+
+static inline void sin_cos(double *c, double x, double *s_out, double *c_out)
+{
+  if (same_bits(c[0], x)) {
+    *s_out = c[1];
+    *c_out = c[2];
+  } else {
+    *s_out = sin_poly(x);
+    *c_out = cos_poly(x);
+  }
+}
+
+static inline void sin_cos_keep(double *c, double x, double s, double co)
+{
+  c[0] = x;
+  c[1] = s;
+  c[2] = co;
+}
+
 /* Paparazzi's NED-to-body rotation matrix of Z-Y-X Euler angles, row major (sim/fullchain.py rmat_n2b) */
-static inline void rmat_n2b(double phi, double theta, double psi, double m[9])
+static inline void rmat_n2b(double phi, double theta, double psi, double m[9], double *sps_out,
+                            double *cps_out)
 {
   const double sph = sin_poly(phi), cph = cos_poly(phi), sth = sin_poly(theta), cth = cos_poly(theta);
   const double sps = sin_poly(psi), cps = cos_poly(psi);
+  *sps_out = sps;
+  *cps_out = cps;
   m[0] = cth * cps;
   m[1] = cth * sps;
   m[2] = -sth;
@@ -99,10 +147,10 @@ void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
     const double s = fc->rads2rpm;
     const double r0 = om4[0] * s, r1 = om4[1] * s, r2 = om4[2] * s, r3 = om4[3] * s;
     double *rpm = &fc->rpm_obs[4 * i];
-    rpm[0] = clip(rint(r0), 0.0, 32767.0);
-    rpm[1] = clip(rint(r1), 0.0, 32767.0);
-    rpm[2] = clip(rint(r2), 0.0, 32767.0);
-    rpm[3] = clip(rint(r3), 0.0, 32767.0);
+    rpm[0] = clip(rint_rpm(r0), 0.0, 32767.0);
+    rpm[1] = clip(rint_rpm(r1), 0.0, 32767.0);
+    rpm[2] = clip(rint_rpm(r2), 0.0, 32767.0);
+    rpm[3] = clip(rint_rpm(r3), 0.0, 32767.0);
   }
   /* motion capture: the fix carries the state of hist_len - 1 ticks ago; INS pass-through */
   {
@@ -121,7 +169,7 @@ void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
   if (tick % fc->mocap_period == 0) {
     const long old = i * L + next;
     const double speed_sigma = fc->speed_sigma;
-    double m[9], u, v, w, phi, theta, psi;
+    double m[9], u, v, w, phi, theta, psi, sps, cps;
     double *rm = &fc->ins_rmat[9 * i], *ia = &fc->ins_att[3 * i];
     int j;
     fc->ins_z[i] = fc->z_hist[old] + nz[6] * fc->pos_sigma;
@@ -133,7 +181,8 @@ void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
     phi = b[3];
     theta = b[4];
     psi = b[5];
-    rmat_n2b(phi, theta, psi, m);
+    rmat_n2b(phi, theta, psi, m, &sps, &cps);
+    sin_cos_keep(&fc->trig[9 * i + 6], psi, sps, cps);   /* for the speed hold (vehicle_step) */
     /* NED speed = R^T (u, v, w) */
     fc->ins_vn[2 * i] = ((m[0] * u + m[3] * v) + m[6] * w) + nz[8] * speed_sigma;
     fc->ins_vn[2 * i + 1] = ((m[1] * u + m[4] * v) + m[7] * w) + nz[9] * speed_sigma;
@@ -180,6 +229,7 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   double *om = &fc->omega4[4 * i], *x1 = &fc->act_x1[4 * i], *x2 = &fc->act_x2[4 * i], *y2 = &fc->act_y2[4 * i];
   const double *sp = &fc->att_sp[3 * i], *rb = &fc->rate_bfp[3 * i], *vn = &fc->ins_vn[2 * i];
   const double *dist = &fc->dist[3 * i];
+  double *trig = &fc->trig[9 * i];
   const double psi_ins = fc->ins_att[3 * i + 2], dt = fc->dt, neg_k_g = fc->neg_k_g;
   const double cap = pl->omega_cap, k = fc->k, l = fc->l;
   const cplant_sos_t c = pl->act;
@@ -190,8 +240,7 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   double ud, vd, wd, pd, qd, rd, vz_ned, z_ned, s0, s1, s2, phi, theta, psi;
 
   /* horizontal loop (speed hold on the INS) -> attitude loop -> mixer */
-  sps = sin_poly(psi_ins);
-  cps = cos_poly(psi_ins);
+  sin_cos(&trig[6], psi_ins, &sps, &cps);
   an = vn[0] * neg_k_g;
   ae = vn[1] * neg_k_g;
   set0 = sp[0] + (ae * cps - an * sps);
@@ -227,10 +276,8 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   roll = ((t0 - t1) - t2) + t3;
   pitch = ((t0 + t1) - t2) - t3;
   yaw = ((ly0 - ly1) + ly2) - ly3;
-  sph = sin_poly(phi0);
-  cph = cos_poly(phi0);
-  sth = sin_poly(theta0);
-  cth = cos_poly(theta0);
+  sin_cos(&trig[0], phi0, &sph, &cph);   /* kept by the last tick's step */
+  sin_cos(&trig[3], theta0, &sth, &cth);
   /* specific force: thrust (1 + inflow w), F_ext, drag */
   s0 = u * fc->neg_mu - fabs(u) * u * fc->kd_x;
   s1 = v * fc->neg_mu - fabs(v) * v * fc->kd_y;
@@ -274,7 +321,11 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
     s2 = s2 > -G ? -G : s2;
     phi = theta = psi = 0.0;
     p = q = r = u = v = 0.0;
+    sph = sth = sin_poly(0.0);     /* the cache's values of the level attitude */
+    cph = cth = cos_poly(0.0);
   }
+  sin_cos_keep(&trig[0], phi, sph, cph);
+  sin_cos_keep(&trig[3], theta, sth, cth);
   spec[0] = s0;
   spec[1] = s1;
   spec[2] = s2;

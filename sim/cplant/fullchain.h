@@ -45,6 +45,9 @@ typedef struct {
   double *body_hist;                      /* n x hist_len x 6: u v w phi theta psi */
   double *att, *att_sp, *rates, *vel, *dist, *spec;   /* n x 3 */
   double *omega4, *act_x1, *act_x2, *act_y2;          /* n x 4: rotor speeds = actuator y1 */
+  /* n x 9, C's own: phi, sin, cos and theta, sin, cos of the attitude the last step left, psi, sin,
+     cos of the last fix (sin_poly and cos_poly are not recomputed for the same angle's bits) */
+  double *trig;
 } cfull_t;
 
 /* this tick's readings of vehicle i from its true state in pl; nz: its CFULL_N_NOISE normals */
