@@ -120,3 +120,27 @@ def test_filter_noise_gain_is_the_butterworth4_bandwidth():
     assert filter_noise_gain(p) == pytest.approx(math.sqrt(2 * enbw / 512.0), rel=0.005)
     textbook = fc * (math.pi / 8) / math.sin(math.pi / 8)
     assert enbw == pytest.approx(textbook, rel=0.07) and enbw < textbook
+
+
+def test_c_quantisation_rounds_ties_and_zeros_as_numpy():
+    """The C's rint (an addition of 1.5 2^52, sim/cplant/fullchain.c) against numpy's on exact ties
+    (half to even), values that round to -0, clipped ones and infinities, bit for bit."""
+    import dataclasses
+    s = dataclasses.replace(QUIET, acc_lsb=0.5, gyro_lsb=0.25)       # a / lsb exact: ties stay ties
+    counts = np.array([-4.5, -3.5, -2.5, -1.5, -0.5, -0.2, -0.0, 0.0, 0.2, 0.5, 1.5, 2.5, 3.5, 32767.5,
+                       -32768.5, 1e30, -1e30, 2.0 ** 52 + 2, -(2.0 ** 51) - 1, np.inf, -np.inf])
+    n = len(counts)
+    a, b = FullChain(n, TRUTH, s), CFullChain(n, TRUTH, s)
+    a.reset(None, 1.0)
+    b.reset(None, 1.0)
+    for ch in (a, b):
+        ch.veh.spec[:] = (counts * s.acc_lsb)[:, None]
+        ch.veh.rates[:] = (counts * s.gyro_lsb)[:, None]
+        ch.veh.omega4[:] = (np.concatenate([[-1e-6, -0.4, 0.6, 2.5 / RADS2RPM], np.full(n - 4, 1e-3)]))[:, None]
+    a.sense(np.zeros((n, N_NOISE)))
+    b.sense(np.zeros((n, N_NOISE)))
+    for name in ("acc_bfp", "rate_bfp", "rpm_obs"):
+        np.testing.assert_array_equal(getattr(a, name).view(np.uint64), getattr(b, name).view(np.uint64),
+                                      err_msg=name)
+    assert np.signbit(a.rpm_obs[0, 0])                 # rint(-1e-6 rpm) is -0 and the clip keeps it
+    assert a.acc_bfp[2, 0] == np.rint(-2.0 * s.acc_lsb * ACC_FRAC)   # -2.5 counts -> -2 (half to even)
