@@ -67,7 +67,7 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
                 raise ValueError(f"{name} must be a contiguous float64 array")
             setattr(fc, name, ffi.cast("double *", a.ctypes.data))
     fc.tick = ffi.cast("int64_t *", chain.tick.ctypes.data)
-    # C's own trig cache (fullchain.h): NaN keys, so the first step of each vehicle computes
+    # C's own trig cache (fullchain.h cfull_t.trig): NaN keys, so each vehicle's first step evaluates the polynomials
     chain.trig_cache = np.full((chain.n, 9), np.nan)
     fc.trig = ffi.cast("double *", chain.trig_cache.ctypes.data)
 
