@@ -10,7 +10,6 @@ the log record, <= 5000 per CSV row.
 """
 from __future__ import annotations
 
-import json
 import platform
 import re
 import shutil
@@ -137,8 +136,8 @@ def main() -> int:
            "command": head["command"], "machine": machine, "compiler": cc, "valgrind": vg,
            "flags": " ".join(CFLAGS), "target": head["target"], "meets_target": head["meets_target"],
            "metrics": results}
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(doc, indent=2) + "\n")
+    from harness.experiments.report import write_json
+    write_json(OUT, doc)
     print(f"wrote {OUT.relative_to(ROOT)}")
     return 0 if all(r["meets_target"] in (None, True) for r in results) else 1
 

@@ -52,9 +52,8 @@ def main(argv=None) -> int:
     result = {"name": "critic_cuts", "value": out["q_cut"]["max_abs_dq"], "unit": "largest |Q(q_cut) - Q(default)|",
               "agents": args.agents, "episodes": args.episodes, "per_reading": out,
               "command": f"python bench/bench_critic_cuts.py --agents {args.agents} --episodes {args.episodes}"}
-    p = ROOT / "bench" / "results" / "critic_cuts.json"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(result, indent=1) + "\n")
+    from harness.experiments.report import write_json
+    write_json(ROOT / "bench" / "results" / "critic_cuts.json", result)
     print(json.dumps(result, indent=1))
     return 0
 

@@ -24,19 +24,6 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 
-def learn(params, seed: int, n_train: int = 50, n_eval: int = 20) -> dict:
-    """One `make episodes`-style agent in batch: % correct saves and mean reward of its evaluation."""
-    import numpy as np
-
-    from codegen.protocol import Outcome
-    from harness.batch.agents import Agents
-    from harness.batch.trainer import BatchTrainer
-
-    r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=seed).run()[0]
-    return {"seed": seed, "correct_pct": float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))),
-            "mean_reward": float(np.mean(r.eval_reward))}
-
-
 def on_bus(changes: dict, seed: int, chain: str, n_train: int, n_eval: int) -> dict:
     """One `python -m harness episodes` run (drone + ground over a real Ivy bus)."""
     from harness.bus_session import run
@@ -74,7 +61,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from codegen.schema import load_params, parse_changes
-    from harness.experiments.reconciled import RECONCILED
+    from harness.experiments.reconciled import RECONCILED, learn_one
 
     extra = parse_changes(args.set_)
     t = time.perf_counter()
@@ -83,7 +70,7 @@ def main(argv=None) -> int:
         ch = {**ch, **extra}
         params = load_params("bebop1")
         params = params.replace(**ch) if ch else params
-        c = {"changes": ch, "batch": distribution([learn(params, s, args.train, args.eval)
+        c = {"changes": ch, "batch": distribution([learn_one(params, s, args.train, args.eval)
                                                    for s in range(1, args.seeds + 1)])}
         if args.bus:
             c[f"bus_{args.chain}"] = distribution([on_bus(ch, s, args.chain, args.train, args.eval)
@@ -97,9 +84,8 @@ def main(argv=None) -> int:
            "wall_s": round(time.perf_counter() - t, 1),
            "command": f"python bench/bench_episodes_seeds.py --seeds {args.seeds} --bus {args.bus} --chain {args.chain}"
                       + "".join(f" --set {s}" for s in (args.set_ or []))}
-    p = Path(args.out)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(out, indent=1) + "\n")
+    from harness.experiments.report import write_json
+    write_json(Path(args.out), out)
     brief = {k: {m: {q: v for q, v in d.items() if q not in ("runs", "seed_1")} for m, d in c.items()
                  if m != "changes"} for k, c in configs.items()}
     print(json.dumps({**{k: v for k, v in out.items() if k != "configs"}, "configs": brief}, indent=1))

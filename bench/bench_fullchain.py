@@ -14,11 +14,9 @@ Usage: python bench/bench_fullchain.py [--agents N] [--episodes E]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -63,9 +61,8 @@ def main(argv=None) -> int:
            "machine": {"platform": platform.platform(), "cores": os.cpu_count(),
                        "python": platform.python_version(), "numpy": np.__version__},
            "paper": paper, "full": full}
-    path = Path(__file__).resolve().parent / "results" / "fullchain.json"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(out, indent=2) + "\n")
+    from harness.experiments.report import write_json
+    path = write_json(Path(__file__).resolve().parent / "results" / "fullchain.json", out)
     print(f"per CPU second: full chain {full['agent_steps_per_cpu_s']:.3g} agent-steps "
           f"({full['ticks_flown_per_cpu_s']:.3g} ticks flown), paper mode {paper['agent_steps_per_cpu_s']:.3g} "
           f"(ratio {out['ratio_full_to_paper']:.3f}); wrote {path}")

@@ -279,9 +279,8 @@ def main(argv=None) -> int:
                     "as Runner.run_jobs schedules them + the main process's CPU / cores; each task's CPU includes "
                     "its start (profile, trainer, result JSON). A machine shared with other programs runs longer; "
                     "CPU times measured on a loaded machine run high (shared caches)."}
-    p = ROOT / "bench" / "results" / "paper.json"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(out, indent=1) + "\n")
+    from harness.experiments.report import write_json
+    write_json(ROOT / "bench" / "results" / "paper.json", out)
     print(json.dumps(out, indent=1))
     return 0
 

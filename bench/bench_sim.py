@@ -10,7 +10,6 @@ Usage: python bench/bench_sim.py [--vehicles N] [--seconds S] [--record]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -80,9 +79,8 @@ def main(argv=None) -> int:
            "machine": {"platform": platform.platform(), "cpu": cpu_name(), "cores": os.cpu_count(),
                        "python": platform.python_version(), "numpy": np.__version__},
            "run": main_run, "other_record_setting": other}
-    path = Path(__file__).resolve().parent / "results" / "sim_steps.json"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(out, indent=2))
+    from harness.experiments.report import write_json
+    path = write_json(Path(__file__).resolve().parent / "results" / "sim_steps.json", out)
     for r in (main_run, other):
         print(f"N={a.vehicles} record={r['record']}: {r['agent_steps_per_s'] / 1e6:.2f} M agent-steps/s, "
               f"{r['us_per_tick']:.0f} us/tick (plant {r['plant_us_per_tick']:.0f} us), {r['episodes']} episodes")

@@ -63,17 +63,22 @@ def reference(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float, np.ndarray]
     return fz, km, scale
 
 
+def feed(core: Core, tr: dict[str, np.ndarray], t: int) -> None:
+    """Tick t of the trace into vehicle 0's sensor struct."""
+    s = core.sensors
+    for k in SIG:
+        s[k][0] = tr[k][t]
+    s["rpm"][0] = tr["rpm"][t]
+    s["z"][0] = tr["z"][t]
+
+
 def run_c(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float, np.ndarray]:
     n = len(tr["acc_z"])
     core = Core(1, P, inject=False, log=False)
-    s = core.sensors
     out = np.empty(n, dtype=np.float32)
     phase = np.empty(n, dtype=np.int64)
     for t in range(n):
-        for k in SIG:
-            s[k][0] = tr[k][t]
-        s["rpm"][0] = tr["rpm"][t]
-        s["z"][0] = tr["z"][t]
+        feed(core, tr, t)
         core.step()
         out[t] = core.out["f_ext_z"][0]
         phase[t] = core.out["phase"][0]
@@ -191,10 +196,7 @@ def test_bad_first_tick_does_not_poison_the_rotor_gain(kind):
         assert km_py == pytest.approx(km_c, rel=1e-4) and not default_py
     core = Core(1, P, inject=False, log=False)  # the flag is clear after a good init
     for t in range(INIT + 2):
-        for k in SIG:
-            core.sensors[k][0] = tr[k][t]
-        core.sensors["rpm"][0] = tr["rpm"][t]
-        core.sensors["z"][0] = tr["z"][t]
+        feed(core, tr, t)
         core.step()
     assert core.status(0)["flags"] & int(StatusFlag.K_OVER_M_DEFAULT) == 0
 
@@ -210,10 +212,7 @@ def test_implausible_rotor_gain_keeps_the_profile_value_and_says_so(case):
         tr["rpm"][: SETTLE + (INIT - SETTLE) // 2 + 10] = np.nan  # more than half the averaged window bad
     core = Core(1, P, inject=False, log=False)
     for t in range(INIT + 2):
-        for k in SIG:
-            core.sensors[k][0] = tr[k][t]
-        core.sensors["rpm"][0] = tr["rpm"][t]
-        core.sensors["z"][0] = tr["z"][t]
+        feed(core, tr, t)
         core.step()
     st = core.status(0)
     assert st["k_over_m"] == np.float32(P.vehicle.k_over_m)

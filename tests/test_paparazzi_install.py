@@ -32,7 +32,7 @@ def _stock_messages(taken: dict[str, dict[int, str]]) -> str:
     for cls, cid in (("telemetry", 1), ("datalink", 2), ("ground", 3)):
         out.append(f'  <msg_class name="{cls}" id="{cid}">')
         for i, name in sorted(taken.get(cls, {}).items()):
-            out += [f'    <message name="{name}" id="{i}">', f'      <field name="x" type="uint8"/>', "    </message>"]
+            out += [f'    <message name="{name}" id="{i}">', '      <field name="x" type="uint8"/>', "    </message>"]
         out.append("  </msg_class>")
     out += ["</protocol>", ""]
     return "\n".join(out)

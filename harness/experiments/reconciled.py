@@ -34,18 +34,20 @@ def reconciled_sets() -> list[str]:
     return [f"{k}={v}" for k, v in RECONCILED["changes"].items()]
 
 
-def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
-    """`make episodes`-style agents in batch, seeds 1..N: % correct saves of each, and the share
-    of seeds with >= 80 %."""
+def learn_one(params, seed: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
+    """One `make episodes`-style agent in batch: % correct saves and mean reward of its evaluation."""
     from codegen.protocol import Outcome
     from harness.batch.agents import Agents
     from harness.batch.trainer import BatchTrainer
 
-    c = []
-    for s in range(1, seeds + 1):
-        r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=s).run()[0]
-        c.append(float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))))
-    c = np.array(c)
+    r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=seed).run()[0]
+    return {"seed": seed, "correct_pct": float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))),
+            "mean_reward": float(np.mean(r.eval_reward))}
+
+
+def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
+    """learn_one over seeds 1..N: % correct saves of each, and the share of seeds with >= 80 %."""
+    c = np.array([learn_one(params, s, n_train, n_eval)["correct_pct"] for s in range(1, seeds + 1)])
     return {"correct_pct": c.tolist(), "share_80": float(100 * np.mean(c >= 80.0)), "mean": float(c.mean())}
 
 
