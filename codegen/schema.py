@@ -153,6 +153,9 @@ FIELDS: tuple[Field, ...] = (
     _s("learning", "trace_cut", ("explore", "greedy"),
        "the critic cuts traces after a logged exploratory action (paper, VI.A.1) or after an action not greedy "
        "by Q at update time"),
+    _s("learning", "learner", ("paper", "plan"),
+       "what the ground station learns with: Watkins's Q(lambda) over each episode once (paper, harness.critic) "
+       "or planning on the model estimated from every accepted episode (harness.planning_critic)"),
 )
 
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(f.section for f in FIELDS))

@@ -122,10 +122,15 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--config", choices=("reconciled", "paper"), default="reconciled",
                     help="reconciled (default): the reconciled configuration of the paper's open choices "
                          "(docs/experiments.md); paper: the paper's text taken literally")
+    ap.add_argument("--learner", choices=("plan", "paper"), default="plan",
+                    help="plan (default): the ground station plans on every accepted episode "
+                         "(harness.planning_critic, docs/learner.md); paper: the paper's Q(lambda), once per episode")
     args = ap.parse_args(argv)
+    base = [f"learning__learner={args.learner}"]
     if args.config == "reconciled":
         from harness.experiments.reconciled import reconciled_sets
-        args.set_ = reconciled_sets() + list(args.set_ or [])
+        base = reconciled_sets() + base
+    args.set_ = base + list(args.set_ or [])
     profile_from_args(args)          # a bad profile or --set stops here, before the processes start
     out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
@@ -135,7 +140,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     mean = s["eval_mean_reward"]
-    print(f"{s['chain']} chain, {args.config} configuration ({' '.join(s['set']) or 'no changes'}): "
+    print(f"{s['chain']} chain, {args.config} configuration, {args.learner} learner ({' '.join(s['set'])}): "
           f"{s['episodes']} episodes ({s['train']} training, {s['eval']} evaluation), "
           f"{len(s['rejected'])} logs rejected, {len(s['lost'])} episodes lost")
     if mean is not None:

@@ -193,6 +193,8 @@ def _step_self_loops(q, e, rows, ss, aa, m, alpha, gl, trace_min) -> None:
 class QLambdaCritic:
     """Watkins's Q(lambda) over A agents, each with its own Q table and episode count."""
 
+    learner = "paper"
+
     def __init__(self, n_agents: int, config: CriticConfig, n_states: int = 27):
         self.config = config
         self.n_states = n_states
@@ -286,7 +288,7 @@ class QLambdaCritic:
             q[b, ss[ng], aa[ng]] = best[ng] - gap * (1.0 - alpha[b]) ** m[ng]
 
     def state_dict(self) -> dict:
-        return {"config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),
+        return {"learner": self.learner, "config": self.config.to_dict(), "q": self.q.copy(), "episode": self.episode.copy(),
                 "n_states": self.n_states}
 
     @classmethod

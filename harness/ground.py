@@ -49,7 +49,8 @@ import numpy as np
 from codegen.protocol import INDEX_TO_CODE, LOG_INDEX_NONE, Outcome, Phase, log_file_name, n_states
 from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_json, write_json
 from harness.codec import ack_reason_name
-from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.critic import CriticConfig, Steps
+from harness.learner import critic_from_state, make_critic
 from harness.episode_log import EpisodeLogError, check_announcement, check_policy, load_episode
 from harness.ivylink import IvyLink
 
@@ -147,7 +148,7 @@ class GroundStation:
         elif cfg.rollback:
             raise GroundError(f"--rollback: no previous checkpoint {start}")
         else:
-            self.critic = QLambdaCritic(1, crit_cfg, n_states(params))
+            self.critic = make_critic(params.learning.learner, 1, crit_cfg, n_states(params))
             self.stream = XorShift32([agent_seed(cfg.seed, POLICY_STREAM_BIT)])  # agent 0's, as in batch
             self.done = 0
             self.results: list[dict[str, Any]] = []
@@ -186,7 +187,10 @@ class GroundStation:
             c = st["critic"]
             c["q"] = np.asarray(c["q"], dtype=np.float64)
             c["episode"] = np.asarray(c["episode"], dtype=np.int64)
-            self.critic = QLambdaCritic.from_state(c)
+            self.critic = critic_from_state(c)
+            if self.critic.learner != self.params.learning.learner:
+                raise ValueError(f"it was learned by the {self.critic.learner!r} learner, the profile asks for "
+                                 f"{self.params.learning.learner!r}")
             self.stream = XorShift32(np.asarray(st["stream"], dtype=np.uint64))
             self.done, self.results, self.policy = int(st["done"]), list(st["results"]), dict(st["policy"])
             self.history = list(st["history"])

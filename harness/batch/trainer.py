@@ -62,7 +62,7 @@ import numpy as np
 from codegen.protocol import (CODE_TO_INDEX, INDEX_TO_CODE, Action, Column, Outcome, Phase, decision_code,
                               decision_parts, n_states)
 from harness.batch import cloop
-from harness.batch.agent_critic import AgentCritic
+from harness.batch.agent_critic import make_agent_critic
 from harness.batch.agents import POLICY_STREAM_BIT, Agents
 from harness.batch.episode_steps import episode_steps
 from harness.batch.payloads import explore_masks, policy_payloads
@@ -173,8 +173,7 @@ class BatchTrainer:
         self.n_states = n_states(params)
         # runs of greedy self-transitions merge into one step only with gamma = 1 (harness.critic)
         self.compress = params.learning.gamma == 1.0
-        self.critic = AgentCritic(n, self.n_states, params.learning.gamma, params.learning.trace_min,
-                                  params.learning.trace_cut)
+        self.critic = make_agent_critic(params, n, self.n_states)
         self.stream = XorShift32(np.ones(n, np.uint32))
         # per-slot bookkeeping
         self.slot_agent = np.full(n, -1, np.int64)      # index into agents, -1 free
@@ -236,11 +235,7 @@ class BatchTrainer:
             self.stream.state[s] = agent_seed(self.seed, gid | POLICY_STREAM_BIT)
             self.noise.vehicle_ids[s] = gid
             self.noise.sigma[s] = ag.sigma[j]
-            self.critic.q[s] = 0.0 if ag.q0 is None else ag.q0[j]
-            self.critic.episode[s] = 0
-            self.critic.lambda_[s] = ag.lambda_[j]
-            self.critic.alpha0[s] = ag.alpha0[j]
-            self.critic.k[s] = ag.eq21_k[j]
+            self.critic.start(s, None if ag.q0 is None else ag.q0[j], ag.lambda_[j], ag.alpha0[j], ag.eq21_k[j])
             self.episode[s] = 0
             nt, ne = int(ag.n_train[j]), int(ag.n_eval[j])
             self._cur[s] = dict(gid=gid, train_reward=np.zeros(nt), train_outcome=np.zeros(nt, np.int8),

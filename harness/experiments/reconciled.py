@@ -34,15 +34,20 @@ def reconciled_sets() -> list[str]:
     return [f"{k}={v}" for k, v in RECONCILED["changes"].items()]
 
 
-def learn_one(params, seed: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
-    """One `make episodes`-style agent in batch: % correct saves and mean reward of its evaluation."""
+def learn_one(params, seed: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL, chain: str = "paper",
+              truth=None) -> dict:
+    """One `make episodes`-style agent in batch (chain "paper", or "full" with the true vehicle
+    ``truth``): % correct saves and mean reward of its evaluation, its crashes in training (each one
+    a hit of the safety controller in flight)."""
     from codegen.protocol import Outcome
     from harness.batch.agents import Agents
     from harness.batch.trainer import BatchTrainer
 
-    r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=seed).run()[0]
+    r = BatchTrainer(params, Agents.table1(np.arange(1), n_train, n_eval, params), seed=seed, chain=chain,
+                     truth=truth).run()[0]
     return {"seed": seed, "correct_pct": float(100 * np.mean(r.eval_outcome == int(Outcome.CORRECT_SAVE))),
-            "mean_reward": float(np.mean(r.eval_reward))}
+            "mean_reward": float(np.mean(r.eval_reward)),
+            "train_crashes": int(np.sum(r.train_outcome == int(Outcome.CRASH)))}
 
 
 def learn_share(params, seeds: int, n_train: int = LEARN_TRAIN, n_eval: int = LEARN_EVAL) -> dict:
