@@ -35,9 +35,9 @@ CHOICES = {
                         ("authors", {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45}, OPEN)),
     "save": (("full_thrust", {}, TEXT), ("climb", {"episode__save_form": "climb"}, OPEN)),
     "trace_cut": (("flags", {}, TEXT), ("q", {"learning__trace_cut": "greedy"}, OPEN)),
-    # the agent runs at 512 Hz (IV), but the authors' flight module executed its actions through
-    # Paparazzi flight-plan exceptions, evaluated at the navigation frequency (NAV_FREQ, 16 Hz)
-    "decision": (("512hz", {}, TEXT), ("16hz", {"episode__decision_ticks": 32}, OPEN)),
+    # the agent decides at every 512 Hz tick (IV; so does the authors' module, which only *executes*
+    # hover and save through 16 Hz flight-plan exceptions): a decision every 32 ticks contradicts both
+    "decision": (("512hz", {}, TEXT), ("16hz", {"episode__decision_ticks": 32}, CONTRADICTS)),
 }
 
 

@@ -16,16 +16,16 @@ LEARN_TRAIN, LEARN_EVAL = 50, 20
 #: docs/reconcile_report.md (docs/experiments.md, "reconcile"): what `make episodes` flies by
 #: default, what `make paper`'s reconciled part runs and bench/bench_episodes_seeds.py measures
 RECONCILED = {
-    "name": "per_tick+authors+full_thrust+q+16hz",
-    "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45, "learning__trace_cut": "greedy",
-                "episode__decision_ticks": 32},
-    "why": ("the best by reconcile's rule (most claims passed, the main job counted as one) among the 16 "
-            "combinations of the choices the paper leaves open, with its exploration (Table 1's eps_step at "
-            "every decision): 9 of 20 claims against 6 for the paper's text taken literally, in a search of 20 "
-            "agents x 500 episodes, 9 noise levels, seed 1 (docs/reconcile_report.md). It meets Fig 11's "
-            "convergence, Fig 13's 'saved from 12 dB' and Fig 14's '100 like 500', and loses the key state, "
-            "the low-SNR end and Fig 14's shares; no combination reaches the main job's 80 % of seeds (it: "
-            "50 %) except eps-greedy drawn only on a state change, which the paper contradicts."),
+    "name": "per_tick+authors+full_thrust+flags+512hz",
+    "changes": {"episode__z_expl_min": 0.1, "episode__z_expl_max": 0.45},
+    "why": ("the authors' module draws its exploring start from U(0.1, 0.45) m (rl_obstacle_avoidance.c), "
+            "the paper's text from U(0.45, 1.0) m; on the text's range most training episodes end in an early "
+            "random save and few agents ever learn to save. Measured with 100 agents x 500 episodes, 100 greedy "
+            "episodes each, seeds 1 and 2: agents with >= 80 % correct saves 84 % and 82 % (the paper: 85 %), "
+            "against 50 % for the text's range (docs/authors_model.md). The other open readings were measured "
+            "at the same scale and add nothing (trace cut by Q: 82 %, 84 %), so they stay the paper's. The "
+            "earlier choice of a decision every 32 ticks (16 Hz) was a misreading: the authors' module decides "
+            "at every 512 Hz tick and only executes hover and save through 16 Hz flight-plan exceptions."),
 }
 
 
