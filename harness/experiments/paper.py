@@ -25,6 +25,7 @@ from harness.experiments.published import CLAIMS, TABLE1, tolerance_markdown
 from harness.experiments.report import fmt, over_seeds, seeded_verdict, write_json
 from harness.experiments.tasks import Job, merge_agents, runner_of
 from harness.experiments.variants import VARIANTS
+from harness.experiments.reconciled import paper_rows
 
 HEADLINE = ("train", "evaluate", "snr", "episodes")
 PARTS = HEADLINE + ("flight", "grid", "variants", "reconciled")
@@ -355,7 +356,8 @@ def report(out: dict, args, times: dict) -> str:
                    f"{by_key[r['key']].source} |")
     for k, why in out["not_judged"].items():
         tab.append(f"| {by_key[k].text} | `{k}` | - | {by_key[k].value:g} | NOT RUN | {by_key[k].source}: {why} |")
-    n_pass = sum(r["verdict"] == "PASS" for r in out["claims"])
+    own = paper_rows(out["claims"])     # the tally counts the paper's definitions, never a variant row
+    n_pass = sum(r["verdict"] == "PASS" for r in own)
     where = "results/seed<s>/<part>" if len(seeds) > 1 else "results/<part>"
     parts = [f"""# The paper's results (van Dam & van Kampen, AIAA SciTech 2020), judged
 
@@ -370,7 +372,8 @@ results/variants (each with its own REPORT.md, figures and data).
 
 With several seeds, "ours" is the mean ± sample sd (min..max) over the seeds and the mean is
 judged; a criterion that some seed never meets is a MISS. The accepted ranges were fixed before
-the run (TOLERANCES.md, and the last section). {n_pass} of {len(out["claims"])} judged rows pass;
+the run (TOLERANCES.md, and the last section). By the paper's definitions {n_pass} of {len(own)} judged
+rows pass (variant rows, such as beating always-save at > -450, are shown beside them, not counted);
 {len(out["not_judged"])} claims cannot be judged by this study (NOT RUN, with the reason).
 
 {chr(10).join(tab)}
@@ -410,7 +413,6 @@ def _reconciled_part(out: dict) -> list[str]:
     tab.append(f"| main job: % of {n} seeds >= 80 % correct saves after 50 episodes (batch) | >= 80 | "
                f"{fmt(lp['share_80'])} | {'PASS' if lp['share_80'] >= 80 else 'MISS'} | {fmt(lr['share_80'])} | "
                f"{'PASS' if lr['share_80'] >= 80 else 'MISS'} |")
-    from harness.experiments.reconciled import paper_rows
     count = {k: sum(r["verdict"] == "PASS" for r in paper_rows(rows)) for k, rows in
              (("paper", [r for r in out["claims"] if (r["label"], r["key"]) in mine]), ("reconciled", rc["rows"]))}
     return [f"""## Paper-literal and reconciled, side by side

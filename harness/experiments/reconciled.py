@@ -22,7 +22,7 @@ RECONCILED = {
             "the paper's text from U(0.45, 1.0) m; on the text's range most training episodes end in an early "
             "random save and few agents ever learn to save. Measured with 100 agents x 500 episodes, 100 greedy "
             "episodes each, seeds 1 and 2: agents with >= 80 % correct saves 84 % and 82 % (the paper: 85 %), "
-            "against 50 % for the text's range (docs/authors_model.md). The other open readings were measured "
+            "against 50 % for the text's range (docs/authors_code.md). The other open readings were measured "
             "at the same scale and add nothing (trace cut by Q: 82 %, 84 %), so they stay the paper's. The "
             "earlier choice of a decision every 32 ticks (16 Hz) was a misreading: the authors' module decides "
             "at every 512 Hz tick and only executes hover and save through 16 Hz flight-plan exceptions."),
