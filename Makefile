@@ -22,8 +22,12 @@ $(STAMP): pyproject.toml
 test: setup  ## run the whole test suite
 	$(PY) -m pytest -q
 
-bench: setup  ## run the benchmarks; results in bench/results/<name>.json
-	@set -e; for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b; done
+bench: setup  ## run the benchmarks; results in bench/results/<name>.json (AUTHORS=DIR: also bench_authors.py on the authors' code)
+	@set -e; for b in bench/bench_*.py; do \
+	  if [ "$$b" = bench/bench_authors.py ]; then \
+	    if [ -z "$(AUTHORS)" ]; then echo "== $$b skipped: give AUTHORS=DIR, the authors' geartvd/paparazzi checkout (7fb7304)"; continue; fi; \
+	    echo "== $$b"; $(PY) $$b --authors "$(AUTHORS)"; continue; fi; \
+	  echo "== $$b"; $(PY) $$b; done
 
 episodes: setup  ## the main job: train (50) and evaluate (20) an agent in the full chain, drone + critic over a real Ivy bus (reconciled configuration)
 	$(PY) -m harness episodes --chain full
