@@ -59,6 +59,8 @@ def derived(params) -> dict[str, Any]:
         "hover_ticks": ep.hover_ticks,
         "save_ticks": ep.save_ticks,
         "decision_ticks": ep.decision_ticks,
+        "exec_delay_ticks": ep.exec_delay_ticks,
+        "exec_at_period": int(ep.exec_at == "period"),
         "timeout_ticks": int(round(ep.timeout * freq)),
         "init_ticks": int(round(ep.init_hover_time * freq)),
         "init_settle_ticks": int(round(ep.init_settle_time * freq)),

@@ -75,6 +75,12 @@ def core_defines(params) -> tuple[Define, ...]:
         _ticks("SAVE_TICKS", d["save_ticks"], "save action length", "episode.save_ticks"),
         _ticks("DECISION_TICKS", d["decision_ticks"], "no-action length: ticks between two decisions",
                "episode.decision_ticks"),
+        _ticks("EXEC_DELAY_TICKS", d["exec_delay_ticks"], "execution delay of a hover or save (0: at once; "
+               "EXEC_AT_PERIOD 1: the period of the execution boundaries, 32 = 16 Hz)", "episode.exec_delay_ticks"),
+        Define(PREFIX + "EXEC_AT_PERIOD", str(d["exec_at_period"]),
+               "0: a hover or save is executed EXEC_DELAY_TICKS after its decision; 1: on the first episode tick "
+               ">= its decision tick that is a multiple of EXEC_DELAY_TICKS", "", "episode.exec_at",
+               "AOA_EXEC_AT_PERIOD"),
         _ticks("TIMEOUT_TICKS", d["timeout_ticks"], "episode time limit", "episode.timeout"),
         _ticks("INIT_TICKS", d["init_ticks"], "rotor-gain initialisation hover (Eq 10)", "episode.init_hover_time"),
         _ticks("INIT_SETTLE_TICKS", d["init_settle_ticks"], "first ticks of the Eq 10 hover left out of its mean "

@@ -111,6 +111,14 @@ FIELDS: tuple[Field, ...] = (
        "ticks from a no-action decision to the next decision (one semi-Markov step; eps-greedy draws only "
        "on decisions): 1 = every 512 Hz tick (paper, IV); 32 = 16 Hz, the authors' flight module "
        "(flight-plan exceptions at Paparazzi's NAV_FREQ)"),
+    _i("episode", "exec_delay_ticks", "ticks", 0, 512,
+       "execution delay of a hover or save (the agent still decides at its decision tick; the command "
+       "follows the flight plan until the action is executed, its hover_ticks / save_ticks start there): "
+       "0 = at once (paper); with exec_at = delay, N ticks after the decision; with exec_at = period, "
+       "on the first episode tick >= the decision tick that is a multiple of N (32: Paparazzi's 16 Hz "
+       "flight-plan exceptions, NAV_FREQ, that executed the authors' module's interventions)"),
+    _s("episode", "exec_at", ("delay", "period"),
+       "how exec_delay_ticks is read: a fixed delay (delay) or the period of the execution boundaries (period)"),
     _s("episode", "save_form", ("full_thrust", "throttle", "climb"), "what a save commands"),
     _f("episode", "save_throttle", "", 0.0, 1.0, "throttle of save_form = throttle"),
     _f("episode", "save_climb_speed", "m/s", 0.0, 5.0, "climb speed of save_form = climb"),
@@ -150,6 +158,9 @@ FIELDS: tuple[Field, ...] = (
     _s("learning", "alpha_k", ("n_episodes", "half"), "K of Eq 21: N_episodes (paper) or N/2 (authors)"),
     _f("learning", "trace_min", "", 0.0, 1.0,
        "traces below this are pruned (0: none, the paper; 1e-4: the authors' code)"),
+    _s("learning", "ties", ("first", "random"),
+       "ties of max-Q in the greedy table sent to the vehicle: the lowest column, no-action first (first), "
+       "or uniform among the tied actions from the policy builder's seeded stream (random, the authors' critic)"),
     _s("learning", "trace_cut", ("explore", "greedy"),
        "the critic cuts traces after a logged exploratory action (paper, VI.A.1) or after an action not greedy "
        "by Q at update time"),

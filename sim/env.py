@@ -21,7 +21,13 @@ all height tests use float32(z) against float32 thresholds, as on board. On tick
    also the command before the agent is active) until t + decision_ticks (1 by default: every
    tick; 32: 16 Hz, one semi-Markov step), hover (climb mode at 0 m/s) until t + hover_ticks,
    save (save_form: THROTTLE 1.0 / THROTTLE save_throttle / CLIMB +save_climb_speed) until the
-   episode ends;
+   episode ends. With an execution delay (``episode.exec_delay_ticks`` N > 0) a hover or save
+   decided on tick t is executed on tick e = t + N (``exec_at = "delay"``) or on the first
+   e >= t with e % N == 0 (``"period"``; N = 32: the authors' module's interventions executed by
+   Paparazzi's 16 Hz flight-plan exceptions): until then the command stays the flight plan's
+   descent and no decision is made; its hover_ticks / save_ticks count from e (next decision
+   e + hover_ticks, the save's end e + save_ticks). The command switches on tick e after the
+   end checks (a crash on tick e ends the episode first);
 4. one plant tick.
 
 Rewards (semi-Markov): each decision gets Eq 20 from float32(z) at its decision tick; a crash
@@ -200,6 +206,8 @@ class BatchEnv:
         self.DUR = np.zeros(len(Column), dtype=np.int64)
         self.DUR[[Column.NO_ACTION, Column.SAVE, Column.HOVER]] = ep.decision_ticks, BIG, ep.hover_ticks
         self.save_ticks = int(ep.save_ticks)
+        self.exec_delay = int(ep.exec_delay_ticks)      # 0: hover and save executed at once
+        self.exec_period = ep.exec_at == "period"
         self.max_episodes = (np.full(n, BIG, dtype=np.int64) if max_episodes is None
                              else np.broadcast_to(np.asarray(max_episodes, dtype=np.int64), (n,)).copy())
         # per-vehicle state
@@ -208,6 +216,8 @@ class BatchEnv:
         self.z_gate = np.zeros(n, dtype=np.float32)   # z_expl while inactive, +inf once active
         self.z_expl = np.zeros(n, dtype=np.float32)
         self.next_dec = np.zeros(n, dtype=np.int64)
+        self.exec_tick = np.zeros(n, dtype=np.int64)   # tick on which a decided hover / save is executed
+        self.pending = np.zeros(n, dtype=np.int64)     # its Q column while not yet executed, else 0
         self.end_tick = np.zeros(n, dtype=np.int64)
         self.z_save = np.full(n, np.nan, dtype=np.float32)
         self.reward = np.zeros(n)
@@ -260,6 +270,7 @@ class BatchEnv:
         self.z_gate[idx] = z
         self.tick[idx] = 0
         self.next_dec[idx] = 0
+        self.pending[idx] = 0
         self.end_tick[idx] = self.timeout_ticks
         self.z_save[idx] = np.nan
         self.reward[idx] = 0.0
@@ -303,6 +314,7 @@ class BatchEnv:
                 self.records.append(self._episode_record(i, bool(crashed[j]), int(out[j])))
         self.episode[idx] += 1
         self.live[idx] = False
+        self.pending[idx] = 0
         self.z_gate[idx] = -np.inf
         self.mode[idx] = VerticalPlant.CLIMB
         self.vz_sp[idx] = 0.0
@@ -348,10 +360,26 @@ class BatchEnv:
         if self._n_waiting and (self._n_waiting >= self.reset_batch
                                 or self.ticks_run - self._first_wait >= self.reset_wait):
             self._flush_waiting()
+        if self.exec_delay:
+            self._execute()
         np.less_equal(zf, self.z_gate, out=b1)
         np.greater_equal(self.tick, self.next_dec, out=b2)
         b1 &= b2
         return np.flatnonzero(b1)
+
+    def _exec_ticks(self, t: np.ndarray) -> np.ndarray:
+        """The tick on which a hover or save decided on tick t is executed (exec_delay_ticks > 0)."""
+        n = self.exec_delay
+        return -(-t // n) * n if self.exec_period else t + n
+
+    def _execute(self) -> None:
+        """Hovers and saves whose execution tick this is: their command from now on."""
+        due = np.flatnonzero(self.pending)
+        if due.size:
+            due = due[self.live[due] & (self.tick[due] >= self.exec_tick[due])]
+            a = self.pending[due]
+            self.mode[due], self.vz_sp[due], self.throttle[due] = self.MODE[a], self.VZ[a], self.THR[a]
+            self.pending[due] = 0
 
     def signal(self, dec: np.ndarray) -> np.ndarray:
         """The state signal of vehicles dec on this tick: float32(F_ext,z/m(z_t) + noise_t)."""
@@ -380,11 +408,24 @@ class BatchEnv:
         if act.size:
             da, aa = dec[act], a[act]
             self.reward[da] += action_reward(zd[act].astype(np.float64), aa, self.params)
+            te = t[act]
+            if self.exec_delay:                       # executed on tick e >= t: the descent until then
+                te = self._exec_ticks(te)
+                later = te > t[act]
+                if later.any():
+                    dl = da[later]
+                    self.exec_tick[dl] = te[later]
+                    self.pending[dl] = aa[later]
+                    self.mode[dl] = self.MODE[Column.NO_ACTION]
+                    self.vz_sp[dl] = self.VZ[Column.NO_ACTION]
+                    self.throttle[dl] = self.THR[Column.NO_ACTION]
+                hv = aa == Column.HOVER
+                self.next_dec[da[hv]] = te[hv] + self.DUR[Column.HOVER]
             sv = aa == Column.SAVE
             if sv.any():
                 ds = da[sv]
                 self.z_save[ds] = zd[act][sv]
-                self.end_tick[ds] = np.minimum(t[act][sv] + self.save_ticks, self.timeout_ticks)
+                self.end_tick[ds] = np.minimum(te[sv] + self.save_ticks, self.timeout_ticks)
 
     def advance(self) -> None:
         """Protocol step 4: one plant tick (and the noise's)."""

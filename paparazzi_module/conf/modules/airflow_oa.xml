@@ -19,6 +19,8 @@
     <define name="AIRFLOW_OA_HOVER_TICKS" value="256" unit="ticks" description="hover action length"/>
     <define name="AIRFLOW_OA_SAVE_TICKS" value="512" unit="ticks" description="save action length"/>
     <define name="AIRFLOW_OA_DECISION_TICKS" value="1" unit="ticks" description="no-action length: ticks between two decisions"/>
+    <define name="AIRFLOW_OA_EXEC_DELAY_TICKS" value="0" unit="ticks" description="execution delay of a hover or save (0: at once; EXEC_AT_PERIOD 1: the period of the execution boundaries, 32 = 16 Hz)"/>
+    <define name="AIRFLOW_OA_EXEC_AT_PERIOD" value="0" description="0: a hover or save is executed EXEC_DELAY_TICKS after its decision; 1: on the first episode tick &gt;= its decision tick that is a multiple of EXEC_DELAY_TICKS"/>
     <define name="AIRFLOW_OA_TIMEOUT_TICKS" value="5120" unit="ticks" description="episode time limit"/>
     <define name="AIRFLOW_OA_INIT_TICKS" value="1024" unit="ticks" description="rotor-gain initialisation hover (Eq 10)"/>
     <define name="AIRFLOW_OA_INIT_SETTLE_TICKS" value="256" unit="ticks" description="first ticks of the Eq 10 hover left out of its mean (the filters settle)"/>

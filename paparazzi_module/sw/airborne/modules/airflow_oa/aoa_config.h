@@ -24,6 +24,12 @@
 #ifndef AIRFLOW_OA_DECISION_TICKS
 #define AIRFLOW_OA_DECISION_TICKS 1u  /* ticks: no-action length: ticks between two decisions (episode.decision_ticks) */
 #endif
+#ifndef AIRFLOW_OA_EXEC_DELAY_TICKS
+#define AIRFLOW_OA_EXEC_DELAY_TICKS 0u  /* ticks: execution delay of a hover or save (0: at once; EXEC_AT_PERIOD 1: the period of the execution boundaries, 32 = 16 Hz) (episode.exec_delay_ticks) */
+#endif
+#ifndef AIRFLOW_OA_EXEC_AT_PERIOD
+#define AIRFLOW_OA_EXEC_AT_PERIOD 0  /* 0: a hover or save is executed EXEC_DELAY_TICKS after its decision; 1: on the first episode tick >= its decision tick that is a multiple of EXEC_DELAY_TICKS (episode.exec_at) */
+#endif
 #ifndef AIRFLOW_OA_TIMEOUT_TICKS
 #define AIRFLOW_OA_TIMEOUT_TICKS 5120u  /* ticks: episode time limit (episode.timeout) */
 #endif
@@ -190,6 +196,8 @@
 #define AOA_HOVER_TICKS ((uint32_t)(AIRFLOW_OA_HOVER_TICKS))
 #define AOA_SAVE_TICKS ((uint32_t)(AIRFLOW_OA_SAVE_TICKS))
 #define AOA_DECISION_TICKS ((uint32_t)(AIRFLOW_OA_DECISION_TICKS))
+#define AOA_EXEC_DELAY_TICKS ((uint32_t)(AIRFLOW_OA_EXEC_DELAY_TICKS))
+#define AOA_EXEC_AT_PERIOD (AIRFLOW_OA_EXEC_AT_PERIOD)
 #define AOA_TIMEOUT_TICKS ((uint32_t)(AIRFLOW_OA_TIMEOUT_TICKS))
 #define AOA_INIT_TICKS ((uint32_t)(AIRFLOW_OA_INIT_TICKS))
 #define AOA_INIT_SETTLE_TICKS ((uint32_t)(AIRFLOW_OA_INIT_SETTLE_TICKS))

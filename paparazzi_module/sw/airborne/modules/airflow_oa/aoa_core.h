@@ -34,7 +34,8 @@
  *        after its first AOA_INIT_SETTLE_TICKS)
  *        -> RETURN (to start_height) -> WAIT_POLICY (hover until a policy is accepted)
  *        -> DESCEND (tick 0: climb at -descent_speed) -> ACTIVE (z <= z_expl, or
- *        evaluation; a decision every AOA_DECISION_TICKS ticks of no-action)
+ *        evaluation; a decision every AOA_DECISION_TICKS ticks of no-action; a hover or save
+ *        executed at once or after AOA_EXEC_DELAY_TICKS / at its next multiple, descending until then)
  *        <-> HOVERING / SAVING -> RETURN on save end, crash (z <= z_term),
  *        timeout (AOA_TIMEOUT_TICKS ticks) or invalid/stale height (aborted).
  */
@@ -280,6 +281,7 @@ typedef struct aoa_s {
   uint32_t episode;
   uint32_t ep_tick;
   uint32_t frozen_until;      /* ep_tick of the next decision (after no-action, hover) or of the save's end */
+  uint32_t exec_tick;         /* ep_tick on which the last hover or save is executed (AOA_EXEC_DELAY_TICKS) */
   aoa_real z_expl;
   aoa_real z_save;            /* height at the save decision */
   aoa_real z_good;            /* last trusted height */

@@ -191,6 +191,23 @@ static void aoa_return(aoa_t *m, uint8_t z_ok, aoa_real z)
   }
 }
 
+/* the episode tick on which a hover or save decided on tick t is executed (docs/contracts.md
+   "Episode timing"). The authors' module (rl_obstacle_avoidance.c, geartvd/paparazzi 7fb7304)
+   decides at every 512 Hz tick but only raises rl_intervention_hover / _save; Paparazzi's
+   flight-plan exceptions, evaluated at NAV_FREQ (16 Hz), execute it 0-62.5 ms later:
+   EXEC_AT_PERIOD with EXEC_DELAY_TICKS 32. EXEC_DELAY_TICKS 0: at once (the paper). */
+static uint32_t aoa_exec_tick(uint32_t t)
+{
+  const uint32_t n = AOA_EXEC_DELAY_TICKS > 0u ? AOA_EXEC_DELAY_TICKS : 1u;  /* never a division by 0 */
+  if (AOA_EXEC_DELAY_TICKS == 0u) {
+    return t;
+  }
+  if (AOA_EXEC_AT_PERIOD) {
+    return (t + n - 1u) / n * n;
+  }
+  return t + n;
+}
+
 /* episode tick: safety first, then the agent (same tick as its decision) */
 static void aoa_episode_tick(aoa_t *m, uint8_t z_ok, aoa_real z)
 {
@@ -227,16 +244,23 @@ static void aoa_episode_tick(aoa_t *m, uint8_t z_ok, aoa_real z)
     int32_t a = aoa_actor_decide(m);
     m->frozen_until = m->ep_tick + AOA_DECISION_TICKS;
     m->ep_reward = m->ep_reward + aoa_decision_reward(a, z);
+    if (a == AOA_ACTION_HOVER || a == AOA_ACTION_SAVE) {
+      /* decided now (reward and z_save of this tick, the agent frozen), executed at exec_tick:
+         its hover_ticks / save_ticks count from there */
+      m->exec_tick = aoa_exec_tick(m->ep_tick);
+    }
     if (a == AOA_ACTION_HOVER) {
       m->phase = AOA_PHASE_HOVERING;
-      m->frozen_until = m->ep_tick + AOA_HOVER_TICKS;
+      m->frozen_until = m->exec_tick + AOA_HOVER_TICKS;
     } else if (a == AOA_ACTION_SAVE) {
       m->phase = AOA_PHASE_SAVING;
-      m->frozen_until = m->ep_tick + AOA_SAVE_TICKS;
+      m->frozen_until = m->exec_tick + AOA_SAVE_TICKS;
       m->z_save = z;
     }
   }
-  if (m->phase == AOA_PHASE_HOVERING) {
+  if (m->phase != AOA_PHASE_ACTIVE && m->phase != AOA_PHASE_DESCEND && m->ep_tick < m->exec_tick) {
+    aoa_cmd_climb(m, -AOA_DESCENT_SPEED);  /* decided, not yet executed: the flight plan goes on */
+  } else if (m->phase == AOA_PHASE_HOVERING) {
     aoa_cmd_climb(m, 0.0f);  /* hover action: climb mode at 0 m/s */
   } else if (m->phase == AOA_PHASE_SAVING) {
     aoa_cmd_save(m);
@@ -253,6 +277,7 @@ static void aoa_episode_start(aoa_t *m)
   m->episode = m->policy.episode;
   m->ep_tick = 0;
   m->frozen_until = 0;
+  m->exec_tick = 0;
   m->prev_index = 0;
   m->last_state = -1;
   m->z_save = 0.0f;
