@@ -199,10 +199,15 @@ class QLambdaCritic:
         self.q = np.zeros((n_agents, n_states, N_ACTIONS))
         self.episode = np.zeros(n_agents, np.int64)  # episodes learned so far, per agent
 
-    def greedy(self, agents: np.ndarray | None = None) -> np.ndarray:
-        """Greedy Q column per state (ties -> the lowest column, no-action first): (k, S)."""
+    def greedy(self, agents: np.ndarray | None = None, ties: str = "first", stream=None,
+               idx: np.ndarray | None = None) -> np.ndarray:
+        """Greedy Q column per state: (k, S). Ties "first": the lowest column, no-action first;
+        "random" (learning.ties): uniform among the tied columns, drawn from ``stream`` (the policy
+        builder's XorShift32, its streams ``idx``), sim.actor.greedy_table."""
+        from sim.actor import greedy_table
+
         q = self.q if agents is None else self.q[agents]
-        return np.argmax(q, axis=-1)
+        return greedy_table(q, ties, stream, idx)
 
     def update(self, agents: np.ndarray, steps: Steps) -> np.ndarray:
         """Learn one episode for each agent in `agents`; return the new greedy policies."""

@@ -199,7 +199,7 @@ class GroundStation:
 
     def _build_policy(self, i: int) -> dict[str, Any]:
         """RL_POLICY fields for episode i."""
-        greedy = INDEX_TO_CODE[self.critic.greedy()[0]]
+        greedy = INDEX_TO_CODE[self.critic.greedy(None, self.params.learning.ties, self.stream)[0]]
         training = i < self.cfg.n_train
         if training:
             eps_ep = float(self.critic.config.eps_episode(i))

@@ -26,6 +26,12 @@ API (``idx`` are int arrays of agent numbers; every argument is per selected age
 
 ``build_episode_policy(greedy, eps_episode, stream, idx)`` draws the episode-long exploratory
 table as the critic does: for every state s = 0..n_states-1 in order, two draws from ``stream``.
+
+``greedy_table(q, ties, stream, idx)`` is the greedy table of a Q table (learning.ties): "first",
+the lowest max-Q column (no-action first, numpy's argmax, no draw); "random", uniform among the
+tied max-Q columns as the authors' critic, from the same builder's stream, drawn before the
+exploratory table: for every state s = 0..n_states-1 in order one draw u (also when nothing is
+tied), the ((u24(u) * k) >> 24)-th of the k tied columns in column order.
 """
 from __future__ import annotations
 
@@ -65,6 +71,30 @@ def codes_to_index(codes: np.ndarray) -> np.ndarray:
         raise ValueError("policy entries must be action codes 1 (no-action), 2 (save) or 3 (hover); "
                          f"got values in {c.min()}..{c.max()}")
     return CODE_TO_INDEX[c]
+
+
+def greedy_table(q: np.ndarray, ties: str = "first", stream: XorShift32 | None = None,
+                 idx: np.ndarray | None = None) -> np.ndarray:
+    """Greedy Q column per state of q (k, n_states, 3) -> (k, n_states) int64 (module docstring:
+    ties "first" or "random"; "random" draws n_states times from ``stream``, ``idx`` selecting k
+    of its streams, all if None)."""
+    q = np.asarray(q)
+    if ties == "first":
+        return np.argmax(q, axis=-1)
+    if ties != "random":
+        raise ValueError(f"ties {ties!r}: 'first' or 'random'")
+    k, ns, na = q.shape
+    sel = np.arange(stream.n) if idx is None else np.asarray(idx)
+    if sel.shape[0] != k:
+        raise ValueError(f"greedy_table: {k} Q tables but {sel.shape[0]} streams selected")
+    tied = q == q.max(axis=-1, keepdims=True)                # (k, ns, 3)
+    count = tied.sum(axis=-1)
+    rank = np.cumsum(tied, axis=-1) - 1                      # rank of each tied column among the tied
+    out = np.empty((k, ns), np.int64)
+    for s in range(ns):
+        j = (u24(stream.next(sel)).astype(np.int64) * count[:, s]) >> 24   # 0 .. count-1
+        out[:, s] = np.argmax(tied[:, s] & (rank[:, s] == j[:, None]), axis=-1)
+    return out
 
 
 def build_episode_policy(greedy: np.ndarray, eps_episode: np.ndarray | float, stream: XorShift32,

@@ -227,3 +227,55 @@ def test_a_hover_is_executed_at_its_execution_tick_and_lasts_from_there(delay, a
                 assert dec[k + 1] == e + EP.hover_ticks    # the hover's 256 ticks count from e
             n_hovers += 1
     assert n_hovers > 5
+
+
+def _q_for(policy):
+    q = np.zeros((27, 3))
+    q[np.arange(27), np.asarray(policy) - 1] = 1.0
+    return q
+
+
+@pytest.mark.parametrize("delay, at", [(20, "delay"), (32, "period")])
+def test_the_batch_loop_flies_the_delay_as_the_reference_environment(delay, at):
+    """The batch trainer's C loop (harness/batch/batch_loop.c steps the same core) against
+    sim.env.run_episodes with a fixed greedy policy; and its Python loop against its C loop in
+    training, with the delay."""
+    from harness.batch.agents import Agents
+    from harness.batch.trainer import BatchTrainer
+    from sim.env import run_episodes
+
+    p = P.replace(episode__exec_delay_ticks=delay, episode__exec_at=at)
+    policy = np.ones(27, np.int64)
+    policy[12:15] = 2
+    policy[9:12] = 3
+    n, eps, seed = 6, 5, 11
+    ag = Agents.table1(np.arange(n), 0, eps, p, q0=np.broadcast_to(_q_for(policy), (n, 27, 3)))
+    res = BatchTrainer(p, ag, seed=seed, check_summary=True).run()
+    ref = run_episodes(p, n, eps, policy, seed=seed, evaluation=True)
+    for v in range(n):
+        sel = ref["vehicle"] == v
+        np.testing.assert_allclose(res[v].eval_reward, ref["reward"][sel], rtol=0, atol=1e-3)
+        np.testing.assert_array_equal(res[v].eval_outcome, ref["outcome"][sel])
+    base = BatchTrainer(P, ag, seed=seed).run()        # the delay changes the flights
+    assert any(not np.array_equal(base[v].eval_reward, res[v].eval_reward) for v in range(n))
+    tr = Agents.table1(np.arange(3), 6, 2, p, eps_step=0.05)
+    c = BatchTrainer(p, tr, seed=4).run()
+    py = BatchTrainer(p, tr, seed=4, loop="python").run()
+    for g in range(3):
+        np.testing.assert_array_equal(c[g].q, py[g].q)
+        np.testing.assert_array_equal(c[g].train_outcome, py[g].train_outcome)
+
+
+def test_the_full_chain_flies_the_16_hz_execution():
+    """The full chain (the batch's C loop and the Python-driven ChainFlight, the core in estimate
+    mode) with exec_at = period, 32: the same outcomes and Q."""
+    from harness.experiments.flight import ChainTrainer
+
+    p = P.replace(episode__exec_delay_ticks=32, episode__exec_at="period")
+    t = load_params("bebop1_truth").replace(episode__exec_delay_ticks=32, episode__exec_at="period")
+    py = ChainTrainer(p, t, 2, seed=5, n_train=6, loop="python")
+    c = ChainTrainer(p, t, 2, seed=5, n_train=6, loop="c")
+    ra, rb = py.run(1), c.run(1)
+    for x, y in zip(ra, rb):
+        assert [e["outcome"] for e in x] == [e["outcome"] for e in y]
+    np.testing.assert_allclose(c.q, py.q, rtol=0, atol=1e-6)

@@ -269,7 +269,8 @@ class BatchTrainer:
         k = self.episode[slots]
         ntr = ag.n_train[j]
         train = k < ntr
-        greedy = INDEX_TO_CODE[self.critic.greedy(slots)]
+        # learning.ties "random": n_states draws from each slot's policy stream, before the exploratory table's
+        greedy = INDEX_TO_CODE[self.critic.greedy(slots, self.params.learning.ties, self.stream, slots)]
         policy = greedy.copy()
         mask = np.zeros(len(slots), np.uint32)
         if train.any():

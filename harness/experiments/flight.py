@@ -98,7 +98,7 @@ class ChainTrainer:
             due = (out["phase"] == Phase.WAIT_POLICY) & (out["has_pending"] == 0) & (done < total)
             for i in np.flatnonzero(due):
                 k = int(done[i])
-                greedy = INDEX_TO_CODE[critic.greedy(np.array([i]))[0]]
+                greedy = INDEX_TO_CODE[critic.greedy(np.array([i]), params.learning.ties, stream, np.array([i]))[0]]
                 pol, mask, ev = [int(x) for x in greedy], 0, True
                 if k < self.n_train:
                     p, expl = build_episode_policy(greedy[None, :], float(cfg.eps_episode(k)), stream,

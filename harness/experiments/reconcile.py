@@ -39,12 +39,25 @@ CHOICES = {
     # Paparazzi flight-plan exceptions, evaluated at the navigation frequency (NAV_FREQ, 16 Hz)
     "decision": (("512hz", {}, TEXT), ("16hz", {"episode__decision_ticks": 32}, OPEN)),
 }
+#: options run only when named with --configs (not in the default search, whose 48 combinations
+#: and report stay as they were): the execution-delay reading of the authors' 16 Hz flight-plan
+#: exceptions beside the 16 Hz decision one -- the agent decides at every 512 Hz tick, a hover or
+#: save is executed at the next 16 Hz boundary (episode.exec_delay_ticks, exec_at; docs/contracts.md "Episode timing")
+NAMED_ONLY = {
+    "decision": (("exec16hz", {"episode__exec_delay_ticks": 32, "episode__exec_at": "period"}, OPEN),),
+}
+
+
+def _options(named: bool) -> dict:
+    """CHOICES, with the NAMED_ONLY options appended when ``named``."""
+    return {k: v + (NAMED_ONLY.get(k, ()) if named else ()) for k, v in CHOICES.items()}
 
 
 def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
-    """Every combination of CHOICES as (name, profile changes); the paper-literal one first."""
+    """Every combination of CHOICES as (name, profile changes); the paper-literal one first. With
+    ``names``, the named ones among the combinations of CHOICES and NAMED_ONLY's options."""
     out = []
-    for combo in itertools.product(*CHOICES.values()):
+    for combo in itertools.product(*_options(bool(names)).values()):
         name = "+".join(o[0] for o in combo)
         ch = {}
         for _, c, _ in combo:
@@ -62,7 +75,7 @@ def configurations(names: list[str] | None = None) -> list[tuple[str, dict]]:
 
 def contradicted(name: str) -> list[str]:
     """The options of configuration ``name`` that the paper contradicts."""
-    return [n for opts, n in zip(CHOICES.values(), name.split("+"))
+    return [n for opts, n in zip(_options(True).values(), name.split("+"))
             if {o[0]: o[2] for o in opts}[n] == CONTRADICTS]
 
 
