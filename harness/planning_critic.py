@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from codegen.protocol import Column
-from harness.critic import N_ACTIONS, CriticConfig, Steps
+from harness.critic import N_ACTIONS, CriticConfig, QLambdaCritic, Steps
 
 #: value iteration stops when no Q moves by more than this (reward units), or after MAX_SWEEPS
 TOL = 1e-9
@@ -103,10 +103,10 @@ class PlanningCritic:
         self.n_sa = np.zeros((n_agents, n_states, N_ACTIONS))
         self.r_sa = np.zeros((n_agents, n_states, N_ACTIONS))
 
-    def greedy(self, agents: np.ndarray | None = None) -> np.ndarray:
-        """Greedy Q column per state (ties -> the lowest column, no-action first): (k, S)."""
-        q = self.q if agents is None else self.q[agents]
-        return np.argmax(q, axis=-1)
+    def greedy(self, agents: np.ndarray | None = None, ties: str = "first", stream=None,
+               idx: np.ndarray | None = None) -> np.ndarray:
+        """Greedy Q column per state: (k, S); ties as harness.critic.QLambdaCritic.greedy."""
+        return QLambdaCritic.greedy(self, agents, ties, stream, idx)
 
     def forget(self, agents: np.ndarray) -> None:
         """Start these agents afresh (a new agent in a batch slot): no episode, Q = 0."""
