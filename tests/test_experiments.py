@@ -334,8 +334,9 @@ def test_reconcile_searches_every_combination_and_names_the_conflicts():
     assert len(confs) == 3 * 2 * 2 * 2 * 2 and len({n for n, _ in confs}) == 48
     assert confs[0] == ("per_tick+paper+full_thrust+flags+512hz", {})
     assert dict(confs)["per_tick+paper+full_thrust+flags+16hz"] == {"episode__decision_ticks": 32}
-    assert contradicted("on_state_change+paper+climb+flags+16hz") == ["on_state_change"]
-    assert contradicted("per_tick+authors+climb+q+16hz") == []
+    assert contradicted("on_state_change+paper+climb+flags+16hz") == ["on_state_change", "16hz"]
+    assert contradicted("per_tick+authors+climb+q+16hz") == ["16hz"]
+    assert contradicted("per_tick+authors+climb+q+512hz") == []
     for _, ch in confs:
         P.replace(**ch)                                    # every combination is a valid profile
     with pytest.raises(UsageError, match="unknown"):
