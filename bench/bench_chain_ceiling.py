@@ -2,7 +2,8 @@
 F_ext,z/m bin is at or below b, else no-action" (whatever the previous action), evaluated greedily
 from 1 m in paper mode (Eq 18 plus the paper's noise) and in the full chain (the true vehicle of
 params/bebop1_truth.toml, its sensors, the module's own estimate, docs/fullchain.md) at sensor-noise
-scales 1, 0.5 and 0. The best threshold's correct saves bound what a learner maximising Eq 19/20
+scales 1, 0.5 and 0, and at 1 with the accelerometer noise shaped by a 1.8 Hz Butterworth2
+(ChainSensors.acc_shape_hz: the estimate's noise with the spectrum of the paper's noise model). The best threshold's correct saves bound what a learner maximising Eq 19/20
 reaches with the paper's state: if it is below 80 %, no learner makes the main job reach the
 paper's 80 % there. Writes bench/results/chain_ceiling.json.
 
@@ -20,19 +21,21 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 
-def thresholds(params, chain: str, scale: float, n_agents: int, n_eval: int, seed: int, truth) -> list[dict]:
+def thresholds(params, chain: str, scale: float, n_agents: int, n_eval: int, seed: int, truth,
+               shape_hz: float = 0.0) -> list[dict]:
     import numpy as np
 
     from codegen.protocol import INDEX_TO_CODE, Column, Outcome, n_states
     from harness.batch.agents import Agents, q_for_policy
     from harness.batch.trainer import BatchTrainer
+    from sim.fullchain import ChainSensors
 
     nb, ns = params.state.n_bins, n_states(params)
     pols = [np.where(np.arange(ns) // (ns // nb) <= b, INDEX_TO_CODE[Column.SAVE], INDEX_TO_CODE[Column.NO_ACTION])
             for b in range(nb)]
     q0 = np.concatenate([np.repeat(q_for_policy(p)[None], n_agents, 0) for p in pols])
     ag = Agents.table1(np.arange(len(q0)), 0, n_eval, params, q0=q0, sigma=params.filters.noise_sigma * scale)
-    r = BatchTrainer(params, ag, seed=seed, chain=chain, truth=truth).run()
+    r = BatchTrainer(params, ag, seed=seed, chain=chain, truth=truth, sensors=ChainSensors(acc_shape_hz=shape_hz)).run()
     rows = []
     for b in range(nb):
         o = np.concatenate([r[g].eval_outcome for g in range(b * n_agents, (b + 1) * n_agents)])
@@ -60,12 +63,14 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     out = {"name": "chain_ceiling", "unit": "% correct saves of the best fixed threshold policy (by mean reward)",
            "cases": []}
-    for chain, scale in (("paper", 1.0), ("full", 1.0), ("full", 0.5), ("full", 0.0)):
-        rows = thresholds(params, chain, scale, args.agents, args.eval, args.seed, truth if chain == "full" else None)
+    for chain, scale, shape in (("paper", 1.0, 0.0), ("full", 1.0, 0.0), ("full", 0.5, 0.0), ("full", 0.0, 0.0),
+                                ("full", 1.0, 1.8)):
+        rows = thresholds(params, chain, scale, args.agents, args.eval, args.seed, truth if chain == "full" else None,
+                          shape)
         best = max(rows, key=lambda r: r["mean_reward"])
-        out["cases"].append({"chain": chain, "noise_scale": scale, "best_by_reward": best,
+        out["cases"].append({"chain": chain, "noise_scale": scale, "acc_shape_hz": shape, "best_by_reward": best,
                              "most_correct": max(rows, key=lambda r: r["correct_pct"]), "thresholds": rows})
-        print(f"{chain} chain, noise x{scale:g}: best by reward saves at <= {best['save_at_or_below']:+.1f} N/kg, "
+        print(f"{chain} chain, noise x{scale:g}, shaped at {shape:g} Hz: best by reward saves at <= {best['save_at_or_below']:+.1f} N/kg, "
               f"{best['correct_pct']:.1f} % correct", file=sys.stderr, flush=True)
     out["value"] = out["cases"][1]["best_by_reward"]["correct_pct"]
     out["wall_s"] = round(time.perf_counter() - t, 1)

@@ -36,7 +36,7 @@ def build(verbose: bool = False):
                          [str(cplant.SRC_DIR)], cplant.CFLAGS, verbose=verbose)
 
 
-_ARRAYS = ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "vib_phase", "ins_vn", "ins_att", "ins_rmat",
+_ARRAYS = ("acc_bfp", "rate_bfp", "rpm_obs", "ins_z", "ins_vz", "vib_phase", "acc_nf", "ins_vn", "ins_att", "ins_rmat",
            "z_hist", "vz_hist", "body_hist")
 #: the true vehicle's arrays (sim.chain_vehicle.ChainVehicle)
 _VEH_ARRAYS = ("att", "att_sp", "rates", "vel", "dist", "spec", "omega4", "act_x1", "act_x2", "act_y2")
@@ -49,6 +49,8 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
     fc.dt_cycles = chain.dt / (2.0 * math.pi)
     fc.vib_amp = s.vib_amp
     fc.acc_sigma, fc.acc_lsb, fc.acc_lsb_bfp = chain.acc_sigma, s.acc_lsb, s.acc_lsb * ACC_FRAC
+    fc.acc_shaped = int(chain.acc_shape is not None)
+    fc.nf_b0, fc.nf_b1, fc.nf_a0, fc.nf_a1 = chain.acc_shape or (0.0, 0.0, 0.0, 0.0)
     fc.gyro_sigma, fc.gyro_lsb, fc.gyro_lsb_bfp = s.gyro_sigma, s.gyro_lsb, s.gyro_lsb * RATE_FRAC
     for j in range(3):
         fc.acc_bias[j], fc.gyro_bias[j] = s.acc_bias[j], s.gyro_bias[j]

@@ -38,7 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.filters import butter_sos
+from codegen.butterworth import Q_BUTTER2
+from sim.filters import butter_sos, section_coeffs
 from sim.groundeffect import Eq18Batch, GroundEffect, f_ext_eq18
 from sim.chain_vehicle import ChainVehicle, Wobble, cos_poly, sin_poly
 from sim.plant import G, VerticalPlant, reset_selection
@@ -79,6 +80,7 @@ class ChainSensors:
     pos_sigma: float = 0.0005                 # m
     speed_sigma: float = 0.01                 # m/s
     target_sigma: float = 0.123               # N/kg, filtered estimate noise to calibrate to
+    acc_shape_hz: float = 0.0                 # Hz: accelerometer noise through a 2nd-order Butterworth (0: white)
 
 
 def init_height(truth, mean: float = NOISE_MEAN, bias: float = CHAIN_HOVER_BIAS) -> float:
@@ -92,9 +94,14 @@ def init_height(truth, mean: float = NOISE_MEAN, bias: float = CHAIN_HOVER_BIAS)
     return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + (mean - bias) - ge.e, 0.08, 5.0, xtol=1e-9))
 
 
-def filter_noise_gain(params) -> float:
-    """Std of the module's Butterworth4 output per unit std of white input: sqrt(sum h^2)."""
-    sos = butter_sos(4, params.filters.imu_cutoff, float(params.episode.freq))
+def filter_noise_gain(params, shape_hz: float = 0.0) -> float:
+    """Std of the module's Butterworth4 output per unit std of white input: sqrt(sum h^2); with
+    shape_hz > 0 the white input first passes the shaping Butterworth2 at shape_hz
+    (ChainSensors.acc_shape_hz)."""
+    fs = float(params.episode.freq)
+    sos = butter_sos(4, params.filters.imu_cutoff, fs)
+    if shape_hz > 0.0:
+        sos = np.vstack([butter_sos(2, shape_hz, fs), sos])
     from scipy.signal import sosfilt
     x = np.zeros(1 << 14)
     x[0] = 1.0
@@ -102,14 +109,17 @@ def filter_noise_gain(params) -> float:
     return float(math.sqrt(np.sum(h * h)))
 
 
-def calibrated_acc_sigma(params, target_sigma: float = 0.123, acc_lsb: float = 9.81 / 4096.0) -> float:
-    """White accelerometer noise that gives the filtered Eq 12 estimate std `target_sigma`.
+def calibrated_acc_sigma(params, target_sigma: float = 0.123, acc_lsb: float = 9.81 / 4096.0,
+                         shape_hz: float = 0.0) -> float:
+    """Accelerometer noise (white, or the std of the white drive of its shaping filter) that gives
+    the filtered Eq 12 estimate std `target_sigma`.
 
     Eq 12 adds acc_z one to one; the other terms are quiet at hover (the wobble's p v - q u: 0.020
     N/kg RMS after the filter, +1.3 % in quadrature; integer rpm adds < 1e-3 N/kg), so sigma_acc =
-    sqrt(target^2/gain^2 - lsb^2/12) (quantisation noise counted with the white noise)."""
-    g = filter_noise_gain(params)
-    return math.sqrt((target_sigma / g) ** 2 - acc_lsb ** 2 / 12.0)
+    sqrt(target^2/gain^2 - lsb^2/12) (quantisation noise counted with the white noise; the module's
+    filter passes it with the gain of white noise)."""
+    q = acc_lsb ** 2 / 12.0 * filter_noise_gain(params) ** 2
+    return math.sqrt((target_sigma ** 2 - q) / filter_noise_gain(params, shape_hz) ** 2)
 
 
 def rmat_n2b(phi, theta, psi):
@@ -143,8 +153,12 @@ class FullChain:
         self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
         acc_sigma = sensors.acc_sigma
         if acc_sigma is None:
-            acc_sigma = calibrated_acc_sigma(truth, sensors.target_sigma, sensors.acc_lsb)
+            acc_sigma = calibrated_acc_sigma(truth, sensors.target_sigma, sensors.acc_lsb, sensors.acc_shape_hz)
         self.acc_sigma = acc_sigma
+        # the shaping section (b0, b1, a0, a1) and its state per vehicle, x1 x2 y1 y2 of each axis
+        self.acc_shape = (section_coeffs(sensors.acc_shape_hz, float(truth.episode.freq), Q_BUTTER2)
+                          if sensors.acc_shape_hz > 0.0 else None)
+        self.acc_nf = np.zeros((n, 12))
         self.dt = 1.0 / float(truth.episode.freq)
         self.hist_len = sensors.mocap_delay + 1
         f = np.zeros
@@ -187,6 +201,7 @@ class FullChain:
         self.veh.reset(sel)
         self.tick[sel] = 0
         self.vib_phase[sel] = 0.0
+        self.acc_nf[sel] = 0.0
         self.ins_z[sel] = z0a
         self.ins_vz[sel] = 0.0
         self.ins_vn[sel] = 0.0
@@ -217,7 +232,14 @@ class FullChain:
         vib = (np.abs(self.vib_phase - 0.5) * 4.0 - 1.0) * s.vib_amp
         lsb_bfp = s.acc_lsb * ACC_FRAC
         for j in range(3):
-            a = (veh.spec[:, j] + s.acc_bias[j]) + nz[:, j] * self.acc_sigma
+            x = nz[:, j]
+            if self.acc_shape is not None:   # Paparazzi's section form, as sim.filters and fullchain.c
+                b0, b1, a0, a1 = self.acc_shape
+                st = self.acc_nf[:, 4 * j:4 * j + 4]
+                y = b0 * x + b1 * st[:, 0] + b0 * st[:, 1] - a0 * st[:, 2] - a1 * st[:, 3]
+                st[:, 1], st[:, 0], st[:, 3], st[:, 2] = st[:, 0], x, st[:, 2], y
+                x = y
+            a = (veh.spec[:, j] + s.acc_bias[j]) + x * self.acc_sigma
             if j == 2:
                 a = a + vib
             counts = np.clip(np.rint(a / s.acc_lsb), -32768.0, 32767.0)

@@ -144,3 +144,62 @@ def test_c_quantisation_rounds_ties_and_zeros_as_numpy():
                                       err_msg=name)
     assert np.signbit(a.rpm_obs[0, 0])                 # rint(-1e-6 rpm) is -0 and the clip keeps it
     assert a.acc_bfp[2, 0] == np.rint(-2.0 * s.acc_lsb * ACC_FRAC)   # -2.5 counts -> -2 (half to even)
+
+
+def test_shaped_accelerometer_noise_c_equals_python_and_has_its_spectrum():
+    """ChainSensors.acc_shape_hz: the accelerometer's normals pass a Butterworth2 before scaling, in
+    C and Python bit for bit (also across a partial reset, which zeroes the section's state); the
+    shaped reading's std is the white drive's times the section's noise gain, and its spectrum has
+    the section's -3 dB point."""
+    import dataclasses
+
+    from scipy.signal import sosfilt, welch
+
+    from sim.filters import butter_sos
+
+    s = dataclasses.replace(ChainSensors(), acc_shape_hz=1.8)
+    a, b = FullChain(6, TRUTH, s), CFullChain(6, TRUTH, s)
+    z0 = np.linspace(0.3, 1.2, 6)
+    a.reset(None, z0)
+    b.reset(None, z0)
+    _drive(a, b, 1500)
+    mask = np.array([1, 0, 1, 0, 0, 1], bool)
+    a.reset(mask, 0.8)
+    b.reset(mask, 0.8)
+    assert not a.acc_nf[mask].any() and a.acc_nf[~mask].any()
+    _drive(a, b, 300, seed=4)
+    # the section alone on a long white sequence: std and corner frequency
+    ch = FullChain(1, TRUTH, dataclasses.replace(QUIET, acc_shape_hz=1.8, acc_sigma=1.0))
+    ch.reset(None, 1.0)
+    rng = np.random.default_rng(9)
+    x, out = rng.standard_normal(40000), []
+    for v in x:
+        nz = np.zeros((1, N_NOISE))
+        nz[0, 2] = v
+        ch.sense(nz)
+        out.append(ch.acc_nf[0, 10])                    # y1 of the z axis: this tick's shaped normal
+    y = np.asarray(out)
+    np.testing.assert_allclose(y, sosfilt(butter_sos(2, 1.8, 512.0), x), atol=1e-12)   # scipy's filter
+    f, pxx = welch(y[2000:], fs=512.0, nperseg=8192)
+    low = pxx[(f > 0.1) & (f < 0.5)].mean()
+    corner = pxx[np.argmin(np.abs(f - 1.8))]
+    assert 10 * np.log10(corner / low) == pytest.approx(-3.0, abs=1.0)
+
+
+def test_shaped_noise_calibration_reaches_the_target_after_the_module_filter():
+    """calibrated_acc_sigma with a shaping section: drive sigma x gain(section + module Butterworth4)
+    plus the quantisation gives target_sigma (an independent sum of the cascade's impulse response)."""
+    from scipy.signal import sosfilt
+
+    from sim.filters import butter_sos
+    from sim.fullchain import calibrated_acc_sigma
+
+    p = load_params("bebop1")
+    sig = calibrated_acc_sigma(p, 0.123, 9.81 / 4096.0, 1.8)
+    x = np.zeros(1 << 15)
+    x[0] = 1.0
+    h = sosfilt(np.vstack([butter_sos(2, 1.8, 512.0), butter_sos(4, 3.0, 512.0)]), x)
+    hq = sosfilt(butter_sos(4, 3.0, 512.0), x)
+    total = (sig ** 2) * np.sum(h * h) + (9.81 / 4096.0) ** 2 / 12.0 * np.sum(hq * hq)
+    assert math.sqrt(total) == pytest.approx(0.123, rel=1e-6)
+    assert sig > calibrated_acc_sigma(p, 0.123)          # the section removes power: a stronger drive

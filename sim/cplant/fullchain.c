@@ -109,6 +109,17 @@ static inline void rmat_n2b(double phi, double theta, double psi, double m[9], d
   m[8] = cph * cth;
 }
 
+/* one Butterworth2 section step on state st = x1 x2 y1 y2 */
+static double shape(double *st, double x, const cfull_t *fc)
+{
+  const double y = fc->nf_b0 * x + fc->nf_b1 * st[0] + fc->nf_b0 * st[1] - fc->nf_a0 * st[2] - fc->nf_a1 * st[3];
+  st[1] = st[0];
+  st[0] = x;
+  st[3] = st[2];
+  st[2] = y;
+  return y;
+}
+
 void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
 {
   /* the constants and row pointers in locals: a store through a double * may alias any of fc's
@@ -130,9 +141,18 @@ void cfull_sense_one(cfull_t *fc, const cplant_t *pl, long i, const double *nz)
   ph = ph - floor(ph);
   fc->vib_phase[i] = ph;
   vib = (fabs(ph - 0.5) * 4.0 - 1.0) * fc->vib_amp;
-  a0 = (spec[0] + fc->acc_bias[0]) + nz[0] * acc_sigma;
-  a1 = (spec[1] + fc->acc_bias[1]) + nz[1] * acc_sigma;
-  a2 = ((spec[2] + fc->acc_bias[2]) + nz[2] * acc_sigma) + vib;
+  a0 = nz[0];
+  a1 = nz[1];
+  a2 = nz[2];
+  if (fc->acc_shaped) {   /* shaped noise: Paparazzi's section form, as sim/fullchain.py */
+    double *st = &fc->acc_nf[12 * i];
+    a0 = shape(st, a0, fc);
+    a1 = shape(st + 4, a1, fc);
+    a2 = shape(st + 8, a2, fc);
+  }
+  a0 = (spec[0] + fc->acc_bias[0]) + a0 * acc_sigma;
+  a1 = (spec[1] + fc->acc_bias[1]) + a1 * acc_sigma;
+  a2 = ((spec[2] + fc->acc_bias[2]) + a2 * acc_sigma) + vib;
   acc_bfp[0] = to_bfp(a0, acc_lsb, acc_lsb_bfp);
   acc_bfp[1] = to_bfp(a1, acc_lsb, acc_lsb_bfp);
   acc_bfp[2] = to_bfp(a2, acc_lsb, acc_lsb_bfp);

@@ -28,6 +28,8 @@ typedef struct {
   double dt_cycles;                       /* dt / (2 pi): rotor phase advance per rad/s */
   double vib_amp;
   double acc_sigma, acc_lsb, acc_lsb_bfp, acc_bias[3];
+  int64_t acc_shaped;                     /* accelerometer noise through a Butterworth2 section */
+  double nf_b0, nf_b1, nf_a0, nf_a1;
   double gyro_sigma, gyro_lsb, gyro_lsb_bfp, gyro_bias[3];
   double pos_sigma, speed_sigma, rads2rpm;
   int64_t rpm_period, mocap_period, hist_len;
@@ -40,6 +42,7 @@ typedef struct {
   double *acc_bfp, *rate_bfp;             /* n x 3, integer-valued */
   double *rpm_obs;                        /* n x 4, integer-valued */
   double *ins_z, *ins_vz, *vib_phase;
+  double *acc_nf;                         /* n x 12: the shaping section's x1 x2 y1 y2 per axis */
   double *ins_vn, *ins_att, *ins_rmat;    /* n x 2 (NED x y), n x 3, n x 9 (float32 values) */
   double *z_hist, *vz_hist;               /* n x hist_len */
   double *body_hist;                      /* n x hist_len x 6: u v w phi theta psi */
