@@ -4,8 +4,8 @@ correct saves in 50 episodes). This runs the same agent (the reconciled configur
 harness.experiments.reconciled.RECONCILED) for seeds 1..N in batch mode — the same generated
 core, plant and critic (harness.batch), in paper mode (Eq 18 plus the paper's noise injected) and
 in the full chain (the true vehicle of params/bebop1_truth.toml, its sensors, the module's own
-estimate) — with the main job's learner (``plan``, harness.planning_critic) and the paper's
-(``paper``, Watkins's Q(lambda)), and reports for each the distribution of correct saves, the
+estimate) — with the paper's learner (``paper``, Watkins's Q(lambda), the main job's) and the
+planning learner (``plan``, harness.planning_critic), and reports for each the distribution of correct saves, the
 share of seeds reaching >= 80 %, and the crashes per agent in training (each a hit of the safety
 controller in flight). ``--bus K`` also runs seeds 1..K of `python -m harness episodes` itself
 (drone and ground over a real Ivy bus, full chain, about 10 s each) for both learners. Seed s in
@@ -59,6 +59,19 @@ def distribution(runs: list[dict]) -> dict:
             "train_crashes_per_agent": float(crashes.mean()), "seed_1": runs[0], "runs": runs}
 
 
+def headline(results: dict, seeds: int, n_train: int) -> dict:
+    """The summary fields: the main job's learner (harness.bus_session.DEFAULT_LEARNER) in the full chain."""
+    from harness.bus_session import DEFAULT_LEARNER
+    from harness.experiments.reconciled import RECONCILED
+
+    main_job = results[DEFAULT_LEARNER]["batch_full"]["share_80"]
+    return {"name": "episodes_seeds", "value": main_job,
+            "unit": f"% of {seeds} seeds (batch, full chain) with >= 80 % correct saves after {n_train} "
+                    f"training episodes, the main job's configuration and learner ({DEFAULT_LEARNER})",
+            "target": 90.0, "meets_target": main_job >= 90.0, "reconciled": RECONCILED["name"],
+            "main_learner": DEFAULT_LEARNER, "default_seed_of_make_episodes": 1}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=100, help="batch: seeds 1..N (default 100)")
@@ -90,12 +103,7 @@ def main(argv=None) -> int:
         if args.bus:
             r["bus_full"] = distribution([on_bus(ch, s, args.train, args.eval) for s in range(1, args.bus + 1)])
         results[learner] = r
-    main_job = results["plan"]["batch_full"]["share_80"]
-    out = {"name": "episodes_seeds", "value": main_job,
-           "unit": f"% of {args.seeds} seeds (batch, full chain) with >= 80 % correct saves after {args.train} "
-                   "training episodes, the main job's configuration and learner", "target": 90.0,
-           "meets_target": main_job >= 90.0, "reconciled": RECONCILED["name"], "default_seed_of_make_episodes": 1,
-           "learners": results, "wall_s": round(time.perf_counter() - t, 1),
+    out = {**headline(results, args.seeds, args.train), "learners": results, "wall_s": round(time.perf_counter() - t, 1),
            "command": f"python bench/bench_episodes_seeds.py --seeds {args.seeds} --bus {args.bus}"
                       + "".join(f" --set {s}" for s in (args.set_ or []))}
     from harness.experiments.report import write_json

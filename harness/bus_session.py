@@ -30,6 +30,12 @@ from harness.checkpoint import read_json, write_json
 from harness.ivylink import bus_address, bus_option, free_port
 
 
+#: the main job's learner: the paper's critic; "plan" (harness.planning_critic) is one flag away. The
+#: planning learner is better in paper mode but not in the full chain the main job flies
+#: (docs/learner.md, bench/results/episodes_seeds.json)
+DEFAULT_LEARNER = "paper"
+
+
 def _spawn(args: list[str], **kw) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     return subprocess.Popen([sys.executable, "-m", "harness", *args], env=env, **kw)
@@ -122,9 +128,9 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--config", choices=("reconciled", "paper"), default="reconciled",
                     help="reconciled (default): the reconciled configuration of the paper's open choices "
                          "(docs/experiments.md); paper: the paper's text taken literally")
-    ap.add_argument("--learner", choices=("plan", "paper"), default="plan",
-                    help="plan (default): the ground station plans on every accepted episode "
-                         "(harness.planning_critic, docs/learner.md); paper: the paper's Q(lambda), once per episode")
+    ap.add_argument("--learner", choices=("paper", "plan"), default=DEFAULT_LEARNER,
+                    help="paper (default): the paper's Q(lambda), once per episode; plan: the ground station "
+                         "plans on every accepted episode (harness.planning_critic, docs/learner.md)")
     args = ap.parse_args(argv)
     base = [f"learning__learner={args.learner}"]
     if args.config == "reconciled":
