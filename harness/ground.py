@@ -188,9 +188,6 @@ class GroundStation:
             c["q"] = np.asarray(c["q"], dtype=np.float64)
             c["episode"] = np.asarray(c["episode"], dtype=np.int64)
             self.critic = critic_from_state(c)
-            if self.critic.learner != self.params.learning.learner:
-                raise ValueError(f"it was learned by the {self.critic.learner!r} learner, the profile asks for "
-                                 f"{self.params.learning.learner!r}")
             self.stream = XorShift32(np.asarray(st["stream"], dtype=np.uint64))
             self.done, self.results, self.policy = int(st["done"]), list(st["results"]), dict(st["policy"])
             self.history = list(st["history"])
@@ -199,6 +196,10 @@ class GroundStation:
             hint = (f"; restart with --rollback to resume from {prev}" if path != prev and prev.exists()
                     else "; remove it to start afresh")
             raise GroundError(f"{path} is corrupt ({exc}){hint}") from None
+        if self.critic.learner != self.params.learning.learner:
+            raise GroundError(f"{path} was learned by the {self.critic.learner!r} learner and the profile asks for "
+                              f"{self.params.learning.learner!r}: resume with --set "
+                              f"learning__learner={self.critic.learner}, or use a new run folder")
         log.info("resumed from %s at episode %d", path, self.done)
 
     def _build_policy(self, i: int) -> dict[str, Any]:

@@ -1,7 +1,8 @@
 """python -m harness critic replay LOG.csv... --out Q.json
 
 Replays recorded episode logs (simulated or flown), in the order given,
-through the Q(lambda) critic offline and writes Q in the layout of
+through the profile's critic offline (learning.learner: the paper's Q(lambda), or
+the planning critic) and writes Q in the layout of
 harness.qtable. A log that cannot be learned from is reported by name and
 skipped (or, with --strict, stops the replay); Q is never touched by it.
 """
@@ -15,14 +16,15 @@ import numpy as np
 from codegen.protocol import n_states
 from codegen.schema import COUNT, CommandParser, ParamError, UsageError, add_profile_arguments, profile_from_args
 from harness.checkpoint import write_json
-from harness.critic import CriticConfig, QLambdaCritic, Steps
+from harness.critic import CriticConfig, Steps
 from harness.episode_log import EpisodeLogError, load_episode
+from harness.learner import make_critic
 from harness.qtable import q_to_json
 
 
 def replay(logs, params, n_episodes: int | None = None, strict: bool = False):
     cfg = CriticConfig.from_params(params, n_episodes or max(len(logs), 1))
-    critic = QLambdaCritic(1, cfg, n_states(params))
+    critic = make_critic(params.learning.learner, 1, cfg, n_states(params))   # the profile's learner
     problems = []
     for path in logs:
         try:

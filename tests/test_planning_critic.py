@@ -126,3 +126,64 @@ def test_batch_trainer_plan_learner_is_reproducible_and_learns():
     assert correct(a) > correct(paper)
     with pytest.raises(ValueError, match="continued training"):
         BatchTrainer(p, Agents.table1(np.arange(2), 5, 1, p, q0=np.ones((2, 27, 3))), seed=1).run()
+
+
+def test_ground_station_plans_over_the_bus_resumes_and_equals_the_offline_replay(tmp_path):
+    """A simulated drone and the ground station with learning.learner = "plan" on a real Ivy bus:
+    each policy sent is the greedy one of the model learned from exactly the episodes before it
+    (the policy for episode k never changes while it flies), a restart from the checkpoint goes on
+    with the same model, and the final Q equals `critic replay` of the accepted logs."""
+    import threading
+
+    from codegen.protocol import INDEX_TO_CODE
+    from codegen.schema import load_params
+    from harness.drone import Drone, FtpServer
+    from harness.ground import GroundConfig, GroundError, GroundStation
+    from harness.ivylink import IvyLink, bus_address, free_port
+    from harness.replay import replay
+
+    p = load_params("bebop1").replace(learning__learner="plan", episode__z_expl_min=0.1, episode__z_expl_max=0.45)
+    n = 6
+    bus, flash = bus_address(free_port()), tmp_path / "flash"
+    flash.mkdir()
+    ftp = FtpServer(flash).start()
+    links = [IvyLink("plan_drone", bus).start()]
+    drone = Drone(p, links[0], flash, ac_id=1, seed=3, policy_timeout=600)
+    threading.Thread(target=drone.run, daemon=True).start()
+
+    def ground():
+        links.append(IvyLink(f"plan_ground_{len(links)}", bus).start())
+        cfg = GroundConfig(ac_id=1, n_train=n, n_eval=0, seed=3, policy_timeout=30, episode_timeout=60)
+        return GroundStation(links[-1], ftp.url, tmp_path / "ground", p, cfg)
+    try:
+        st = ground()
+        assert isinstance(st.critic, PlanningCritic)
+        sent = []
+        for _ in range(3):
+            sent.append((st.done, st.policy["policy"], st.policy["explore"]))
+            st.step()
+        links[-1].close()
+        st = ground()                                     # restart: the checkpoint's model goes on
+        assert isinstance(st.critic, PlanningCritic) and st.done == 3
+        while st.done < n:
+            sent.append((st.done, st.policy["policy"], st.policy["explore"]))
+            st.step()
+        logs = [r["log"] for r in st.results]
+        assert all(r["outcome"] not in ("LOST", "REJECTED") for r in st.results)
+        final, problems = replay(logs, p, n_episodes=n)
+        assert problems == [] and isinstance(final, PlanningCritic)
+        np.testing.assert_array_equal(final.q, st.critic.q)
+        for k, policy, explore in sent:                  # each policy: greedy of the first k episodes
+            before, _ = replay(logs[:k], p, n_episodes=n)
+            greedy = INDEX_TO_CODE[before.greedy()[0]]
+            kept = [s for s in range(len(greedy)) if not explore >> s & 1]
+            assert [policy[s] for s in kept] == [int(greedy[s]) for s in kept]
+        with pytest.raises(GroundError, match="learner"):   # a checkpoint of another learner is refused
+            links.append(IvyLink("plan_ground_paper", bus).start())
+            GroundStation(links[-1], ftp.url, tmp_path / "ground", p.replace(learning__learner="paper"),
+                          GroundConfig(ac_id=1, n_train=n, n_eval=0, seed=3))
+    finally:
+        drone.stop()
+        for link in links:
+            link.close()
+        ftp.close()
