@@ -274,9 +274,10 @@ class GroundStation:
                     busy_since = time.monotonic()
                     print(f"ground: drone {self.cfg.ac_id} is BUSY (not in the episodes block yet); "
                           "retrying with back-off", file=sys.stderr, flush=True)
-                wait = min(wait * 2, self.cfg.busy_backoff)  # a drone that answers is there: wait on
-                deadline = time.monotonic() + self.cfg.policy_timeout
-                break
+                # a drone that answers is there: wait on, twice as long before each retransmission
+                wait = min(wait * 2, self.cfg.busy_backoff)
+                end = time.monotonic() + wait
+                deadline = max(deadline, end + self.cfg.policy_timeout)
         raise GroundError(f"no RL_POLICY_ACK for seq {seq} within {self.cfg.policy_timeout} s: "
                           f"is the drone (ac_id {self.cfg.ac_id}) on bus {self.link.bus}?")
 

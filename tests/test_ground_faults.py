@@ -181,11 +181,22 @@ def test_a_log_missing_on_the_drone_ftp_550_is_lost_also_after_a_restart(flights
 
 
 def test_busy_is_retried_with_back_off(flights, capfd):
+    """BUSY for 3 s: the retransmissions of the first policy wait 0.5, 1, 2, ... s (docs/contracts.md),
+    counted on the bus by a third peer: at most 4 in the spell, not one per BUSY answer."""
     f = flights(episodes_after=3.0)       # the flight plan reaches the episodes block after 3 s
+    spy = IvyLink("busy_spy", f.bus).start()
+    f.links.append(spy)
+    sent = []
+    spy.subscribe("RL_POLICY", "ground_dl", lambda *m: sent.append((time.monotonic(), m[2]["seq"])))
     st = f.ground(policy_timeout=2.0)     # shorter than the BUSY spell: only back-off gets through
+    t0 = time.monotonic()
     st.run()
     err = capfd.readouterr().err
     assert err.count("is BUSY") == 1
+    first = [t - t0 for t, seq in sent if seq == 1]
+    assert 2 <= len(first) <= 5, first
+    gaps = np.diff(first)
+    assert np.all(gaps[1:] >= 0.9 * gaps[:-1]), gaps   # the interval grows (0.5, 1, 2: doubling)
     assert_q_is_the_replay_of_the_valid_episodes(st)
 
 
