@@ -79,6 +79,12 @@ def max_episode_rows(params) -> int:
     return int(round(params.episode.timeout * params.episode.freq)) + 2
 
 
+def max_log_bytes(params) -> int:
+    """The largest log a reader accepts: the header, the longest episode's rows and the trailer,
+    each at most MAX_ROW_BYTES (the ground station refuses larger downloads)."""
+    return (max_episode_rows(params) + 2) * MAX_ROW_BYTES
+
+
 def trailer_line(episode: int, policy_seq: int, body: bytes, outcome: int, reward: float) -> str:
     """The trailer a logger writes after `body` (the data rows exactly as written)."""
     rows = body.count(b"\n")

@@ -51,7 +51,7 @@ from harness.checkpoint import DISK_ERRNOS, DiskWriteError, previous_path, read_
 from harness.codec import ack_reason_name
 from harness.critic import CriticConfig, Steps
 from harness.learner import critic_from_state, make_critic
-from harness.episode_log import EpisodeLogError, check_announcement, check_policy, load_episode
+from harness.episode_log import EpisodeLogError, check_announcement, check_policy, load_episode, max_log_bytes
 from harness.ivylink import IvyLink
 
 from sim.actor import build_episode_policy
@@ -69,14 +69,23 @@ class LogMissing(Exception):
     """The drone has no log for this episode (FTP 550, no such file)."""
 
 
-def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0) -> Path:
+class LogRefused(LogMissing):
+    """The drone's log is larger than any episode's can be, or did not arrive within the deadline:
+    not downloaded (and not retried), the episode is lost."""
+
+
+def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0, max_bytes: int | None = None,
+              deadline: float | None = None) -> Path:
     """Copy one episode log from an FTP URL (ftp://host:port/dir) or a folder into dest.
 
-    Written to `<name>.part` then renamed: on any failure no partial file is left.
-    LogMissing if the drone has no such file; OSError / ftplib errors otherwise."""
+    Written to `<name>.part` then renamed: on any failure no partial file is left. The download
+    stops as soon as it exceeds max_bytes or lasts longer than deadline seconds (LogRefused): an
+    endless or trickling stream never fills the disk or holds the ground. LogMissing if the drone
+    has no such file; OSError / ftplib errors otherwise (socket timeout: `timeout` per read)."""
     dest.mkdir(parents=True, exist_ok=True)
     out = dest / name
     tmp = out.with_name(out.name + ".part")
+    t_end = None if deadline is None else time.monotonic() + deadline
     try:
         if source.startswith("ftp://"):
             u = urlparse(source)
@@ -86,8 +95,20 @@ def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0) -> Path
                 if u.path.strip("/"):
                     ftp.cwd(u.path)
                 with open(tmp, "wb") as fh:
+                    got = 0
+
+                    def write(block: bytes) -> None:
+                        nonlocal got
+                        got += len(block)
+                        if max_bytes is not None and got > max_bytes:
+                            raise LogRefused(f"{source}{name}: more than {max_bytes} bytes, longer than any "
+                                             "episode's log: not downloaded")
+                        if t_end is not None and time.monotonic() > t_end:
+                            raise LogRefused(f"{source}{name}: not downloaded within {deadline:g} s "
+                                             f"({got} bytes arrived)")
+                        fh.write(block)
                     try:
-                        ftp.retrbinary(f"RETR {name}", fh.write)
+                        ftp.retrbinary(f"RETR {name}", write)
                     except ftplib.error_perm as exc:
                         if str(exc).startswith("550"):
                             raise LogMissing(f"{source}{name}: {exc}") from None
@@ -96,6 +117,8 @@ def fetch_log(source: str, name: str, dest: Path, timeout: float = 10.0) -> Path
             src = Path(source) / name
             if not src.is_file():
                 raise LogMissing(f"{src}: no such file")
+            if max_bytes is not None and src.stat().st_size > max_bytes:
+                raise LogRefused(f"{src}: more than {max_bytes} bytes, longer than any episode's log: not copied")
             shutil.copyfile(src, tmp)
         tmp.replace(out)
     except BaseException as exc:
@@ -122,6 +145,7 @@ class GroundConfig:
     busy_backoff: float = 8.0        # s, the longest wait between retransmissions while BUSY
     resync_after: float = 2.0        # s of RL_STATUS "waiting for a policy" (not ours) -> send it again
     fetch_tries: int = 5             # attempts to fetch a log over a failing link before it is LOST
+    fetch_deadline: float = 30.0     # s, a log download that takes longer is refused (LOST)
     disk_retry: float = 5.0          # s between retries of a write refused by a full / read-only disk
     rollback: bool = False           # start from the previous checkpoint (the latest is corrupt)
     critic: dict[str, Any] = field(default_factory=dict)  # CriticConfig overrides
@@ -306,7 +330,11 @@ class GroundStation:
         """The log's local copy, or why there is none (the episode is then lost)."""
         for attempt in range(self.cfg.fetch_tries):
             try:
-                return self.durably(lambda: fetch_log(self.logs, name, self.run_dir / "logs"))
+                return self.durably(lambda: fetch_log(self.logs, name, self.run_dir / "logs",
+                                                      max_bytes=max_log_bytes(self.params),
+                                                      deadline=self.cfg.fetch_deadline))
+            except LogRefused as exc:
+                return f"log refused ({exc})"
             except LogMissing as exc:
                 return f"no log on the drone ({exc})"
             except (OSError, EOFError, ftplib.Error) as exc:

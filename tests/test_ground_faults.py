@@ -301,3 +301,50 @@ def test_a_corrupt_checkpoint_is_rolled_back_with_the_flag(flights, tmp_path):
         st.step()
     assert_q_is_the_replay_of_the_valid_episodes(st)
     assert f.drone.episodes_flown == N
+
+
+def test_a_log_download_is_bounded_in_size_and_time(tmp_path):
+    """A file larger than any episode's log is cut off at max_bytes, a trickle at the deadline (a real
+    FTP server throttled to 200 bytes/s): LogRefused, no partial file left."""
+    import logging
+
+    from pyftpdlib.authorizers import DummyAuthorizer
+    from pyftpdlib.handlers import FTPHandler, ThrottledDTPHandler
+    from pyftpdlib.servers import FTPServer
+
+    from harness.drone import FtpServer
+    from harness.episode_log import max_log_bytes
+    from harness.ground import LogRefused, fetch_log
+
+    root = tmp_path / "flash"
+    root.mkdir()
+    (root / "ep1.csv").write_bytes(b"x" * 50_000)
+    ftp = FtpServer(root).start()
+    try:
+        with pytest.raises(LogRefused, match="more than 20000 bytes"):
+            fetch_log(ftp.url, "ep1.csv", tmp_path / "got", max_bytes=20_000)
+        assert not list((tmp_path / "got").iterdir())
+        assert fetch_log(ftp.url, "ep1.csv", tmp_path / "got", max_bytes=50_000).stat().st_size == 50_000
+    finally:
+        ftp.close()
+    with pytest.raises(LogRefused, match="more than"):      # a folder source is bounded too
+        fetch_log(str(root), "ep1.csv", tmp_path / "got2", max_bytes=10)
+    assert max_log_bytes(P) > 5122 * 300                   # every real log fits (rows of about 300 bytes)
+
+    logging.getLogger("pyftpdlib").setLevel(logging.WARNING)
+    auth = DummyAuthorizer()
+    auth.add_anonymous(str(root), perm="elr")
+    dtp = type("Slow", (ThrottledDTPHandler,), {"write_limit": 200})
+    handler = type("SlowFtp", (FTPHandler,), {"authorizer": auth, "dtp_handler": dtp})
+    server = FTPServer(("127.0.0.1", 0), handler)
+    t = threading.Thread(target=server.serve_forever, kwargs={"timeout": 0.1}, daemon=True)
+    t.start()
+    url = f"ftp://127.0.0.1:{server.socket.getsockname()[1]}/"
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(LogRefused, match="within 1 s"):
+            fetch_log(url, "ep1.csv", tmp_path / "slow", deadline=1.0)
+        assert time.monotonic() - t0 < 5.0
+        assert not list((tmp_path / "slow").iterdir())
+    finally:
+        server.close_all()
