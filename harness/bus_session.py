@@ -132,6 +132,8 @@ def _main(argv: list[str] | None) -> int:
                     help="paper (default): the paper's Q(lambda), once per episode; plan: the ground station "
                          "plans on every accepted episode (harness.planning_critic, docs/learner.md)")
     args = ap.parse_args(argv)
+    from harness.batch.agents import check_session_length
+    check_session_length(args.train, args.eval)
     base = [f"learning__learner={args.learner}"]
     if args.config == "reconciled":
         from harness.experiments.reconciled import reconciled_sets

@@ -460,6 +460,8 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--rollback", action="store_true",
                     help="resume from the previous checkpoint (ground_checkpoint.prev.json): the latest is corrupt")
     args = ap.parse_args(argv)
+    from harness.batch.agents import check_session_length
+    check_session_length(args.train, args.eval)
     output_folder(args.run_dir, "--run-dir")   # before the station joins the bus
     logging.basicConfig(level=logging.WARNING, format="ground: %(message)s")
     params = profile_from_args(args)

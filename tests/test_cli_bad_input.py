@@ -117,6 +117,8 @@ CASES = {
     "sim episodes --sigma -1": (SIM_EPISODES + ["--sigma", "-1"], "--sigma"),
     # harness episodes (drone + ground over a bus)
     "episodes --train -1": (EPISODES + ["--train", "-1"], "--train"),
+    "episodes --train 65000 --eval 20": (EPISODES + ["--train", "65000"], "at most 65000"),
+    "ground --train 100000": (GROUND + ["--train", "100000", "--eval", "0"], "at most 65000"),
     "episodes --ac-id 0": (EPISODES + ["--ac-id", "0"], "--ac-id"),
     "episodes --ac-id 256": (EPISODES + ["--ac-id", "256"], "--ac-id"),
     "episodes --seed -3": (EPISODES + ["--seed", "-3"], "--seed"),

@@ -20,6 +20,15 @@ MAX_EPISODES = 65000          # RL_POLICY.episode is a uint16
 INT_FIELDS = ("gid", "n_train", "n_eval")
 
 
+def check_session_length(n_train: int, n_eval: int) -> None:
+    """One flight session holds at most MAX_EPISODES episodes (RL_POLICY's seq and episode are
+    uint16): UsageError naming the fix otherwise (the CLIs call it before anything starts)."""
+    from codegen.schema import UsageError
+    if n_train + n_eval > MAX_EPISODES:
+        raise UsageError(f"--train {n_train} + --eval {n_eval} = {n_train + n_eval} episodes: at most {MAX_EPISODES} "
+                         "in one session (RL_POLICY's seq and episode are 16-bit); train on in a new session")
+
+
 @dataclass
 class Agents:
     """The agents of one batch run, one entry per agent (arrays of equal length).
