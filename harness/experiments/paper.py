@@ -323,7 +323,9 @@ def claims(per_seed: dict, gr: dict | None) -> tuple[list[dict], dict]:
     for c in CLAIMS:
         if c.key in judged or c.key in why:
             continue
-        if c.part == "flight":
+        if c.rule == "not_run":
+            why[c.key] = c.not_run
+        elif c.part == "flight":
             why[c.key] = FLIGHT_NOT_RUN
         elif c.part == "grid" and gr:
             why[c.key] = "Table 1's set is not among the grid sets run (--sets below 216)"

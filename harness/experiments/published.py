@@ -54,6 +54,7 @@ class Claim:
     bound: float | None = None  # at_least / at_most: the fixed threshold
     why: str = ""              # how a qualitative claim was made a number
     part: str = ""             # the experiment that judges it: train evaluate snr episodes grid flight
+    not_run: str = ""          # rule "not_run": why this study does not judge it (NOT RUN in the report)
 
 
 CLAIMS: tuple[Claim, ...] = (
@@ -122,6 +123,34 @@ CLAIMS: tuple[Claim, ...] = (
               "set leave the ranking noisy", part="grid"),
     Claim("table1_rank_continued", "Table 1's continued set is the best of the 216 (continued training)", 1.0,
           "rank", "at_most", "IV.E, Table 1", bound=22.0, why="as for the initial set", part="grid"),
+    # stated by the paper, not judged here (NOT RUN with the reason; rule "not_run")
+    Claim("snr_all_save_reward", "below -9 dB the agents' reward is that of always-save, -500", -500.0, "reward",
+          "not_run", "V.B.2, Fig 12", part="snr",
+          not_run="snr_all_save judges this end by the correct-save rate (< 5 %); the reward at those levels "
+                  "is in results/snr but no tolerance was fixed for it before the run"),
+    Claim("snr_most_agents_2db", "from about 2 dB most agents beat always-save", 2.0, "dB", "not_run",
+          "V.B.2, Fig 12", part="snr",
+          not_run="'most' has no number in the paper; snr_some_beat (>= 10 %) and snr_most_beat (>= 90 %) "
+                  "bracket it"),
+    Claim("snr_narrowing", "with less noise the distribution of rewards narrows", 0.0, "-", "not_run",
+          "V.B.2, Fig 12", part="snr",
+          not_run="a reading of Fig 12's boxes with no number; the spread per level is in results/snr, no "
+                  "criterion was fixed before the run"),
+    Claim("snr_saves_farther", "at 12-26 dB the agents save farther from the ground than with less noise", 0.0,
+          "-", "not_run", "V.B.2, Fig 13", part="snr",
+          not_run="the noise study keeps each episode's outcome and reward, not the height of its save"),
+    Claim("snr_constant_26db", "beyond 26 dB the results stay constant", 26.0, "dB", "not_run",
+          "V.B.2, Fig 12/13", part="snr",
+          not_run="the sweep's 26 levels (sigma 0 to 10 x the Bebop's) have one level above 26 dB (sigma 0), "
+                  "so 'constant beyond' has nothing to compare"),
+    Claim("episodes_25_50_lower", "after 25 and 50 episodes the mean reward is lower than after 100", 0.0,
+          "reward", "not_run", "V.B.3, Fig 14", part="episodes",
+          not_run="the 50-episode arm is run (results/episodes) but no tolerance was fixed for its mean; "
+                  "the 25-episode arm is not run"),
+    Claim("episodes_25_1000", "the N = 25 and N = 1000 arms of Fig 14", 0.0, "-", "not_run", "V.B.3, Fig 14",
+          part="episodes",
+          not_run="the training-length study runs N = 50, 100, 500 (the arms the paper puts numbers on), "
+                  "within make paper's 30-minute budget"),
     # VI and abstract: flight
     Claim("flight_top_agent", "in flight, the top agent from simulation prevents the crash in 80 % of 20 "
           "episodes", 80.0, "% of episodes", "share", "VI, abstract", n=PAPER_FLIGHTS, part="flight"),
@@ -176,6 +205,8 @@ def tolerance(c: Claim) -> tuple[float, float, str]:
         return c.bound, math.inf, f">= {c.bound:g} (fixed)"
     if c.rule == "at_most":
         return -math.inf, c.bound, f"<= {c.bound:g} (fixed)"
+    if c.rule == "not_run":
+        return math.nan, math.nan, "not judged: " + c.not_run
     if c.rule == "equal":
         return c.value, c.value, "exactly"
     raise ValueError(f"claim {c.key}: unknown rule {c.rule!r}")
@@ -192,7 +223,7 @@ def tolerance_table() -> list[dict]:
 
 
 def _num(x: float) -> str:
-    return "-inf" if x == -math.inf else "inf" if x == math.inf else f"{x:.4g}"
+    return "-" if math.isnan(x) else "-inf" if x == -math.inf else "inf" if x == math.inf else f"{x:.4g}"
 
 
 def tolerance_markdown() -> str:
