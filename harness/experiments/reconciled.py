@@ -25,7 +25,10 @@ RECONCILED = {
             "against 50 % for the text's range (docs/authors_code.md). The other open readings were measured "
             "at the same scale and add nothing (trace cut by Q: 82 %, 84 %), so they stay the paper's. The "
             "earlier choice of a decision every 32 ticks (16 Hz) was a misreading: the authors' module decides "
-            "at every 512 Hz tick and only executes hover and save through 16 Hz flight-plan exceptions."),
+            "at every 512 Hz tick and only executes hover and save through 16 Hz flight-plan exceptions. The "
+            "reconcile search at 50 agents x 500 episodes, seeds 1 and 2 (docs/reconcile_report.md), ranks "
+            "per_tick+authors+climb+q+512hz first by its all-claims rule (9 of 20 claims, this one 6): adopting "
+            "it, with the main job, make paper and the grid re-run under it, is the next step."),
 }
 
 
