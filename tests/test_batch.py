@@ -143,11 +143,14 @@ def _q_for(policy):
     return q
 
 
-@pytest.mark.parametrize("decision_ticks", [1, 32])
-def test_fixed_policy_reproduces_the_reference_environment(decision_ticks):
+@pytest.mark.parametrize("changes", [{}, {"episode__decision_ticks": 32},
+                                     {"episode__exec_delay_ticks": 20, "episode__exec_at": "delay"},
+                                     {"episode__exec_delay_ticks": 32, "episode__exec_at": "period"}])
+def test_fixed_policy_reproduces_the_reference_environment(changes):
     """The C core in the batch loop against sim.env's episode protocol; decision_ticks = 32:
-    16 Hz decisions, a no-action lasting 32 ticks."""
-    p = P.replace(episode__decision_ticks=decision_ticks)
+    16 Hz decisions, a no-action lasting 32 ticks; exec_delay_ticks: hover and save executed
+    20 ticks late, or at the next 32-tick boundary."""
+    p = P.replace(**changes)
     policy = np.ones(27, np.int64)
     policy[12:15] = 2          # save from the bin -0.65..-0.55 on
     policy[9:12] = 3           # hover one bin above

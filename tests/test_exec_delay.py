@@ -229,35 +229,20 @@ def test_a_hover_is_executed_at_its_execution_tick_and_lasts_from_there(delay, a
     assert n_hovers > 5
 
 
-def _q_for(policy):
-    q = np.zeros((27, 3))
-    q[np.arange(27), np.asarray(policy) - 1] = 1.0
-    return q
-
-
 @pytest.mark.parametrize("delay, at", [(20, "delay"), (32, "period")])
-def test_the_batch_loop_flies_the_delay_as_the_reference_environment(delay, at):
-    """The batch trainer's C loop (harness/batch/batch_loop.c steps the same core) against
-    sim.env.run_episodes with a fixed greedy policy; and its Python loop against its C loop in
-    training, with the delay."""
-    from harness.batch.agents import Agents
+def test_the_batch_loop_flies_the_delay_as_its_python_loop(delay, at):
+    """The batch trainer's Python loop against its C loop in training, with the delay (the C loop
+    against sim.env.run_episodes: tests/test_batch.py), and the delay changes the flights."""
+    from harness.batch.agents import Agents, q_for_policy
     from harness.batch.trainer import BatchTrainer
-    from sim.env import run_episodes
 
     p = P.replace(episode__exec_delay_ticks=delay, episode__exec_at=at)
     policy = np.ones(27, np.int64)
     policy[12:15] = 2
     policy[9:12] = 3
-    n, eps, seed = 6, 5, 11
-    ag = Agents.table1(np.arange(n), 0, eps, p, q0=np.broadcast_to(_q_for(policy), (n, 27, 3)))
-    res = BatchTrainer(p, ag, seed=seed, check_summary=True).run()
-    ref = run_episodes(p, n, eps, policy, seed=seed, evaluation=True)
-    for v in range(n):
-        sel = ref["vehicle"] == v
-        np.testing.assert_allclose(res[v].eval_reward, ref["reward"][sel], rtol=0, atol=1e-3)
-        np.testing.assert_array_equal(res[v].eval_outcome, ref["outcome"][sel])
-    base = BatchTrainer(P, ag, seed=seed).run()        # the delay changes the flights
-    assert any(not np.array_equal(base[v].eval_reward, res[v].eval_reward) for v in range(n))
+    ag = Agents.table1(np.arange(6), 0, 5, p, q0=np.broadcast_to(q_for_policy(policy), (6, 27, 3)))
+    res, base = BatchTrainer(p, ag, seed=11).run(), BatchTrainer(P, ag, seed=11).run()
+    assert any(not np.array_equal(base[v].eval_reward, res[v].eval_reward) for v in range(6))
     tr = Agents.table1(np.arange(3), 6, 2, p, eps_step=0.05)
     c = BatchTrainer(p, tr, seed=4).run()
     py = BatchTrainer(p, tr, seed=4, loop="python").run()
