@@ -96,6 +96,26 @@ def to_float(q: int, f: int) -> float:
     return math.nan if q == Q_BAD else q / 2.0**f
 
 
+def f32_bits(x: int, f: int) -> int:
+    """aoa_q_to_f32_bits: the IEEE-754 binary32 bits nearest x / 2^f (ties to even), from
+    integers alone (the exact quotient rounded once); Q_BAD -> the quiet NaN 0x7FC00000."""
+    if x == Q_BAD:
+        return 0x7FC00000
+    if x == 0:
+        return 0
+    sign, a = (1 << 31 if x < 0 else 0), abs(x)
+    n = a.bit_length() - 1
+    if n <= 23:
+        m = a << (23 - n)
+    else:
+        sh = n - 23
+        m, rem, half = a >> sh, a & ((1 << sh) - 1), 1 << (sh - 1)
+        m += rem > half or (rem == half and m & 1)
+        if m == 1 << 24:
+            m, n = m >> 1, n + 1
+    return sign | ((n + 127 - f) << 23) | (m & 0x7FFFFF)
+
+
 def lp2_update(st: dict, x: int, qc: int) -> int:
     """aoa_q_lp2_update: Paparazzi's section y = b0 x + b1 x1 + b0 x2 - a0 y1 - a1 y2 (SPEC 2),
     coefficients in Q qc, state in the signal's format, the sum in 64 bits, one rounding."""

@@ -45,13 +45,14 @@ def _spawn(args: list[str], **kw) -> subprocess.Popen:
 def run(out: Path, n_train: int, n_eval: int, params: str = DEFAULT_PROFILE, seed: int = DEFAULT_SEED,
         ac_id: int = 1, bus: str | None = None, ftp: str = "ftp://127.0.0.1:0/", realtime: bool = False,
         progress: bool = True, changes: list[str] = (), chain: str = "paper", truth: str | None = None,
-        overlays: list[str] = (), transport: str = "ftp") -> dict:
+        overlays: list[str] = (), transport: str = "ftp", numeric: str = "float") -> dict:
     """Run a whole training + evaluation over a real bus; returns the summary.
 
     params: a profile name or path; overlays: its --overlay files (names in params/overlays/ or
     paths), then changes: its --set items (SECTION__KEY=VALUE), both for both sides;
     chain: "full" (the true vehicle ``truth``, default <params>_truth, and its sensors, the module's
-    own estimator) or "paper"; transport: "ftp" (the logs) or "telemetry" (RL_STEPS only, no FTP)."""
+    own estimator) or "paper"; transport: "ftp" (the logs) or "telemetry" (RL_STEPS only, no FTP);
+    numeric: the drone's core, "float" or "fixed" (the integer-only core)."""
     if chain == "full":
         load_truth(params, truth)    # a missing true vehicle: one ParamError, before any process starts
     profile = (["--params", str(params)] + [w for o in overlays for w in ("--overlay", str(o))]
@@ -64,7 +65,7 @@ def run(out: Path, n_train: int, n_eval: int, params: str = DEFAULT_PROFILE, see
     ready.unlink(missing_ok=True)
     drone_args = ["drone", "--bus", bus, "--ac-id", str(ac_id), "--flash", str(out / "flash"),
                   *profile, "--seed", str(seed), "--noise-seed", str(seed),
-                  "--ftp", ftp, "--ready-file", str(ready), "--chain", chain, "--transport", transport] + (
+                  "--ftp", ftp, "--ready-file", str(ready), "--chain", chain, "--transport", transport, "--numeric", numeric] + (
                   ["--realtime"] if realtime else []) + (
                   ["--truth", str(truth)] if truth else [])
     drone = _spawn(drone_args, stderr=open(out / "drone.log", "w"))

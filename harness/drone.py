@@ -32,6 +32,8 @@ its episode logs over FTP on loopback as a Bebop does.
   at each episode's end its decision steps go down in RL_STEPS parts (harness.telemetry_steps),
   then RL_EPISODE (log_index 0); the parts are repeated with each repeated RL_EPISODE, so a
   part the ground missed comes again.
+- `numeric` "fixed": the integer-only core (docs/fixed_point.md) as an STM32 board flies it; its
+  Q-format values go out as the floats the glue sends (RL_EPISODE, RL_STATUS, RL_STEPS' reward).
 - `realtime` paces the simulation at 512 Hz wall clock.
 """
 from __future__ import annotations
@@ -134,7 +136,11 @@ class Drone:
     def __init__(self, params, link: IvyLink, flash: Path, ac_id: int = 1, seed: int = 1,
                  noise_seed: int = 1, realtime: bool = False, policy_timeout: float = 60.0,
                  episodes_after: float = 0.0, chain: str = "paper", truth=None, sign_key: bytes | None = None,
-                 log_port: int = 0, keep_logs: int | None = None, transport: str = "ftp"):
+                 log_port: int = 0, keep_logs: int | None = None, transport: str = "ftp", numeric: str = "float"):
+        from sim.extension import NUMERIC_DEFINES
+        if numeric not in NUMERIC_DEFINES:
+            raise ValueError(f"numeric {numeric!r}: use {' or '.join(NUMERIC_DEFINES)}")
+        self.numeric, defines = numeric, NUMERIC_DEFINES[numeric]
         if chain == "full":   # the save the vehicle flies (flight.save_as_flown), as the Bebop's module
             params = as_flown(params)
         self.params, self.link, self.ac_id = params, link, int(ac_id)
@@ -159,10 +165,11 @@ class Drone:
         core_seed = np.array([agent_seed(seed, 0)], np.uint32)
         if chain == "full":  # the true vehicle and its sensors; the module estimates the state itself
             self.flight = ChainFlight(1, params, truth, seed=noise_seed, core_seeds=core_seed,
-                                      log=self.transport == "ftp", ac_id=ac_id)
+                                      log=self.transport == "ftp", ac_id=ac_id, defines=defines)
             self.core, self.engine = self.flight.core, self.flight.engine
         elif chain == "paper":
-            self.core = Core(1, params, seeds=core_seed, ac_id=ac_id, inject=True, log=self.transport == "ftp")
+            self.core = Core(1, params, seeds=core_seed, ac_id=ac_id, inject=True, log=self.transport == "ftp",
+                             defines=defines)
             self.plant = CVerticalPlant(1, params, ext=(self.core.ffi, self.core.lib))
             self.engine = Engine(self.core, "paper", plant=self.plant)
             self.engine.hover_z = True     # the vehicle flies back to the start point and holds it
@@ -287,12 +294,29 @@ class Drone:
                       summary["episode"])
             return []
         packed, crc = got
-        reward = float(self.core.c_cores[0].ep_reward)
+        reward = float(self.core.lib.aoa_reward_to_float(self.core.c_cores[0].ep_reward))
         try:
             return step_parts(summary["episode"], summary["policy_seq"], summary["outcome"], reward, packed, crc)
         except ValueError as exc:   # more parts than RL_STEPS can number: the ground records it lost
             log.error("episode %d: %s; no RL_STEPS sent", summary["episode"], exc)
             return []
+
+    def _as_sent(self, rec: dict | None) -> dict | None:
+        """An RL_EPISODE or RL_STATUS record of the core as the glue sends it: the fixed core's
+        Q-format fields (aoa_real, the reward, k/m) as floats (airflow_oa.c's conversions)."""
+        if rec is None or self.numeric == "float":
+            return rec
+        from codegen.fixedpoint import formats, to_float
+        lib, q = self.core.lib, formats(self.params)
+        out = dict(rec)
+        for k in ("z_end", "f_ext_z"):
+            if k in out:
+                out[k] = float(lib.aoa_real_to_float(out[k]))
+        if "reward" in out:
+            out["reward"] = float(lib.aoa_reward_to_float(out["reward"]))
+        if "k_over_m" in out:
+            out["k_over_m"] = to_float(int(out["k_over_m"]), q["k_over_m"])
+        return out
 
     def _total_reward(self, rows: list[str]) -> float:
         """Eq 19/20 summed over the episode, as the critic computes it (NaN if it cannot)."""
@@ -357,7 +381,7 @@ class Drone:
                             self._prune_logs(episode)
                             self._ep_start = int(self.core.out["tick"][0])
                         self.engine.run(1)
-                        summary = self.core.episode(0)
+                        summary = self._as_sent(self.core.episode(0))
                         if summary is not None and self._ep_start is not None:
                             self._episode_ended(summary)
                         if int(self.core.out["phase"][0]) == Phase.WAIT_POLICY and not self.core.out["has_pending"][0]:
@@ -386,7 +410,7 @@ class Drone:
                 waiting_since, warned = None, False
             if now - last_status >= 0.5:
                 with self._lock:
-                    st = self.core.status(0)
+                    st = self._as_sent(self.core.status(0))
                 self._send("RL_STATUS", {**st, "log_port": self.log_port})
                 last_status = now
             if max_episodes is not None and self.episodes_flown >= max_episodes:
@@ -442,6 +466,9 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--transport", choices=TRANSPORTS, default="ftp",
                     help="ftp: write ep<N>.csv and serve it over FTP (a Bebop); telemetry: a board without a "
                          "file system: no log, no FTP, each episode's decision steps sent in RL_STEPS (docs/wire.md)")
+    ap.add_argument("--numeric", choices=("float", "fixed"), default="float",
+                    help="the core's numeric variant: float (the Bebop's) or fixed (the integer-only core of the "
+                         "STM32 boards, docs/fixed_point.md)")
     add_profile_arguments(ap)
     add_seed_argument(ap, "seed of the on-board random stream")
     ap.add_argument("--noise-seed", type=integer(0, MAX_SEED), default=None,
@@ -485,7 +512,8 @@ def _main(argv: list[str] | None) -> int:
     link = IvyLink(f"airflow_oa_drone_{args.ac_id}", args.bus).start()
     drone = Drone(params, link, flash, args.ac_id, args.seed, args.noise_seed, args.realtime,
                   args.policy_timeout, args.episodes_after, chain=args.chain, truth=truth, sign_key=sign_key,
-                  log_port=ftp.port if ftp else 0, keep_logs=args.keep_logs or None, transport=args.transport)
+                  log_port=ftp.port if ftp else 0, keep_logs=args.keep_logs or None, transport=args.transport,
+                  numeric=args.numeric)
     signal.signal(signal.SIGTERM, lambda *_: drone.stop())
     signal.signal(signal.SIGINT, lambda *_: drone.stop())
     if args.ready_file:

@@ -222,9 +222,11 @@ class GroundStation:
         self._disk_trouble: str | None = None
         # what a module compiled from this profile reports: as the paper-mode simulator flies it, or
         # with the save as flown (codegen.schema.as_flown: the Bebop's module, the full-chain drone);
-        # the critic learns the same from either (a save's reward and outcome are fixed at its decision)
+        # the critic learns the same from either (a save's reward and outcome are fixed at its decision);
+        # and of either numeric variant (the integer-only core of the STM32 boards hashes its tunables in
+        # their Q-formats: codegen.config_hash; its steps and logs read as the float core's)
         self.config_hash = config_hash(params)
-        self.config_hashes = {self.config_hash, config_hash(as_flown(params))}
+        self.config_hashes = {config_hash(p, n) for p in (params, as_flown(params)) for n in ("float", "fixed")}
         self.drone_hash: int | None = None       # RL_STATUS.config_hash once heard (equal to it)
         self._flags_seen = 0          # RL_STATUS.flags (StatusFlag) seen during the current episode
         link.subscribe("RL_POLICY_ACK", str(cfg.ac_id))

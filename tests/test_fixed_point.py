@@ -123,6 +123,7 @@ int main(void)
     if (op == 2 && scanf("%lld %u %u", &a, &s, &t) == 3) printf("%d\n", aoa_q_conv((int32_t)a, s, t));
     if (op == 3 && scanf("%a", &x) == 1) printf("%d\n", aoa_real_from_float(x));
     if (op == 5 && scanf("%lld %lld", &a, &b) == 2) printf("%lld %lld\n", (long long)aoa_q_div(a, b), a / b);
+    if (op == 6 && scanf("%lld %u", &a, &s) == 2) printf("%u\n", aoa_q_to_f32_bits((int32_t)a, s));
     if (op == 4 && scanf("%lld", &a) == 1) { aoa_lp4_t f; int k; aoa_lp4_init(&f, 0); for (k = 0; k < 40; k++) printf("%d ", aoa_lp4_update(&f, (int32_t)(k < 20 ? a : -a))); printf("\n"); }
   }
   return 0;
@@ -177,6 +178,12 @@ def test_the_c_primitives_equal_the_python_twin_bit_for_bit(twin_exe):
         for d in dens[:7] + [dens[7 + int(rng.integers(0, 60))]]:
             lines.append(f"5 {n} {d}")
             want.append(f"{fp.div(n, d)} {fp.div(n, d)}")
+    # aoa_q_to_f32_bits (RL_STEPS' height): ties, carries into the exponent, the edges
+    for x in [0, 1, -1, 2**31 - 1, -(2**31 - 1), fp.Q_BAD, 2**24 - 1, 2**24 + 1, 2**25 + 2, 2**25 + 6, 2**26 - 1,
+              -(2**25 + 2)] + [int(v) for v in rng.integers(-2**31 + 1, 2**31, 300)]:
+        for q in (0, 16, Q, 30):
+            lines.append(f"6 {x} {q}")
+            want.append(str(fp.f32_bits(x, q)))
     secs = derived(P)["lp4"]
     for a in (1, 2**20, 2**30, -(2**29), 12345):
         # the coefficients as aoa_config.h writes them: float32 literals, in Q AOA_QC
@@ -190,6 +197,50 @@ def test_the_c_primitives_equal_the_python_twin_bit_for_bit(twin_exe):
     assert len(got) == len(want)
     bad = [(ln, g, w) for ln, g, w in zip(lines, got, want) if g != w]
     assert not bad, bad[:5]
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(-2**31 + 1, 2**31 - 1), st.sampled_from([0, 8, 16, Q, 30]))
+def test_the_float32_bits_of_a_q_value_are_numpys_rounding_of_it(x, q):
+    """fp.f32_bits (the twin of aoa_q_to_f32_bits) against numpy: x / 2^q is exact in a double,
+    its float32 rounded to nearest even."""
+    assert fp.f32_bits(x, q) == int(np.float32(x / 2.0**q).view(np.uint32))
+
+
+EXHAUSTIVE = r"""
+#include <stdio.h>
+#include <string.h>
+#include "aoa_types.h"
+static long bad;
+static void check(int32_t x, unsigned q)
+{
+  float f = (float)((double)x / (double)(1LL << q));  /* the FPU's conversion: to nearest, ties to even */
+  uint32_t u;
+  memcpy(&u, &f, 4);
+  if (u != aoa_q_to_f32_bits(x, q) && bad++ < 3) printf("x %d q %u: %08x, the FPU %08x\n", x, q, aoa_q_to_f32_bits(x, q), u);
+}
+int main(void)
+{
+  static const unsigned qs[3] = {16, AOA_QR, 30};
+  long long x;
+  int k;
+  for (x = -(1LL << 27); x <= (1LL << 27); x++) check((int32_t)x, AOA_QR);  /* every height up to 64 m, and rounding */
+  for (k = 0; k < 3; k++)
+    for (x = -2147483647LL; x <= 2147483647LL; x += 97) check((int32_t)x, qs[k]);  /* the whole int32 range */
+  printf("%ld bad\n", bad);
+  return 0;
+}
+"""
+
+
+def test_the_height_to_float32_conversion_is_the_fpus_for_every_value_of_a_range(fixed_tree, tmp_path):
+    """aoa_q_to_f32_bits (integers only: no soft-float call on an M0) against the host FPU's
+    double -> float conversion, for every Q AOA_QR value in +-2^27 and every 97th int32 in three formats."""
+    (tmp_path / "x.c").write_text(EXHAUSTIVE)
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", f"-I{fixed_tree}", str(tmp_path / "x.c"),
+                    "-o", str(tmp_path / "x")], check=True)
+    res = subprocess.run([str(tmp_path / "x")], capture_output=True, text=True, check=True)
+    assert res.stdout == "0 bad\n", res.stdout
 
 
 def test_no_float_instruction_remains_in_the_fixed_core(fixed_tree, tmp_path):

@@ -75,4 +75,37 @@ static inline int64_t aoa_q_div(int64_t n, int64_t d)
   return n < 0 ? -(int64_t)q : (int64_t)q;
 }
 
+/* x / 2^q (Q q) as the bits of the nearest IEEE-754 binary32, ties to even, by integer operations
+   only (an M0 links no soft-float helper): RL_STEPS' height and the log's z column
+   (codegen.fixedpoint.f32_bits); AOA_Q_BAD -> a quiet NaN; q <= 126 keeps every result normal */
+static inline uint32_t aoa_q_to_f32_bits(int32_t x, uint32_t q)
+{
+  const uint32_t sign = x < 0 ? 0x80000000u : 0u;
+  uint32_t a = x < 0 ? 0u - (uint32_t)x : (uint32_t)x, m;
+  uint32_t n = 31u;  /* the top bit of |x|: the value is 1.f 2^(n - q) */
+  if (x == AOA_Q_BAD) {
+    return 0x7FC00000u;
+  }
+  if (a == 0u) {
+    return 0u;
+  }
+  while (!(a >> n)) {
+    n--;
+  }
+  if (n <= 23u) {
+    m = a << (23u - n);  /* exact */
+  } else {
+    const uint32_t sh = n - 23u, rem = a & ((1u << sh) - 1u), half = 1u << (sh - 1u);
+    m = a >> sh;
+    if (rem > half || (rem == half && (m & 1u))) {
+      m++;  /* to nearest, ties to even */
+    }
+    if (m == 0x1000000u) {  /* rounded up to the next power of 2 */
+      m >>= 1;
+      n++;
+    }
+  }
+  return sign | ((n + 127u - q) << 23) | (m & 0x7FFFFFu);
+}
+
 #endif /* AOA_FIXED_H */

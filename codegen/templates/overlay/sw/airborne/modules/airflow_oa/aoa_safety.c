@@ -419,8 +419,7 @@ static void aoa_decision(aoa_t *m, int32_t a, aoa_real z)
   if (m->n_steps < AOA_STEPS_MAX) {  /* kept for RL_STEPS */
     aoa_step_rec_t *s = &m->steps[m->n_steps++];
     s->state = (uint8_t)m->state;
-    s->code = (uint8_t)a;
-    s->explore = (uint8_t)m->explore;
+    s->code = (uint8_t)((uint32_t)a | ((uint32_t)m->explore << 6));  /* explore 0-2, a code 1-3 */
     s->ep_tick = (uint16_t)m->ep_tick;
     s->z = z;
   } else {
@@ -653,7 +652,6 @@ void aoa_status(const aoa_t *m, aoa_status_t *out)
   out->config_hash = m->config_hash;
 }
 
-#if !AOA_FIXED
 /* RL_STEPS: the kept decisions, packed little-endian as pprzlink packs a message (docs/wire.md) */
 uint32_t aoa_steps_pack(const aoa_t *m, uint32_t first, uint32_t n, uint32_t end_tick, uint8_t *out)
 {
@@ -663,18 +661,24 @@ uint32_t aoa_steps_pack(const aoa_t *m, uint32_t first, uint32_t n, uint32_t end
     const aoa_step_rec_t *s = &m->steps[k];
     const uint32_t next = (k + 1u < m->n_steps) ? m->steps[k + 1u].ep_tick : end_tick;
     uint32_t d = next - s->ep_tick;
-    union { float f; uint32_t u; } z;
-    z.f = (float)s->z;  /* IEEE 754 float32, written little-endian as pprzlink does */
+#if AOA_FIXED
+    const uint32_t zb = aoa_q_to_f32_bits(s->z, AOA_QR);  /* the float32 nearest the Q AOA_QR height */
+#else
+    union { float f; uint32_t u; } zf;
+    uint32_t zb;
+    zf.f = (float)s->z;  /* IEEE 754 float32, written little-endian as pprzlink does */
+    zb = zf.u;
+#endif
     d = d > 0xFFFFu ? 0xFFFFu : d;
     out[o++] = s->state;
-    out[o++] = s->code;
-    out[o++] = s->explore;
+    out[o++] = (uint8_t)(s->code & 0x3Fu);
+    out[o++] = (uint8_t)(s->code >> 6);
     out[o++] = (uint8_t)(d & 0xFFu);
     out[o++] = (uint8_t)(d >> 8);
-    out[o++] = (uint8_t)(z.u & 0xFFu);
-    out[o++] = (uint8_t)((z.u >> 8) & 0xFFu);
-    out[o++] = (uint8_t)((z.u >> 16) & 0xFFu);
-    out[o++] = (uint8_t)(z.u >> 24);
+    out[o++] = (uint8_t)(zb & 0xFFu);
+    out[o++] = (uint8_t)((zb >> 8) & 0xFFu);
+    out[o++] = (uint8_t)((zb >> 16) & 0xFFu);
+    out[o++] = (uint8_t)(zb >> 24);
   }
 #else
   (void)m; (void)first; (void)n; (void)end_tick; (void)out; (void)k;
@@ -692,4 +696,3 @@ uint32_t aoa_steps_crc(const aoa_t *m, uint32_t end_tick)
   }
   return crc ^ 0xFFFFFFFFu;
 }
-#endif
