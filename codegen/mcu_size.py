@@ -157,6 +157,9 @@ def measure_target(d: Path, target: str, cc: str, overlay_core: Path) -> dict:
     entries = sorted({k for s in stacks for k in s if k != "program"})
     core_stack = {k: max(s.get(k, 0) for s in stacks) for k in entries}
     state = sym["mcu_probe_state"] - sym["mcu_probe_record"]
+    step = sym["mcu_probe_step"]   # the state holds AOA_STEPS_MAX of them (RL_STEPS)
+    steps = {"max": sym["mcu_probe_steps"] // step - 1, "record": step}
+    steps["bytes"] = steps["max"] * step
     ram = {"state": state, "static": image["data"] + image["bss"], "stack": max(core_stack.values())}
     ram["total"] = sum(ram.values())
     replay = {}
@@ -166,7 +169,7 @@ def measure_target(d: Path, target: str, cc: str, overlay_core: Path) -> dict:
                                 "sha256": hashlib.sha256(mcu).hexdigest()[:16], "equal_to_host": mcu == host}
     return {"flags": " ".join(arch), "entry_points": roots,
             "flash": {"total": image["text"] + image["data"], **by_origin}, "core_by_object": by_object,
-            "ram": ram, "log_record": sym["mcu_probe_record"], "sign_verifier": sym["mcu_probe_verifier"], "core_stack": core_stack,
+            "ram": ram, "log_record": sym["mcu_probe_record"], "steps": steps, "sign_verifier": sym["mcu_probe_verifier"], "core_stack": core_stack,
             "program_stack": max(s.get("program", 0) for s in stacks),
             "external": external_symbols(nm, objs), "float_helpers": float_helpers(nm, objs), "arch": cpu_arch(readelf, d / "replay.elf"), "replay": replay}
 
@@ -195,12 +198,18 @@ def problems(rep: dict) -> tuple[list[str], list[str]]:
     return over, failed
 
 
+def _steps(r: dict) -> str:
+    s = r.get("steps")   # a report from before the fixed core kept its steps: none
+    return "-" if s is None else f"{s['bytes']} ({s['max']} x {s['record']})"
+
+
 def table(rep: dict) -> str:
     """The short table of the report (docs/mcu.md's generated block shows it)."""
     b = rep["budget"]
     lines = [f"| target (`{rep['numeric']}` core, gcc {rep['compiler']}, -Os) | flash B (core + libgcc + libc) "
-             f"| RAM B without the log ring (state + static + stack) | + per log record | + signing verifier "
-             f"| M0 float helpers | qemu replay = host |", "|---|---|---|---|---|---|---|"]
+             f"| RAM B without the log ring (state + static + stack) | of the state: RL_STEPS buffer "
+             f"| + per log record | + signing verifier | M0 float helpers | qemu replay = host |",
+             "|---|---|---|---|---|---|---|---|"]
     for t, r in rep["targets"].items():
         f, ram = r["flash"], r["ram"]
         same = all(x["equal_to_host"] for x in r["replay"].values())
@@ -208,7 +217,7 @@ def table(rep: dict) -> str:
         helpers = str(len(r["float_helpers"])) if t == "cortex-m0" else "-"
         lines.append(f"| {t} | {f['total']} ({f['core']} + {f['libgcc']} + {f['libc']}) of {b['flash']} "
                      f"| {ram['total']} ({ram['state']} + {ram['static']} + {ram['stack']}) of {b['ram']} "
-                     f"| {r['log_record']} | {r['sign_verifier']} | {helpers} | {'yes' if same else 'NO'}, {ticks} ticks |")
+                     f"| {_steps(r)} | {r['log_record']} | {r['sign_verifier']} | {helpers} | {'yes' if same else 'NO'}, {ticks} ticks |")
     return "\n".join(lines)
 
 

@@ -12,6 +12,8 @@
 #              MCU_ENFORCE=1 enforces the budget for float too.
 #   MCU_TARGETS="cortex-m4 cortex-m0" (cortex-m4f: with the FPU, hard float, also known)
 #   MCU_TICKS=N  record and replay the first N ticks of each mode only (default all: every policy flown)
+#   MCU_STEPS_MAX=N  decisions the core keeps for RL_STEPS (AOA_STEPS_MAX; default 40: what the 2 KiB
+#              RAM budget leaves; an episode with more sends none, docs/mcu.md)
 # Output in build/mcu/ (MCU_DIR=...): TARGET/core (the core's objects without the ring, sized),
 # TARGET/replay-core (with it, replayed), TARGET/replay.elf,
 # TARGET/out-inject<M>.txt beside host-inject<M>.txt, size.json; the report also goes to
@@ -22,6 +24,7 @@ MCU_RESULT   ?= bench/results/mcu_size.json
 NUMERIC      ?= fixed
 MCU_TARGETS  ?= cortex-m4 cortex-m0
 MCU_TICKS    ?= all
+MCU_STEPS_MAX ?= 40
 MCU_ENFORCE  ?= $(if $(filter fixed,$(NUMERIC)),1,0)
 MCU_CC       ?= arm-none-eabi-gcc
 QEMU_SYSTEM  ?= qemu-system-arm
@@ -40,7 +43,7 @@ MCU_CORE     := $(MCU_DIR)/overlay/sw/airborne/modules/airflow_oa
 MCU_TRACE    := $(MCU_DIR)/trace-$(MCU_TICKS)
 MCU_NUMERIC  := $(if $(filter-out float,$(NUMERIC)),--numeric $(NUMERIC))
 # the variant's defines, as sim.extension.NUMERIC_DEFINES builds it for the host
-MCU_DEFINES  := $(if $(filter fixed,$(NUMERIC)),-DAOA_FIXED=1)
+MCU_DEFINES  := $(if $(filter fixed,$(NUMERIC)),-DAOA_FIXED=1) -DAOA_STEPS_MAX=$(MCU_STEPS_MAX)
 
 .PHONY: mcu mcu-render mcu-build mcu-replay
 mcu: mcu-replay  ## the core for Cortex-M4 and Cortex-M0: sizes against the budget, a bare-metal trace replay under qemu-system-arm equal to the host (NUMERIC=fixed|float)

@@ -2,7 +2,8 @@
 
 Reference: every raw signal through Paparazzi's Butterworth4 (sim.filters.filter_signal,
 scipy sosfilt, started at steady state at the first sample), then Eq 10/12 in numpy
-float64. If sim/estimator.py exists it is compared as well.
+float64. If sim/estimator.py exists it is compared as well. The fixed core (AOA_FIXED) against
+its integer twin sim.estimator_fixed, bit for bit: F_ext,z/m every tick, k/m, the state bin.
 """
 from __future__ import annotations
 
@@ -106,10 +107,54 @@ def test_eq12_matches_float64_reference(runs):
     assert np.all(np.isfinite(f_c))
 
 
-def test_matches_sim_estimator(runs):
-    """The C module against sim.estimator (the project's Python reference), both entry points."""
+def _raw(tr: dict[str, np.ndarray]) -> np.ndarray:
+    """The trace's 13 raw signals, sim.estimator.RAW order."""
+    return np.column_stack([tr[k] for k in SIG] + [tr["rpm"][:, i] for i in range(4)])
+
+
+def run_fixed(tr: dict[str, np.ndarray]):
+    """The fixed core (AOA_FIXED 1) and sim.estimator_fixed on the same Q-format inputs, tick by tick:
+    the C and Python F_ext,z/m (Q real), state bins, and at the end k/m (Q k_over_m) and the flag."""
+    from sim.estimator_fixed import FixedEstimator, fixed_bin, to_q
+    from sim.extension import NUMERIC_DEFINES
+    xq = to_q(_raw(tr), P)
+    zq = to_q(np.column_stack([tr["z"]] * 13), P)[:, 0]
+    core = Core(1, P, inject=False, log=False, defines=NUMERIC_DEFINES["fixed"])
+    est = FixedEstimator(1, P)
+    n = len(xq)
+    c, py = np.empty((2, n), np.int64), np.empty((2, n), np.int64)
+    for t in range(n):
+        s = core.sensors
+        for j, k in enumerate(SIG):
+            s[k][0] = xq[t, j]
+        s["rpm"][0] = xq[t, 9:13]
+        s["z"][0] = zq[t]
+        core.step()
+        est.step(xq[t][None])
+        c[0, t] = core.out["f_ext_z"][0]
+        c[1, t] = core.lib.aoa_bin(int(c[0, t]))
+        py[0, t], py[1, t] = int(est.f_ext_z[0]), int(fixed_bin(est.f_ext_z, P)[0])
+    flags = core.status(0)["flags"] & int(StatusFlag.K_OVER_M_DEFAULT)
+    return (c, int(core.out["k_over_m"][0]), bool(flags)), (py, int(est.k[0]), bool(est.k_default[0]))
+
+
+@pytest.mark.parametrize("numeric", ["float", "fixed"])
+def test_matches_sim_estimator(runs, numeric):
+    """The C module against its Python reference: the float core against sim.estimator (both entry
+    points, to 1e-5 of Eq 12's terms), the fixed core against sim.estimator_fixed bit for bit."""
     from sim.estimator import RAW, Estimator, estimate_log
     tr, (f_own, km_own, scale), (f_c, km_c, _) = runs
+    if numeric == "fixed":
+        from codegen.fixedpoint import formats
+        (c, km_cq, dflt_c), (py, km_py, dflt_py) = run_fixed(tr)
+        np.testing.assert_array_equal(c, py)
+        assert km_cq == km_py and dflt_c == dflt_py is False
+        q = formats(P)
+        # and the integer core is the float one to within its formats (the twin is no copy of a wrong core)
+        assert km_py / 2.0 ** q["k_over_m"] == pytest.approx(km_c, rel=1e-4)
+        assert np.max(np.abs(py[0] / 2.0 ** q["real"] - f_c)) < 2e-3
+        assert len(set(py[1])) > 2           # the flight crosses state bins
+        return
     log = {k: tr[k].astype(np.float32).astype(np.float64) for k in SIG}
     for i in range(4):
         log[f"rpm_{i + 1}"] = tr["rpm"][:, i].astype(np.float32).astype(np.float64)
@@ -199,6 +244,28 @@ def test_bad_first_tick_does_not_poison_the_rotor_gain(kind):
         feed(core, tr, t)
         core.step()
     assert core.status(0)["flags"] & int(StatusFlag.K_OVER_M_DEFAULT) == 0
+
+
+@pytest.mark.parametrize("case", ["nan", "zero_rpm", "inf_acc", "rotor_gain_off", "all_bad", "absurd"])
+def test_the_fixed_core_equals_its_python_twin_on_bad_samples_and_refused_gains(case):
+    """Bad first ticks, a burst of bad samples, an implausible Eq 10 gain, too few good ticks and
+    absurd values mid-flight: sim.estimator_fixed follows the fixed core bit for bit, flag included."""
+    tr = trace(INIT + 300, seed=13)
+    if case in ("nan", "zero_rpm", "inf_acc"):
+        tr = _first_ticks_bad(tr, case, 20)
+    elif case == "rotor_gain_off":
+        tr["rpm"] = tr["rpm"] * np.sqrt(KM_TRUE / (2.0 * P.vehicle.k_over_m))
+    elif case == "all_bad":
+        tr["rpm"][: SETTLE + (INIT - SETTLE) // 2 + 10] = np.nan
+    else:
+        tr["acc_z"][INIT + 10] = np.nan
+        tr["rpm"][INIT + 20, 2] = np.inf
+        tr["w"][INIT + 30] = 1e30
+        tr["p"][INIT + 40] = -1e7
+    (c, km_c, dflt_c), (py, km_py, dflt_py) = run_fixed(tr)
+    np.testing.assert_array_equal(c, py)
+    assert (km_c, dflt_c) == (km_py, dflt_py)
+    assert dflt_c == (case in ("rotor_gain_off", "all_bad"))
 
 
 @pytest.mark.parametrize("case", ["rotor_gain_off", "all_bad"])

@@ -4,6 +4,7 @@ from them alone and gets the Q it gets from the CSV logs of the same episodes.
 The logs compared against are the C logger's, read by harness.episode_log's own row parser; the
 sessions are real processes on a real Ivy bus (harness.bus_session)."""
 import gzip
+import re
 import struct
 import threading
 import zlib
@@ -29,12 +30,15 @@ P = load_params("bebop1")
 N_TRAIN, N_EVAL, SEED = 10, 2, 3
 
 
-@pytest.fixture(scope="module")
-def sessions(tmp_path_factory):
-    """The same episodes (seeds) flown twice over a real bus: logs over FTP, and RL_STEPS only."""
-    out = tmp_path_factory.mktemp("telemetry")
-    return {t: (run(out / t, n_train=N_TRAIN, n_eval=N_EVAL, seed=SEED, progress=False, transport=t), out / t)
-            for t in ("ftp", "telemetry")}
+@pytest.fixture(scope="module", params=["float", "fixed"])
+def sessions(request, tmp_path_factory):
+    """The same episodes (seeds) flown twice over a real bus: logs over FTP, and RL_STEPS only; by
+    the float core (the Bebop's) and by the integer-only core (the STM32 boards', docs/fixed_point.md:
+    its log's z column and its steps' height the same float32)."""
+    out = tmp_path_factory.mktemp(f"telemetry_{request.param}")
+    return {"numeric": request.param,
+            **{t: (run(out / t, n_train=N_TRAIN, n_eval=N_EVAL, seed=SEED, progress=False, transport=t,
+                       numeric=request.param), out / t) for t in ("ftp", "telemetry")}}
 
 
 def test_the_q_learned_by_telemetry_equals_the_q_from_the_csv_logs(sessions):
@@ -88,6 +92,11 @@ def test_the_parts_sent_are_the_steps_of_the_log_of_the_same_episode(sessions):
     for e in range(1, N_TRAIN + N_EVAL + 1):
         log = d_ftp / "ground" / "logs" / f"ep{e}.csv.gz"
         header, rows, tr = _log_rows(log)
+        if sessions["numeric"] == "fixed":   # the fixed core's log: 6 decimals, but z as its steps carry it
+            col = header.split(",")
+            vz, z = ([r.split(",")[col.index(c)] for r in rows] for c in ("vz", "z"))
+            assert all(re.fullmatch(r"-?\d+(\.\d{1,6})?", v) for v in vz)
+            assert any(len(v.replace("-", "").replace("0.", "")) > 6 for v in z)
         mine = parts_of_rows(header, rows, int(tr[1]), int(tr[2]), int(tr[4]), float(tr[5]))
         got = read_json(d_tm / "ground" / "steps" / f"ep{e}.json")
         # the same fields (the reward a float32 on the wire, the signature all 0: unsigned)
@@ -238,10 +247,11 @@ def test_signed_parts_are_learned_and_a_forged_part_is_refused(tmp_path, monkeyp
     assert st.sign_refused == {"unsigned": 1} and sent[(2, 0)] >= 2
 
 
-def test_the_full_chain_learns_the_same_by_telemetry(tmp_path):
+@pytest.mark.parametrize("numeric", ["float", "fixed"])
+def test_the_full_chain_learns_the_same_by_telemetry(tmp_path, numeric):
     """The full chain (the module's own estimator on the true vehicle's sensors): the same Q by
-    RL_STEPS as from the logs, over a real bus."""
-    s = {t: run(tmp_path / t, n_train=3, n_eval=1, seed=2, progress=False, transport=t, chain="full")
+    RL_STEPS as from the logs, over a real bus, with either core."""
+    s = {t: run(tmp_path / t, n_train=3, n_eval=1, seed=2, progress=False, transport=t, chain="full", numeric=numeric)
          for t in ("ftp", "telemetry")}
     assert all(x["lost"] == [] == x["rejected"] for x in s.values())
     q = {t: np.asarray(read_json(tmp_path / t / "ground" / "ground_checkpoint.json")["critic"]["q"]) for t in s}
