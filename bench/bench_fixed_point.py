@@ -11,7 +11,7 @@ episode tick the logs give F_ext,z/m, the state and the action; per episode the 
 Figures: max |F_ext,z/m fixed - float| over the ticks both flew identically up to then, the share of
 ticks with the same state bin and the same action, the share of episodes with the same outcome
 (every episode of every agent, also after a difference: a different outcome changes the agent's
-Q table and so its later episodes, which still count). Writes docs/fixed_point.json, the worst
+Q table and so its later episodes, which still count). Writes bench/results/fixed_point.json, the worst
 episode's trace as docs/fixed_point_worst.png, then docs/fixed_point.md from the JSON
 (bench/fixed_point_doc.py). Host instructions per tick (callgrind) from bench_core_callgrind.py
 --numeric both when valgrind is there.
@@ -36,7 +36,7 @@ from codegen.protocol import Action  # noqa: E402
 from codegen.schema import load_params  # noqa: E402
 
 DOCS = ROOT / "docs"
-OUT = DOCS / "fixed_point.json"
+OUT = ROOT / "bench" / "results" / "fixed_point.json"
 PNG = DOCS / "fixed_point_worst.png"
 #: the acceptance figures of issue 19
 LIMITS = {"max_fext_diff": 0.005, "same_bin": 0.999, "same_action": 0.999, "same_outcome": 0.99}
@@ -174,7 +174,7 @@ def write_json(out: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="Fly the same episodes with the float and the fixed-point core "
-                                             "(paper mode and the full chain) and write docs/fixed_point.json, "
+                                             "(paper mode and the full chain) and write bench/results/fixed_point.json, "
                                              "docs/fixed_point_worst.png and docs/fixed_point.md.")
     ap.add_argument("--params", default="bebop1")
     ap.add_argument("--agents", type=int, default=40, help="agents per world (default 40)")
@@ -184,7 +184,7 @@ def main(argv=None) -> int:
     ap.add_argument("--worlds", default="paper,full", help="comma-separated: paper, full")
     ap.add_argument("--headline-seeds", default="", help="comma-separated seeds of the training study's headline "
                     "flown with both cores (100 agents x 500 episodes each; default none)")
-    ap.add_argument("--out", default=str(OUT), help="the JSON (default docs/fixed_point.json)")
+    ap.add_argument("--out", default=str(OUT), help="the JSON (default bench/results/fixed_point.json)")
     a = ap.parse_args(argv)
     if a.agents < 1 or a.train < 0 or a.eval < 0 or a.train + a.eval < 1:
         ap.error("--agents >= 1 and at least one episode per agent (--train, --eval)")

@@ -42,6 +42,9 @@ Note: the paper's Eq 12 treats the accelerometer reading as wd - g cos(phi)cos(t
 a real accelerometer (and sim.sensors) measures the specific force, which
 differs by the Coriolis terms q u - p v. They vanish in the vertical flights
 where Eq 12 is used; we keep Eq 12 exactly as written.
+
+The fixed core's variant of the same arithmetic (AOA_FIXED: Q-format integers, bit for bit with
+the C) is sim.estimator_fixed.FixedEstimator.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""docs/fixed_point.md is generated from the committed docs/fixed_point.json (bench/fixed_point_doc.py),
+"""docs/fixed_point.md is generated from the committed bench/results/fixed_point.json (bench/fixed_point_doc.py),
 and the committed run meets issue 19's figures over at least 100 episodes in each world."""
 from __future__ import annotations
 
@@ -13,13 +13,13 @@ import fixed_point_doc  # noqa: E402
 
 
 def test_the_report_is_the_rendering_of_its_json():
-    d = json.loads((ROOT / "docs/fixed_point.json").read_text())
+    d = json.loads((ROOT / "bench" / "results" / "fixed_point.json").read_text())
     assert (ROOT / "docs/fixed_point.md").read_text() == fixed_point_doc.render_doc(d)
     assert (ROOT / "docs/fixed_point_worst.png").stat().st_size > 10000
 
 
 def test_the_committed_run_meets_the_figures_of_the_issue():
-    d = json.loads((ROOT / "docs/fixed_point.json").read_text())
+    d = json.loads((ROOT / "bench" / "results" / "fixed_point.json").read_text())
     lim = d["limits"]
     assert set(d["worlds"]) == {"paper", "full"}
     for name, w in d["worlds"].items():
@@ -33,7 +33,7 @@ def test_the_committed_run_meets_the_figures_of_the_issue():
 
 def test_the_headline_with_the_fixed_core_is_within_the_float_cores_seed_spread():
     import re
-    d = json.loads((ROOT / "docs/fixed_point.json").read_text())
+    d = json.loads((ROOT / "bench" / "results" / "fixed_point.json").read_text())
     hl = d["headline"]
     assert len(hl) >= 3
     com = next(c for c in d["headline_committed"] if c["key"] == "share_80pct_saves")
