@@ -48,6 +48,8 @@ def derived(params) -> dict[str, Any]:
         "exec_delay_ticks": ep.exec_delay_ticks,
         "exec_at_period": int(ep.exec_at == "period"),
         "timeout_ticks": int(round(ep.timeout * freq)),
+        # RL_STEPS records a core keeps by default (AOA_STEPS_MAX): the longest episode's decisions
+        "steps_max": int(round(ep.timeout * freq)) // ep.decision_ticks + 2,
         "init_ticks": int(round(ep.init_hover_time * freq)),
         "init_settle_ticks": int(round(ep.init_settle_time * freq)),
         # no fresh height for this many ticks (0.25 s) aborts an episode

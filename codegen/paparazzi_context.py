@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from codegen.columns import NAMES as COLUMN_NAMES
-from codegen.derived import LOG_RING
+from codegen.derived import LOG_RING, derived
 from codegen.messages import DOWNLINK_SIGN_LINK, MESSAGES, PPRZ_TYPES, SIGNATURE_FIELDS, STEPS_PER_PART, Message
 from codegen.module_config import defines
 
@@ -182,6 +182,7 @@ def extra_context(params, messages: tuple[Message, ...] = MESSAGES, paparazzi: s
         # the log writer (a thread, files): only with the float core's log ring (the module XML)
         "log_sources": ["airflow_oa_log_writer.c"],
         "log_ring": LOG_RING,
+        "steps_max": derived(params)["steps_max"],
         "headers": generated_headers(),
         "flight_plan": {
             "start_height": float(ep.start_height),

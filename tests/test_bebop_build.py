@@ -1113,6 +1113,15 @@ def test_module_xml_selects_the_fixed_core_without_the_log_for_stm32(overlay):
     assert [f.get("name") for f in floats[0].findall("file")] == ["airflow_oa_log_writer.c"]
     assert floats[0].find("flag").get("value") == "pthread"
     assert floats[0].find("define").get("value") == "$(AIRFLOW_OA_LOG_RING)"
+    # every variant: the airframe's AIRFLOW_OA_STEPS_MAX sizes the RL_STEPS buffer (AOA_STEPS_MAX,
+    # aoa_core.h's default the longest episode's decisions otherwise), documented as a configure
+    common = [mk for mk in root.findall("makefile") if mk.get("cond") is None][0]
+    steps = [d for d in common.findall("define") if d.get("name") == "AOA_STEPS_MAX"]
+    assert [(d.get("value"), d.get("cond")) for d in steps] == [("$(AIRFLOW_OA_STEPS_MAX)", "ifdef AIRFLOW_OA_STEPS_MAX")]
+    doc = {c.get("name"): c.get("description") for c in root.find("doc").findall("configure")}
+    core_h = (overlay / MODDIR / "aoa_core.h").read_text()
+    default = re.search(r"#define AOA_STEPS_MAX (\d+)", core_h).group(1)
+    assert f"default the longest episode's, {default}," in doc["AIRFLOW_OA_STEPS_MAX"]
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None,
