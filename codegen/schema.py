@@ -63,6 +63,13 @@ def _b(section, name, doc):
     return Field(section, name, bool, "", None, None, doc)
 
 
+#: [task] choices: the obstacle, and the state signal each obstacle can be detected by
+OBSTACLES = ("ground", "ceiling", "wall")
+SIGNALS = ("f_ext_z", "f_ext_x", "f_ext_y", "tau_x", "tau_y")
+TASK_SIGNALS = {"ground": ("f_ext_z",), "ceiling": ("f_ext_z",), "wall": ("f_ext_x", "f_ext_y", "tau_x", "tau_y")}
+#: the task of a profile without [task]: the paper's ground task (a profile stays what it was)
+GROUND_TASK = {"obstacle": "ground", "signal": "f_ext_z", "heading": 0.0}
+
 FIELDS: tuple[Field, ...] = (
     Field("vehicle", "name", str, "", None, None, "profile name"),
     _f("vehicle", "mass", "kg", 0.05, 20.0, "take-off mass"),
@@ -260,10 +267,24 @@ FIELDS: tuple[Field, ...] = (
     _f("wall", "force_away", "N/kg", 0.0, 5.0, "specific force away from the wall at d_ref (assumed)"),
     _f("wall", "force_down", "N/kg", 0.0, 5.0,
        "downward specific force at d_ref (assumed); its torque on the wall-side rotor pair is the wall's torque"),
+    # the task (docs/profiles.md "The task"): optional, absent = the ground task; its distances are [episode]'s
+    _s("task", "obstacle", OBSTACLES,
+       "what the vehicle approaches: ground (below, the paper), ceiling (above) or wall (ahead or beside); "
+       "episode.start_height, z_term, z_ge, z_expl_min/max are distances to it, guidance.descent_speed the "
+       "approach speed"),
+    _s("task", "signal", SIGNALS,
+       "the state signal binned by [state]: f_ext_z (F_ext,z/m; ground, ceiling), f_ext_x / f_ext_y (F_ext/m "
+       "along body x, the wall ahead / body y, the wall on the right), tau_x / tau_y (the wall's roll / pitch "
+       "torque per inertia, wall on the right / ahead)"),
+    _f("task", "heading", "deg", -180.0, 180.0,
+       "wall: the approach direction in the arena, from local east toward north (the vehicle flies along it "
+       "to the wall); ground and ceiling: 0"),
 )
 
 #: sections only a true vehicle's profile has (the full chain's vehicle, sensors and world): all keys or none
 TRUTH_SECTIONS: tuple[str, ...] = ("chain", "sensors", "ceiling", "wall")
+#: sections a profile may leave out (all keys or none): the truth's, and [task] (absent: GROUND_TASK)
+OPTIONAL_SECTIONS: tuple[str, ...] = TRUTH_SECTIONS + ("task",)
 
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(f.section for f in FIELDS))
 
@@ -296,10 +317,14 @@ class Params:
 
     def __init__(self, data: Mapping[str, Mapping[str, Any]], source: str = "<dict>"):
         clean = validate(data, source)
+        if clean.get("task") == GROUND_TASK:
+            del clean["task"]      # the ground task is a profile without [task]: same values, same keys
         self.source = source
         self._data = clean
         for sec in clean:
             setattr(self, sec, Section(sec, clean[sec]))
+        if "task" not in clean:
+            self.task = Section("task", GROUND_TASK)
 
     def __getattr__(self, name: str):
         if name in TRUTH_SECTIONS:
@@ -317,7 +342,7 @@ class Params:
         data = self.to_dict()
         for k, v in o.changes.items():
             sec, _, key = k.partition("__")
-            data.setdefault(sec, {})[key] = v
+            data.setdefault(sec, dict(GROUND_TASK) if sec == "task" else {})[key] = v
         return Params(data, f"{self.source} + {o.source}")
 
     def replace(self, **changes: Any) -> "Params":
@@ -325,9 +350,9 @@ class Params:
         data = self.to_dict()
         for k, v in changes.items():
             sec, _, key = k.partition("__")
-            if sec not in data or not key:
+            if (sec not in data and sec != "task") or not key:
                 raise ParamError(f"replace(): {k!r} is not section__key")
-            data[sec][key] = v
+            data.setdefault(sec, dict(GROUND_TASK) if sec == "task" else {})[key] = v
         return Params(data, self.source + " (modified)")
 
 
@@ -344,8 +369,8 @@ def as_flown(p: Params) -> Params:
     1 s, or an overlay's, e.g. the reconciled climb). The one owner of this choice (docs/fullchain.md
     "The save as flown")."""
     fl = p.flight
-    if not fl.save_as_flown:
-        return p
+    if not fl.save_as_flown or p.task.obstacle != "ground":
+        return p              # the flown save is the ground's throttle climb; a ceiling's or wall's is [episode]'s
     ticks = int(round(fl.save_time * p.episode.freq))
     ep = p.episode
     if ep.save_form == "throttle" and ep.save_throttle == fl.save_throttle and ep.save_ticks == ticks:
@@ -413,7 +438,7 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
                 raise ParamError(f"{source}: unknown key {sec}.{key}; remove it or check the spelling")
     for f in FIELDS:
         where = f"{source}: {f.section}.{f.name}"
-        if f.section in TRUTH_SECTIONS and f.section not in data:
+        if f.section in OPTIONAL_SECTIONS and f.section not in data:
             continue
         if f.name not in data.get(f.section, {}):
             rng = f" ({f.lo}..{f.hi} {f.unit})".rstrip() if f.lo is not None else ""
@@ -424,6 +449,18 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
         raise ParamError(f"{source}: need wall.d_min <= wall.d_ref < wall.onset, got "
                          f"{wl['d_min']}, {wl['d_ref']}, {wl['onset']}")
     ep = out["episode"]
+    tk = out.get("task")
+    if tk is not None:
+        ok = TASK_SIGNALS[tk["obstacle"]]
+        if tk["signal"] not in ok:
+            raise ParamError(f"{source}: task.signal = {tk['signal']!r} does not sense a {tk['obstacle']}; "
+                             f"use one of {', '.join(ok)}")
+        if tk["obstacle"] != "ground" and ep["save_form"] != "climb":
+            raise ParamError(f"{source}: task.obstacle = {tk['obstacle']!r} needs episode.save_form = \"climb\" "
+                             f"(a save moves away from the obstacle at save_climb_speed; a throttle save only "
+                             f"climbs), got {ep['save_form']!r}; set it or use --task {tk['obstacle']}")
+        if tk["obstacle"] != "wall" and tk["heading"] != 0.0:
+            raise ParamError(f"{source}: task.heading = {tk['heading']}: only a wall task has a heading; set 0")
     if not ep["z_term"] < ep["z_ge"] < ep["start_height"]:
         raise ParamError(f"{source}: need episode.z_term < episode.z_ge < episode.start_height, got "
                          f"{ep['z_term']}, {ep['z_ge']}, {ep['start_height']}")

@@ -20,6 +20,7 @@ The plant is part of the one cffi extension (sim.extension: core, plant, full ch
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -29,6 +30,7 @@ from sim import extension
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.plant import G, VerticalPlant, reset_selection
 from sim.quadrotor import VerticalDynamics
+from sim.task_world import task_world
 from sim.vertical_loop import (CLIMB, FF_MAX, HOVER, REF_OMEGA, REF_ZETA, THROTTLE, ThrottleMap,
                                VerticalLoop)
 
@@ -57,13 +59,14 @@ class CVerticalPlant:
 
     hover_state = VerticalPlant.hover_state
     f_ext_at = VerticalPlant.f_ext_at
+    ceiling_contact = VerticalPlant.ceiling_contact
 
     def set_hover_height(self, z_sp) -> None:
         """VerticalPlant.set_hover_height, every vehicle off the descent memo first (it writes state)."""
         self.lib.cplant_memo_release(self.c_plant)
         VerticalPlant.set_hover_height(self, z_sp)
 
-    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True, ext=None):
+    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True, ext=None, world=None):
         if n < 1:
             raise ValueError(f"n = {n}: need at least one vehicle")
         # ext: the (ffi, lib) pair of sim.extension to share (a Core's); default build()
@@ -105,6 +108,11 @@ class CVerticalPlant:
         pl.ge_zmin, pl.ge_c1, pl.ge_g_e = self.ge.z_min, eq.c1, G + self.ge.e
         for k, (c2, coef) in enumerate(eq.terms):
             pl.ge_c2[k], pl.ge_coef[k] = c2, coef
+        self.world = w = task_world(params) if world is None else world   # the task's world (sim.task_world)
+        pl.world = w.kind
+        for f in dataclasses.fields(w):
+            if f.name != "kind":
+                setattr(pl, f.name, getattr(w, f.name))
 
         self.z, self.vz, self.acc_z, self.omega, self.f_ext = (st[k] for k in ("z", "vz", "acc_z", "omega", "f_ext"))
         self.loop = SimpleNamespace(variant=lp.variant, authors=lp.authors, adapt=lp.adapt, mode=self._mode_state,

@@ -22,6 +22,7 @@ import numpy as np
 from codegen.protocol import Column, CommandMode, save_command
 from sim.groundeffect import Eq18Batch, GroundEffect
 from sim.quadrotor import VerticalDynamics
+from sim.task_world import CEILING, GROUND, WALL, task_world
 from sim.vertical_loop import CLIMB, HOVER, THROTTLE, ThrottleMap, VerticalLoop
 
 G = 9.81
@@ -78,12 +79,14 @@ class VerticalPlant:
 
     CLIMB, HOVER, THROTTLE = CLIMB, HOVER, THROTTLE
 
-    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True):
+    def __init__(self, n: int, params, variant: str | None = None, airflow: bool = True, world=None):
         if n < 1:
             raise ValueError(f"n = {n}: need at least one vehicle")
         self.n = n
         self.params = params
         self.airflow = bool(airflow)
+        # the task's world (sim.task_world): z, vz the distance to the obstacle and its rate
+        self.world = task_world(params) if world is None else world
         self.loop = VerticalLoop(n, params, variant)
         self.variant = self.loop.variant
         self.map = ThrottleMap(params)
@@ -107,6 +110,8 @@ class VerticalPlant:
         return omega, self.map.cmd_for_accel(thrust)
 
     def f_ext_at(self, z: np.ndarray) -> np.ndarray:
+        if self.world.kind != GROUND:
+            return self.world.force(z)
         out = np.empty(z.shape)
         Eq18Batch(z.size, self.ge).evaluate(z.ravel(), out.ravel())
         return out
@@ -120,10 +125,14 @@ class VerticalPlant:
         mask, z0a = picked
         sel = slice(None) if mask is None else mask
         omega, cmd = self.hover_state(z0a)
-        self.loop.reset(mask, -z0a if mask is None else self._full(-z0a, mask), cmd if mask is None
+        zn = self.world.ned_of(z0a)                      # the NED height (ground: -z0)
+        self.loop.reset(mask, zn if mask is None else self._full(zn, mask), cmd if mask is None
                         else self._full(cmd, mask))
-        self.dyn.reset(mask, -z0a if mask is None else self._full(-z0a, mask),
+        self.dyn.reset(mask, zn if mask is None else self._full(zn, mask),
                        omega if mask is None else self._full(omega, mask))
+        if self.world.kind == WALL:                      # the wall's speed loop holds the distance; level
+            self.loop.z_sp[sel] = z0a
+            self.dyn.acc_z[sel] = -G
         self.z[sel] = z0a
         self.vz[sel] = 0.0
         self.f_ext[sel] = self.f_ext_at(z0a) if self.airflow else 0.0
@@ -140,23 +149,69 @@ class VerticalPlant:
         speed set-point, up positive [m/s] (CLIMB); throttle: direct throttle in
         [0, 1] (THROTTLE). HOVER holds the height at which HOVER was entered.
         """
-        dyn = self.dyn
-        np.negative(vz_sp, out=self._zd_sp)
+        dyn, kind = self.dyn, self.world.kind
+        if kind == WALL:
+            self._wall_step(np.asarray(mode), np.asarray(vz_sp, dtype=np.float64))
+            return
+        if kind == CEILING:
+            np.copyto(self._zd_sp, vz_sp)                # away from the ceiling is down, NED +
+        else:
+            np.negative(vz_sp, out=self._zd_sp)
         cmd = self.loop.run(mode, self._zd_sp, throttle, dyn.z_ned, dyn.w, dyn.wd)
         self.map.omega(cmd, self._omega_cmd)
         dyn.step(self._omega_cmd, self.f_ext if self.airflow else None)
         if dyn.z_ned.max() >= 0.0:
             self.ground_contact()
+        if kind == CEILING:
+            self.ceiling_contact()
+            np.add(dyn.z_ned, self.world.ceil_z, out=self.z)   # the distance below the ceiling
+            np.copyto(self.vz, dyn.w)
+            if self.airflow:
+                self.f_ext[:] = self.world.force(self.z)
+            return
         np.negative(dyn.z_ned, out=self.z)
         np.negative(dyn.w, out=self.vz)
         if self.airflow:
             self._eq18.evaluate(self.z, self.f_ext)
 
+    def ceiling_contact(self) -> None:
+        """Ceiling contact (the ceiling world): height clamped at the ceiling; upward motion stopped."""
+        dyn, top = self.dyn, -self.world.ceil_z
+        on = dyn.z_ned <= top
+        dyn.z_ned[on] = top
+        up = on & (dyn.w < 0.0)
+        dyn.w[up] = 0.0
+        dyn.wd[up] = 0.0
+
+    def _wall_step(self, mode: np.ndarray, vz_sp: np.ndarray) -> None:
+        """The wall world's tick (sim.task_world; plant.c wall_step): the distance z and its rate vz
+        under a first-order speed loop, CLIMB at vz_sp, HOVER a P loop on the distance held since it was
+        entered; the wall's push on the speed, semi-implicit Euler; a contact stops at the wall."""
+        w, loop = self.world, self.loop
+        d, v = self.z.copy(), self.vz.copy()
+        new = mode != loop.mode
+        loop.mode[new] = mode[new]
+        loop.z_sp[new] = d[new]
+        v_sp = np.where(mode == CLIMB, vz_sp, np.where(mode == HOVER, (loop.z_sp - d) * w.wl_kp, 0.0))
+        a = (v_sp - v) * w.wl_inv_tau
+        a = a + self.f_ext * w.wl_push
+        v = v + a * loop.dt
+        d = d + v * loop.dt
+        hit = d <= 0.0
+        d[hit] = 0.0
+        v[hit & (v < 0.0)] = 0.0
+        self.dyn.wd[:] = a
+        self.z[:] = d
+        self.vz[:] = v
+        if self.airflow:
+            self.f_ext[:] = w.force(d)
+
     def set_hover_height(self, z_sp: np.ndarray) -> None:
         """Height set-point [m, up] of the vehicles in HOVER (Paparazzi's guidance_v_set_z);
         a vehicle entering HOVER otherwise holds the height it entered at."""
         hov = self.loop.mode == HOVER
-        self.loop.z_sp[hov] = -np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
+        zs = np.broadcast_to(np.asarray(z_sp, dtype=np.float64), (self.n,))[hov]
+        self.loop.z_sp[hov] = zs if self.world.kind == WALL else self.world.ned_of(zs)   # plant.c cplant_hover_sp
 
     def ground_contact(self) -> None:
         """Ground contact: height clamped at 0; downward motion stopped."""

@@ -153,7 +153,7 @@ class Reference:
                 return                 # between episodes: its world stands still
             lib.cplant_step_one(self.pl, i, mode, float(cmd["vz_sp"][i]), self._thr)
             if self.hover_z and pl.loop.mode[i] == MODE_OF_COMMAND[CommandMode.HOVER]:
-                pl.loop.z_sp[i] = -float(cmd["z_sp"][i])
+                pl.loop.z_sp[i] = lib.cplant_hover_sp(self.pl, float(cmd["z_sp"][i]))
         else:
             lib.cfull_step_one(self.fc, self.pl, i, mode, float(cmd["vz_sp"][i]), self._thr,
                                float(cmd["z_sp"][i]), 1)

@@ -108,6 +108,46 @@ double cplant_eq18(const cplant_t *pl, double z)
   return eq18(pl, z);
 }
 
+/* the task's world (sim/task_world.py TaskWorld.force): the ceiling's Eq 2 for a level hover,
+   -g quad_gain (1 / (1 - R^2/K1 / (c + K2)^2) - 1), c clamped at c_min; the wall's signal
+   amp exp(-(d - d_ref)/lam), d clamped at d_min */
+#define WORLD_GROUND 0
+#define WORLD_CEILING 1
+#define WORLD_WALL 2
+
+static inline double force(const cplant_t *pl, double d)
+{
+  double c, t;
+  if (pl->world == WORLD_GROUND) {
+    return eq18(pl, d);
+  }
+  if (pl->world == WORLD_CEILING) {
+    c = d < pl->cl_cmin ? pl->cl_cmin : d;
+    t = c + pl->cl_k2;
+    t = t * t;
+    t = 1.0 / (1.0 - pl->cl_r2_k1 / t);
+    return (t - 1.0) * pl->cl_neg_g_gain;
+  }
+  c = d < pl->wl_dmin ? pl->wl_dmin : d;
+  return exp((c - pl->wl_dref) * pl->wl_neg_inv_lam) * pl->wl_amp;
+}
+
+double cplant_force(const cplant_t *pl, double d)
+{
+  return force(pl, d);
+}
+
+/* the NED height of distance d in the vertical plant (ground: -d, as before; ceiling: d - ceil_z) */
+static inline double ned_of(const cplant_t *pl, double d)
+{
+  return pl->world == WORLD_CEILING ? d - pl->ceil_z : -d;
+}
+
+double cplant_hover_sp(const cplant_t *pl, double z_sp)
+{
+  return pl->world == WORLD_WALL ? z_sp : ned_of(pl, z_sp);
+}
+
 /* VerticalPlant.reset: hover_state, VerticalLoop.reset, VerticalDynamics.reset, SosFilter.reset */
 void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0)
 {
@@ -115,15 +155,16 @@ void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0)
   for (j = 0; j < m; j++) {
     long i = (long)idx[j];
     double z = z0[j];
-    double f = pl->airflow ? eq18(pl, z) : 0.0;
+    double zn = ned_of(pl, z);
+    double f = pl->airflow ? force(pl, z) : 0.0;
     /* hover_state: wd = g - thrust + F_ext = 0 */
     double thrust = G + f;
     double om = sqrt(thrust / pl->k4);
     double hc = thrust / pl->hover_den * MAX_PPRZ;
     double ff;
     /* loop: reference at (z, 0, 0), climb mode, adaptive estimate converged */
-    pl->z_ref[i] = -z;
-    pl->z_sp[i] = -z;
+    pl->z_ref[i] = zn;
+    pl->z_sp[i] = pl->world == WORLD_WALL ? z : zn;
     pl->zd_ref[i] = 0.0;
     pl->zdd_ref[i] = 0.0;
     pl->mode[i] = CLIMB;
@@ -140,14 +181,14 @@ void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0)
     pl->sum_err[i] = pl->ki_pos ? clip(-(hc - ff) / pl->ki256, -SUM_ERR_MAX, SUM_ERR_MAX) : 0.0;
     pl->spd_y[i] = pl->spd_x1[i] = pl->spd_x2[i] = pl->spd_y2[i] = 0.0;
     /* dynamics: at rest, actuator filter at steady state */
-    pl->z_ned[i] = -z;
+    pl->z_ned[i] = zn;
     pl->w[i] = 0.0;
     pl->wd[i] = 0.0;
     pl->omega[i] = pl->act_x1[i] = pl->act_x2[i] = pl->act_y2[i] = om;
-    pl->acc_z[i] = pl->neg_k4 * (om * om);
+    pl->acc_z[i] = pl->world == WORLD_WALL ? -G : pl->neg_k4 * (om * om);
     pl->z[i] = z;
     pl->vz[i] = 0.0;
-    pl->f_ext[i] = pl->airflow ? eq18(pl, z) : 0.0;
+    pl->f_ext[i] = pl->airflow ? force(pl, z) : 0.0;
     if (pl->memo_len) {   /* row 0 is this reset at memo_z0; off any chain */
       int64_t *at = pl->memo_at + 4 * i;
       at[0] = z == pl->memo_z0 ? 0 : -1;
@@ -302,6 +343,23 @@ static inline void dynamics(cplant_t *pl, long i, double cmd)
     }
     acc = acc > -G ? -G : acc;   /* np.minimum(acc, -g) */
   }
+  if (pl->world == WORLD_CEILING) {
+    /* ceiling contact (VerticalPlant.ceiling_contact): height clamped at ceil_z, upward motion stopped */
+    if (z_ned <= -pl->ceil_z) {
+      z_ned = -pl->ceil_z;
+      if (w < 0.0) {
+        w = 0.0;
+        wd = 0.0;
+      }
+    }
+    pl->acc_z[i] = acc;
+    pl->wd[i] = wd;
+    pl->w[i] = w;
+    pl->z_ned[i] = z_ned;
+    pl->z[i] = z_ned + pl->ceil_z;   /* the distance below the ceiling, and its rate */
+    pl->vz[i] = w;
+    return;
+  }
   pl->acc_z[i] = acc;
   pl->wd[i] = wd;
   pl->w[i] = w;
@@ -310,9 +368,44 @@ static inline void dynamics(cplant_t *pl, long i, double cmd)
   pl->vz[i] = -w;
 }
 
+/* the wall world's tick (VerticalPlant._wall_step): distance d = z, its rate v = vz; the speed
+   set-point vz_sp (CLIMB), a P loop on the distance held since HOVER was entered (z_sp), 0 else;
+   v' = (v_sp - v) / tau + push f_ext, semi-implicit Euler; a contact stops at the wall */
+static inline void wall_step(cplant_t *pl, long i, int64_t mode, double vz_sp)
+{
+  double d = pl->z[i], v = pl->vz[i], v_sp = 0.0, a;
+  if (mode != pl->mode[i]) {
+    pl->mode[i] = mode;
+    pl->z_sp[i] = d;
+  }
+  if (mode == CLIMB) {
+    v_sp = vz_sp;
+  } else if (mode == HOVER) {
+    v_sp = (pl->z_sp[i] - d) * pl->wl_kp;
+  }
+  a = (v_sp - v) * pl->wl_inv_tau;
+  a = a + pl->f_ext[i] * pl->wl_push;
+  v = v + a * pl->dt;
+  d = d + v * pl->dt;
+  if (d <= 0.0) {
+    d = 0.0;
+    v = v < 0.0 ? 0.0 : v;
+  }
+  pl->wd[i] = a;
+  pl->z[i] = d;
+  pl->vz[i] = v;
+}
+
 /* VerticalPlant.step for vehicle i: the loop on the true state, then the dynamics */
 static inline void step_one(cplant_t *pl, long i, int64_t mode, double zd_sp, cplant_in_t throttle)
 {
+  if (pl->world != WORLD_GROUND) {
+    if (pl->world == WORLD_WALL) {
+      wall_step(pl, i, mode, -zd_sp);
+      return;
+    }
+    zd_sp = -zd_sp;   /* ceiling: away from it is down, NED + */
+  }
   dynamics(pl, i, guidance(pl, i, mode, zd_sp, throttle, pl->z_ned[i], pl->w[i], pl->wd[i]));
 }
 
@@ -328,7 +421,7 @@ void cplant_dynamics(cplant_t *pl, long i, double cmd)
   own_state(pl, i, 1);
   dynamics(pl, i, cmd);
   if (pl->airflow) {
-    pl->f_ext[i] = eq18(pl, pl->z[i]);
+    pl->f_ext[i] = force(pl, pl->z[i]);
   }
 }
 
@@ -381,7 +474,7 @@ static inline void step_own(cplant_t *pl, long i, command_t c, const cplant_in_t
 {
   step_one(pl, i, c.mode, -c.vz, *throttle);
   if (pl->airflow) {
-    pl->f_ext[i] = eq18(pl, pl->z[i]);
+    pl->f_ext[i] = force(pl, pl->z[i]);
   }
 }
 
@@ -547,7 +640,11 @@ void cplant_step(cplant_t *pl, const int64_t *mode, const cplant_in_t *vz_sp, co
     step_one(pl, i, mode[i], -in_at(vz, i), thr);
   }
   /* Eq 18 at the new heights, for the next tick (a separate, branch-free loop) */
-  if (pl->airflow) {
+  if (pl->airflow && pl->world != WORLD_GROUND) {
+    for (i = 0; i < pl->n; i++) {
+      pl->f_ext[i] = force(pl, pl->z[i]);
+    }
+  } else if (pl->airflow) {
     const cplant_t c = *pl;
     double *restrict f = pl->f_ext;
     const double *restrict z = pl->z;

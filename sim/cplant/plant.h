@@ -45,6 +45,12 @@ typedef struct {
   cplant_sos_t act, spd;                  /* actuator and (authors) speed filter */
   /* Eq 18 (Eq18Batch) */
   double ge_zmin, ge_c1, ge_c2[3], ge_coef[3], ge_g_e;
+  /* the task's world (sim/task_world.py TaskWorld): z, vz are the distance to the obstacle and its rate
+     (away positive), the commands move along them; 0 ground (Eq 18, the paper), 1 ceiling at ceil_z
+     above the ground (vertical plant, distance = ceil_z - height), 2 wall (a speed loop along the distance) */
+  int world;
+  double ceil_z, cl_r2_k1, cl_k2, cl_neg_g_gain, cl_cmin;
+  double wl_dref, wl_neg_inv_lam, wl_dmin, wl_amp, wl_push, wl_inv_tau, wl_kp;
   /* state, n doubles each (numpy arrays) */
   double *z, *vz, *acc_z, *f_ext;
   double *z_ned, *w, *wd;
@@ -78,6 +84,12 @@ typedef struct {
 
 /* Eq 18 F_ext,z/m [N/kg] at height z (clamped at z_min), as Eq18Batch.evaluate */
 double cplant_eq18(const cplant_t *pl, double z);
+
+/* the world's force at distance d: Eq 18 (ground), or TaskWorld.force (ceiling, wall) */
+double cplant_force(const cplant_t *pl, double d);
+
+/* the HOVER set-point the loop holds (NED height; the wall: the distance) for a core's distance z_sp */
+double cplant_hover_sp(const cplant_t *pl, double z_sp);
 
 /* vehicles idx[0..m-1] hover at rest at heights z0[0..m-1] (VerticalPlant.reset) */
 void cplant_reset(cplant_t *pl, const int64_t *idx, long m, const double *z0);

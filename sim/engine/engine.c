@@ -161,7 +161,7 @@ static inline __attribute__((always_inline)) void tick_end(aoa_t *mi, aoa_sensor
     }
     cplant_step_one(pl, i, e->mode_of_command[ci->mode], AOA_OUT(ci->vz_sp), thr);
     if (e->hover_z && pl->mode[i] == e->mode_of_command[AOA_CMD_HOVER]) {
-      pl->z_sp[i] = -(double)AOA_OUT(ci->z_sp);
+      pl->z_sp[i] = cplant_hover_sp(pl, (double)AOA_OUT(ci->z_sp));   /* the core's distance, in the world */
     }
   } else {
     cfull_step_one(fc, pl, i, e->mode_of_command[ci->mode], (double)AOA_OUT(ci->vz_sp), thr,

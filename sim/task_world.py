@@ -1,0 +1,122 @@
+"""The paper-mode world of a task ([task], docs/task_worlds.md): where the obstacle is and the force
+the vehicle feels from it, as constants for the plant (sim.plant, sim/cplant/plant.c).
+
+Every world hands the core the distance to the obstacle as its height (``z``, sensor z) and its
+rate (``vz``: away from the obstacle positive), and takes the core's commands in the same
+coordinates: a climb at vz_sp moves away from the obstacle, a hover holds a distance. Only the
+plant knows the task's axis and sign:
+  ground (0): the vertical plant, z the height above the ground, Eq 18 (the paper; unchanged);
+  ceiling (1): the vertical plant, the ceiling at ceil_z (flight.land_height, the arena's top)
+    above the ground: distance = ceil_z - height, an approach climbs, a save descends; the force
+    sim.obstacles' ceiling law for a level hover, F_ext,z/m = -g quad_gain (Eq 2 - 1), on the
+    body as Eq 18 is (no ground effect up there; a contact stops at the ceiling);
+  wall (2): the approach axis horizontal, a first-order speed loop along it (time constant
+    guidance.ref_tau, a hover a P loop on the distance with gain 1/(4 tau): critically damped),
+    the state signal sim.obstacles' wall law (the component named by task.signal), the push away
+    from the wall force_away w(d) on the speed; no vertical motion.
+The laws' constants come from the [ceiling] / [wall] sections of the profile, or, when it has
+none (a vehicle's profile), of its true world's profile (params/<name>_truth.toml).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen.schema import ParamError, load_truth
+
+G = 9.81
+GROUND, CEILING, WALL = 0, 1, 2
+KINDS = {"ground": GROUND, "ceiling": CEILING, "wall": WALL}
+
+
+@dataclass(frozen=True)
+class TaskWorld:
+    """A task's world constants (plant.h cplant_t's world fields)."""
+
+    kind: int = GROUND
+    ceil_z: float = 0.0           # ceiling: its height above the ground [m]
+    cl_r2_k1: float = 0.0         # ceiling: R^2 / K1
+    cl_k2: float = 0.0            # ceiling: K2 [m]
+    cl_neg_g_gain: float = 0.0    # ceiling: -g quad_gain
+    cl_cmin: float = 0.0          # ceiling: distance clamp [m]
+    wl_dref: float = 0.0          # wall: d_ref [m]
+    wl_neg_inv_lam: float = 0.0   # wall: -1 / lam [1/m]
+    wl_dmin: float = 0.0          # wall: distance clamp [m]
+    wl_amp: float = 0.0           # wall: the state signal at d_ref (signed, in its unit)
+    wl_push: float = 0.0          # wall: the push away from the wall per unit of signal
+    wl_inv_tau: float = 0.0       # wall: 1 / speed-loop time constant [1/s]
+    wl_kp: float = 0.0            # wall: hover's distance gain [1/s]
+
+    # ---- the laws, as plant.c computes them (same operations, same order: the same bits) ----
+    def force(self, d) -> np.ndarray:
+        """The plant's f_ext at distance d (the ceiling's and wall's; the ground's is Eq18Batch)."""
+        d = np.asarray(d, dtype=np.float64)
+        if self.kind == CEILING:
+            c = np.where(d < self.cl_cmin, self.cl_cmin, d)
+            t = c + self.cl_k2
+            t = t * t
+            ratio = 1.0 / (1.0 - self.cl_r2_k1 / t)
+            return (ratio - 1.0) * self.cl_neg_g_gain
+        if self.kind == WALL:
+            c = np.where(d < self.wl_dmin, self.wl_dmin, d)
+            e = (c - self.wl_dref) * self.wl_neg_inv_lam
+            return np.array([math.exp(x) for x in np.ravel(e)]).reshape(e.shape) * self.wl_amp  # libm's exp, as C
+        raise ValueError("the ground's force is Eq 18 (sim.groundeffect.Eq18Batch)")
+
+    def ned_of(self, d):
+        """The vertical plant's NED height of distance d (ground: -d; ceiling: d - ceil_z)."""
+        return d - self.ceil_z if self.kind == CEILING else -d
+
+
+def law_params(params, section: str):
+    """The profile holding the obstacle's law: ``params`` if it has [section], else its true world's
+    profile (codegen.schema.load_truth); a ParamError naming the missing section otherwise."""
+    if section in params.to_dict():
+        return params
+    stem = Path(params.source.split(" + ")[0].removesuffix(" (modified)")).stem
+    try:
+        truth = load_truth(stem)
+    except ParamError as exc:
+        raise ParamError(f"task.obstacle = {section!r} needs the [{section}] law ({section}.*, docs/obstacles.md) "
+                         f"in the profile or its true world's profile: {exc}") from None
+    if section not in truth.to_dict():
+        raise ParamError(f"task.obstacle = {section!r}: {truth.source} has no [{section}] section; add its keys "
+                         f"(codegen/schema.py, e.g. params/bebop1_truth.toml)")
+    return truth
+
+
+def task_world(params) -> TaskWorld:
+    """The world of the profile's [task] (ground: the paper's, the plant as it was)."""
+    tk = params.task
+    if tk.obstacle == "ground":
+        return TaskWorld()
+    src = law_params(params, tk.obstacle)
+    R = src.vehicle.rotor_radius if tk.obstacle == "ceiling" else 0.0
+    if tk.obstacle == "ceiling":
+        ce = src.ceiling
+        return TaskWorld(CEILING, ceil_z=float(params.flight.land_height), cl_r2_k1=R * R / ce.K1,
+                         cl_k2=ce.K2_over_R * R, cl_neg_g_gain=-G * ce.quad_gain, cl_cmin=ce.c_min)
+    w, v = src.wall, src.vehicle
+    lam = (w.onset - w.d_ref) / math.log(1.0 / w.onset_fraction)
+    # sim.obstacles.wall_wrench at bearing 0 (ahead: f_ext_x, tau_y) or pi/2 (right: f_ext_y, tau_x)
+    amp = {"f_ext_x": -w.force_away, "f_ext_y": -w.force_away,
+           "tau_x": w.force_down * v.arm_x / v.ixx_over_m, "tau_y": -w.force_down * v.arm_y / v.iyy_over_m}[tk.signal]
+    tau = params.guidance.ref_tau
+    return TaskWorld(WALL, wl_dref=w.d_ref, wl_neg_inv_lam=-1.0 / lam, wl_dmin=w.d_min, wl_amp=amp,
+                     wl_push=w.force_away / amp if amp else 0.0, wl_inv_tau=1.0 / tau, wl_kp=1.0 / (4.0 * tau))
+
+
+def law(params, d) -> np.ndarray:
+    """The task's state signal at true distance d by sim.obstacles (the independent owner of the laws):
+    what the core must see with the noise off (tests)."""
+    from sim import obstacles
+    tk = params.task
+    d = np.atleast_1d(np.asarray(d, dtype=np.float64))
+    if tk.obstacle == "ceiling":
+        return obstacles.ceiling_fz(d, law_params(params, "ceiling"))
+    src = law_params(params, "wall")
+    wr = obstacles.wall_wrench(d, src, bearing=math.pi / 2 if tk.signal in ("f_ext_y", "tau_x") else 0.0)
+    return {"f_ext_x": wr.fx, "f_ext_y": wr.fy, "tau_x": wr.tx, "tau_y": wr.ty}[tk.signal]
