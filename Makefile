@@ -35,8 +35,10 @@ bench: setup  ## run the benchmarks; results in bench/results/<name>.json (AUTHO
 	    echo "== $$b"; $(PY) $$b --authors "$(AUTHORS)"; continue; fi; \
 	  echo "== $$b"; $(PY) $$b; done
 
-episodes: setup  ## the main job: train (50) and evaluate (20) an agent in the full chain, drone + critic over a real Ivy bus (reconciled configuration, the paper's learner)
-	$(PY) -m harness episodes --chain full
+CHAIN ?= full
+TASK ?=
+episodes: setup  ## the main job: train (50) and evaluate (20) an agent in the full chain, drone + critic over a real Ivy bus (reconciled configuration, the paper's learner); TASK=ground|ceiling|wall, CHAIN=full|paper
+	$(PY) -m harness episodes --chain $(CHAIN)$(if $(TASK), --task $(TASK))
 
 -include mk/*.mk
 

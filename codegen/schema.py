@@ -459,6 +459,11 @@ def validate(data: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> d
             raise ParamError(f"{source}: task.obstacle = {tk['obstacle']!r} needs episode.save_form = \"climb\" "
                              f"(a save moves away from the obstacle at save_climb_speed; a throttle save only "
                              f"climbs), got {ep['save_form']!r}; set it or use --task {tk['obstacle']}")
+        if tk["obstacle"] != "ground" and not ep["z_term"] < ep["z_expl_min"]:
+            raise ParamError(f"{source}: task.obstacle = {tk['obstacle']!r}: need episode.z_term < episode.z_expl_min "
+                             f"(an exploring start inside the crash distance ends before a decision), got "
+                             f"{ep['z_term']} and {ep['z_expl_min']}; raise it, e.g. --set episode__z_expl_min="
+                             f"{round(ep['z_term'] + 0.05, 3)}")
         if tk["obstacle"] != "wall" and tk["heading"] != 0.0:
             raise ParamError(f"{source}: task.heading = {tk['heading']}: only a wall task has a heading; set 0")
     if not ep["z_term"] < ep["z_ge"] < ep["start_height"]:
@@ -631,6 +636,9 @@ def add_profile_arguments(ap, default: str = DEFAULT_PROFILE) -> None:
     ap.add_argument("--params", default=default, metavar="NAME|PATH",
                     help=f"vehicle profile: a name in params/ or a TOML path (default {default})")
     add_overlay_argument(ap)
+    ap.add_argument("--task", choices=OBSTACLES, default=None,
+                    help="the task: lay params/overlays/tasks/NAME.toml over the profile, after --overlay and "
+                         "before --set (default: the profile's [task], the ground)")
     ap.add_argument("--set", dest="set_", action="append", default=[], metavar="SECTION__KEY=VALUE",
                     help="change a profile key, e.g. --set learning__gamma=0.9 (repeatable)")
 
@@ -705,9 +713,16 @@ class CommandParser(argparse.ArgumentParser):
 def profile_from_args(args) -> Params:
     """The profile of --params with the --overlay files, then the --set changes (ParamError /
     UsageError when bad)."""
-    p = load_params(args.params, getattr(args, "overlays", None) or ())
+    p = load_params(args.params, overlays_of(args))
     changes = parse_changes(args.set_)
     return p.replace(**changes) if changes else p
+
+
+def overlays_of(args) -> list:
+    """The overlays of a command line in order: its --overlay files, then its --task's
+    (params/overlays/tasks/NAME.toml)."""
+    task = getattr(args, "task", None)
+    return list(getattr(args, "overlays", None) or ()) + ([f"tasks/{task}"] if task else [])
 
 
 def output_folder(path: str | Path, option: str = "--out") -> Path:

@@ -159,7 +159,10 @@ def _main(argv: list[str] | None) -> int:
         from harness.experiments.reconciled import OVERLAY
         args.overlays = [OVERLAY] + list(args.overlays)
     args.set_ = [f"learning__learner={args.learner}"] + list(args.set_ or [])
-    profile_from_args(args)          # a bad profile or --set stops here, before the processes start
+    if args.task:                    # --task: its overlay, for both processes
+        args.overlays, args.task = list(args.overlays) + [f"tasks/{args.task}"], None
+    from sim.task_world import check_chain
+    check_chain(profile_from_args(args), args.chain)   # a bad profile or --set stops here, before the processes start
     if args.chain == "full":
         load_truth(args.params, args.truth)     # and a missing true vehicle
     out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")

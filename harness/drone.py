@@ -475,6 +475,8 @@ def _main(argv: list[str] | None) -> int:
         output_folder(Path(args.ready_file).parent, "--ready-file")
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
     params = profile_from_args(args)
+    from sim.task_world import check_chain
+    check_chain(params, args.chain)
     if args.noise_seed is None:
         args.noise_seed = args.seed
     truth = load_truth(args.params, args.truth) if args.chain == "full" else None

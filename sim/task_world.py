@@ -120,3 +120,16 @@ def law(params, d) -> np.ndarray:
     src = law_params(params, "wall")
     wr = obstacles.wall_wrench(d, src, bearing=math.pi / 2 if tk.signal in ("f_ext_y", "tau_x") else 0.0)
     return {"f_ext_x": wr.fx, "f_ext_y": wr.fy, "tau_x": wr.tx, "tau_y": wr.ty}[tk.signal]
+
+
+#: the tasks each chain has a world for (the full chain's ceiling and wall: issue 21, not yet)
+CHAIN_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground",)}
+
+
+def check_chain(params, chain: str) -> None:
+    """A UsageError when ``chain`` has no world for the profile's task."""
+    from codegen.schema import UsageError
+    ob = params.task.obstacle
+    if ob not in CHAIN_TASKS.get(chain, ()):
+        raise UsageError(f"--task {ob}: the full chain has no {ob} world yet; fly it with --chain paper "
+                         f"(sim.task_world)")

@@ -143,6 +143,8 @@ class BatchTrainer:
         self.loop = loop
         if chain not in ("paper", "full"):
             raise ValueError(f"chain {chain!r}: 'paper' or 'full'")
+        from sim.task_world import check_chain
+        check_chain(params, chain)
         from sim.extension import NUMERIC_DEFINES
         if numeric not in NUMERIC_DEFINES:
             raise ValueError(f"numeric {numeric!r}: one of {', '.join(NUMERIC_DEFINES)}")

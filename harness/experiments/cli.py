@@ -129,7 +129,8 @@ def _main(argv: list[str]) -> int:
         return snapshot_main(argv[1:])
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
-    profile_from_args(args)          # a bad profile or value stops here, before any work
+    from sim.task_world import check_chain
+    check_chain(profile_from_args(args), getattr(args, "chain", "paper"))   # a bad profile or value stops here
     if getattr(args, "chain", "paper") == "full":
         from harness.experiments.tasks import truth_of
         truth_of(args)               # and a bad truth profile

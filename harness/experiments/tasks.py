@@ -22,7 +22,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from codegen.schema import Params, load_params, load_truth
+from codegen.schema import Params, load_params, load_truth, overlays_of
 from harness.source_graph import Tree
 from sim.cffi_build import digest
 
@@ -338,7 +338,7 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
 def params_of(args, extra: dict | None = None) -> Params:
     """The profile of a study with its --overlay files, then its --set changes (and ``extra``)."""
     ch = {**(getattr(args, "changes", None) or {}), **(extra or {})}
-    p = load_params(args.params, getattr(args, "overlays", None) or ())
+    p = load_params(args.params, overlays_of(args))
     return p.replace(**ch) if ch else p
 
 
