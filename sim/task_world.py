@@ -127,9 +127,11 @@ CHAIN_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground",)}
 
 
 def check_chain(params, chain: str) -> None:
-    """A UsageError when ``chain`` has no world for the profile's task."""
+    """A UsageError when ``chain`` has no world for the profile's task; a ParamError naming the missing
+    section when its law's profile lacks it (both before any work starts)."""
     from codegen.schema import UsageError
     ob = params.task.obstacle
     if ob not in CHAIN_TASKS.get(chain, ()):
         raise UsageError(f"--task {ob}: the full chain has no {ob} world yet; fly it with --chain paper "
                          f"(sim.task_world)")
+    task_world(params)

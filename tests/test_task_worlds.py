@@ -63,7 +63,7 @@ def test_a_task_the_profile_cannot_carry_is_refused(changes, match):
 
 def test_a_world_law_without_its_section_names_it(tmp_path):
     prof = tmp_path / "lonely.toml"                                     # no params/lonely_truth.toml
-    prof.write_text((P.source and open(P.source).read()))
+    prof.write_text(open(P.source).read())
     q = load_params(prof).overlay("tasks/ceiling")
     with pytest.raises(ParamError, match=r"\[ceiling\]"):
         task_world(q)
@@ -188,3 +188,40 @@ def test_rewards_use_the_tasks_distances():
     assert float(action_reward(0.31, Column.SAVE, w)) == rw.save_high
     assert float(action_reward(0.26, Column.SAVE, g)) == g.rewards.save_high
     assert float(action_reward(0.26, Column.HOVER, w)) == rw.hover_low
+
+
+# ---------------------------------------------------------------- the command line
+def _cli(main, argv, capsys) -> tuple[int, str]:
+    rc = main(argv)
+    return rc, capsys.readouterr().err
+
+
+def test_the_full_chain_refuses_a_ceiling_or_wall_task(capsys, tmp_path):
+    from harness.bus_session import main as episodes
+    from harness.experiments.cli import main as experiments
+    rc, err = _cli(episodes, ["--task", "ceiling", "--out", str(tmp_path)], capsys)    # make episodes TASK=ceiling
+    assert rc == 2 and "the full chain has no ceiling world yet" in err and err.count("\n") == 1
+    rc, err = _cli(episodes, ["--task", "wall", "--config", "paper", "--out", str(tmp_path)], capsys)
+    assert rc == 2 and "the full chain has no wall world yet" in err
+    rc, err = _cli(experiments, ["train", "--task", "ceiling", "--chain", "full", "--out", str(tmp_path)], capsys)
+    assert rc == 2 and "the full chain has no ceiling world yet" in err
+
+
+def test_a_task_the_profile_cannot_carry_exits_2_naming_the_key(capsys, tmp_path):
+    from harness.experiments.cli import main as experiments
+    # the reconciled exploring start U(0.1, 0.45) m is inside the wall's crash distance 0.17 m
+    rc, err = _cli(experiments, ["train", "--task", "wall", "--overlay", "reconciled", "--out", str(tmp_path)], capsys)
+    assert rc == 2 and "episode.z_expl_min" in err and err.count("\n") == 1
+    lonely = tmp_path / "lonely.toml"                                   # no true world: no [ceiling] law
+    lonely.write_text(open(P.source).read())
+    rc, err = _cli(experiments, ["train", "--params", str(lonely), "--task", "ceiling", "--out", str(tmp_path)], capsys)
+    assert rc == 2 and "[ceiling]" in err and err.count("\n") == 1
+
+
+def test_task_reaches_the_study_profile():
+    from harness.experiments.cli import parser
+    from harness.experiments.tasks import params_of
+    args = parser().parse_args(["train", "--task", "ceiling", "--set", "guidance__descent_speed=0.2"])
+    args.changes = {"guidance__descent_speed": 0.2}
+    p = params_of(args)
+    assert p.task.obstacle == "ceiling" and p.episode.save_form == "climb" and p.guidance.descent_speed == 0.2
