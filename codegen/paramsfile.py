@@ -52,6 +52,7 @@ def _comment(f: Field) -> str:
 def dumps(params: Params, note: str = "") -> str:
     """The profile as TOML text, sections and keys in schema order, one comment per key."""
     data = params.to_dict()
+    data.setdefault("task", params.task.to_dict())   # written out even when it is the ground (left out of to_dict)
     lines = [HEADER.rstrip("\n")]
     for text in note.splitlines():
         lines.append(f"# {text}".rstrip())
