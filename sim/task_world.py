@@ -76,7 +76,7 @@ def law_params(params, section: str):
     profile (codegen.schema.load_truth); a ParamError naming the missing section otherwise."""
     if section in params.to_dict():
         return params
-    stem = Path(params.source.split(" + ")[0].removesuffix(" (modified)")).stem
+    stem = Path(params.source.split(" + ")[0].split(" (modified)")[0]).stem
     try:
         truth = load_truth(stem)
     except ParamError as exc:
@@ -86,6 +86,18 @@ def law_params(params, section: str):
         raise ParamError(f"task.obstacle = {section!r}: {truth.source} has no [{section}] section; add its keys "
                          f"(codegen/schema.py, e.g. params/bebop1_truth.toml)")
     return truth
+
+
+def with_law(params):
+    """The profile with its task's law section copied in from its true world's profile when it has
+    none (a study's cache key then holds the law it was computed with); the profile itself else."""
+    ob = params.task.obstacle
+    if ob == "ground" or ob in params.to_dict():
+        return params
+    from codegen.schema import Params
+    data = params.to_dict()
+    data[ob] = law_params(params, ob).to_dict()[ob]
+    return Params(data, params.source)
 
 
 def task_world(params) -> TaskWorld:

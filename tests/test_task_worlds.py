@@ -225,3 +225,8 @@ def test_task_reaches_the_study_profile():
     args.changes = {"guidance__descent_speed": 0.2}
     p = params_of(args)
     assert p.task.obstacle == "ceiling" and p.episode.save_form == "climb" and p.guidance.descent_speed == 0.2
+    assert p.ceiling.to_dict() == load_params("bebop1_truth").ceiling.to_dict()   # the law, in the cache key
+    assert task_world(p) == task_world(TASKS["ceiling"].replace(guidance__descent_speed=0.2))
+    ground = parser().parse_args(["train"])
+    ground.changes = {}
+    assert params_of(ground).to_dict() == P.to_dict()                  # the ground's key as before

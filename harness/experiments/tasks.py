@@ -338,8 +338,9 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
 def params_of(args, extra: dict | None = None) -> Params:
     """The profile of a study with its --overlay files, then its --set changes (and ``extra``)."""
     ch = {**(getattr(args, "changes", None) or {}), **(extra or {})}
+    from sim.task_world import with_law
     p = load_params(args.params, overlays_of(args))
-    return p.replace(**ch) if ch else p
+    return with_law(p.replace(**ch) if ch else p)      # a ceiling's or wall's law in the cache key
 
 
 def truth_of(args) -> Params:
