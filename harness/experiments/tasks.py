@@ -22,7 +22,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from codegen.schema import Params, load_params, load_truth
+from codegen.schema import Params, load_params, load_truth, overlays_of
 from harness.source_graph import Tree
 from sim.cffi_build import digest
 
@@ -338,8 +338,9 @@ def merge_agents(results: list[dict]) -> dict[int, dict]:
 def params_of(args, extra: dict | None = None) -> Params:
     """The profile of a study with its --overlay files, then its --set changes (and ``extra``)."""
     ch = {**(getattr(args, "changes", None) or {}), **(extra or {})}
-    p = load_params(args.params, getattr(args, "overlays", None) or ())
-    return p.replace(**ch) if ch else p
+    from sim.task_world import with_law
+    p = load_params(args.params, overlays_of(args))
+    return with_law(p.replace(**ch) if ch else p)      # a ceiling's or wall's law in the cache key
 
 
 def truth_of(args) -> Params:
