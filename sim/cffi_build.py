@@ -12,7 +12,11 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import importlib
+import json
+import os
+import resource
 import sys
+import time
 from pathlib import Path
 from typing import Iterable
 
@@ -22,6 +26,21 @@ ROOT = Path(__file__).resolve().parent.parent
 BUILD_DIR = ROOT / "build" / "host"
 
 _loaded: dict[str, tuple] = {}
+#: one JSON line per compiled extension (name, seconds, CPU seconds of the compilers, pid, the test
+#: that asked for it): which builds a run paid for (bench/bench_tests.py reads it)
+BUILD_LOG = "builds.jsonl"
+
+
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)   # gcc runs in child processes
+    return r.ru_utime + r.ru_stime
+
+
+def _log_build(modname: str, wall: float, cpu: float) -> None:
+    row = {"name": modname, "wall": round(wall, 2), "cpu": round(cpu, 2), "pid": os.getpid(),
+           "test": os.environ.get("PYTEST_CURRENT_TEST", "").rsplit(" (", 1)[0]}
+    with open(BUILD_DIR / BUILD_LOG, "a") as f:
+        f.write(json.dumps(row) + "\n")
 
 
 def digest(files: Iterable[Path], *extra: object) -> str:
@@ -59,7 +78,9 @@ def load_or_build(modname: str, cdef: str, source: str, sources: list[str], incl
                            define_macros=define_macros or [], extra_compile_args=cflags,
                            extra_objects=extra_objects or [])
             tmp = BUILD_DIR / f"tmp_{modname}"
+            t0, c0 = time.monotonic(), _cpu()
             ffi.compile(tmpdir=str(tmp), verbose=verbose)
+            _log_build(modname, time.monotonic() - t0, _cpu() - c0)
             for so in tmp.glob(f"{modname}*.so"):
                 so.replace(BUILD_DIR / so.name)
             importlib.invalidate_caches()

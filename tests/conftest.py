@@ -7,6 +7,7 @@ Scheduling only, never selection: every test runs exactly as in a serial run.
 - The longest tests are sent first, so that neither worker is left alone with one at the end.
 """
 import pytest
+from cpu_report import pytest_runtest_protocol  # noqa: F401  (AOA_TEST_CPU=FILE: per-test CPU seconds)
 
 #: the longest tests (about 10 s or more alone on this machine, `pytest --durations=30`), sent first;
 #: a name that is gone only changes the order
