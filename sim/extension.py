@@ -188,14 +188,52 @@ def build(params=None, defines: dict[str, int] | None = None, overlay: Path | No
                          verbose, extra_objects=p["libraries"])
 
 
+def _build_variant(variant: tuple[str, dict[str, int]]) -> str:
+    from codegen.schema import load_params
+    profile, defines = variant
+    build(load_params(profile), defines)
+    return parts(load_params(profile), defines=defines)["name"]
+
+
+def prebuild(variants, jobs: int = 2) -> list[str]:
+    """Build the extensions of ``variants`` ((profile name, defines) pairs) on ``jobs`` processes at
+    once, each a different one (the file lock of sim.cffi_build keeps any other process that needs
+    one of them waiting for it, never building it a second time); the module names."""
+    variants = [(str(p), dict(d)) for p, d in variants]
+    if jobs <= 1 or len(variants) <= 1:
+        return [_build_variant(v) for v in variants]
+    import multiprocessing
+    with multiprocessing.get_context("spawn").Pool(min(jobs, len(variants))) as pool:
+        return pool.map(_build_variant, variants, chunksize=1)
+
+
+def parse_variant(text: str) -> tuple[str, dict[str, int]]:
+    """'bebop1' or 'bebop1:AOA_LOG_RING=1,AOA_STEPS_MAX=0' -> (profile, defines)."""
+    profile, _, rest = text.partition(":")
+    defines = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key or not value.lstrip("-").isdigit():
+            raise SystemExit(f"--prebuild {text!r}: each define is NAME=INTEGER (e.g. bebop1:AOA_LOG_RING=1,AOA_FIXED=1)")
+        defines[key] = int(value)
+    return profile, defines
+
+
 def main(argv=None) -> None:
-    """python -m sim.extension [--params NAME] [--cdef]: build and say so."""
+    """python -m sim.extension [--params NAME] [--cdef] | --prebuild VARIANT... [-j N]: build and say so."""
     import argparse
     ap = argparse.ArgumentParser(description="Build the one airflow_oa extension (core, plant, chain, engine) "
                                              "into build/host/.")
     ap.add_argument("--params", default="bebop1")
     ap.add_argument("--cdef", action="store_true", help="print the derived cffi declarations")
+    ap.add_argument("--prebuild", nargs="+", metavar="PROFILE[:NAME=INT,...]",
+                    help="build these variants (profile and -D defines), -j at once")
+    ap.add_argument("-j", "--jobs", type=int, default=2, help="processes for --prebuild (default 2)")
     a = ap.parse_args(argv)
+    if a.prebuild:
+        for name in prebuild([parse_variant(v) for v in a.prebuild], a.jobs):
+            print("ok", name)
+        return
     from codegen.schema import load_params
     ffi, lib = build(load_params(a.params))
     if a.cdef:

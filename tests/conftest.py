@@ -5,7 +5,16 @@ Scheduling only, never selection: every test runs exactly as in a serial run.
   xdist_group per module), so the fixture (a cross build, a measured flight, a trained study) is
   made once; every other test is scheduled on its own.
 - The longest tests are sent first, so that neither worker is left alone with one at the end.
+- In a run of the whole suite (`make test`) the controller builds the extensions most tests use
+  (prebuilt()) while the workers start, on as many processes as there are workers, each a different
+  one (sim.extension.prebuild); a worker that needs one of them before it is done waits at its file
+  lock (sim.cffi_build) instead of building it again.
 """
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 from cpu_report import pytest_runtest_protocol  # noqa: F401  (AOA_TEST_CPU=FILE: per-test CPU seconds)
 
@@ -25,6 +34,47 @@ LONGEST = (
     "tests/test_sim_fullchain.py::test_c_port_is_bit_identical_tick_for_tick",
     "tests/test_experiments.py::test_same_results_for_workers_scheduler_split_and_resume",
 )
+
+
+def prebuilt() -> list[tuple[str, dict]]:
+    """(profile, defines) of the extensions most test files load (sim.extension.build): the plain
+    core's (harness.module.Core), the batch trainer's (float and fixed), the Gymnasium env's."""
+    from harness.batch.trainer import BATCH_DEFINES
+    from sim.extension import NUMERIC_DEFINES
+    from sim.gym import DEFINES as GYM_DEFINES
+    return [("bebop1", {}), ("bebop1", BATCH_DEFINES), ("bebop1", {**BATCH_DEFINES, **NUMERIC_DEFINES["fixed"]}),
+            ("bebop1", GYM_DEFINES)]
+
+
+def _workers(config) -> int:
+    n = getattr(config.option, "numprocesses", None)
+    return n if isinstance(n, int) and not hasattr(config, "workerinput") else 0
+
+
+_prebuild: dict = {}
+
+
+def pytest_sessionstart(session):
+    """Start building PREBUILT in the background (the controller of an xdist run of the whole suite)."""
+    n = _workers(session.config)
+    if n < 1 or session.config.option.collectonly or session.config.args_source != pytest.Config.ArgsSource.TESTPATHS:
+        return   # a serial run, or a run of chosen files: each test builds what it needs
+    args = [f"{p}:" + ",".join(f"{k}={v}" for k, v in sorted(d.items())) for p, d in prebuilt()]
+    root = Path(__file__).resolve().parent.parent
+    log = root / "build" / "prebuild.log"
+    log.parent.mkdir(exist_ok=True)
+    _prebuild["log"] = log
+    with open(log, "w") as out:
+        _prebuild["proc"] = subprocess.Popen([sys.executable, "-m", "sim.extension", "--prebuild", *args, "-j", str(n)],
+                                             cwd=root, stdout=out, stderr=subprocess.STDOUT,
+                                             env=dict(os.environ, PYTHONPATH=os.pathsep.join(
+                                                 filter(None, [str(root), os.environ.get("PYTHONPATH")]))))
+
+
+def pytest_sessionfinish(session):
+    proc = _prebuild.pop("proc", None)
+    if proc is not None and proc.wait():   # a failed build fails its tests too, with the compiler's words
+        sys.stderr.write(f"\nprebuilding the extensions failed ({proc.returncode}): see {_prebuild['log']}\n")
 
 
 def _module_fixtures(item) -> list[str]:
