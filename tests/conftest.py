@@ -10,6 +10,7 @@ Scheduling only, never selection: every test runs exactly as in a serial run.
   one (sim.extension.prebuild); a worker that needs one of them before it is done waits at its file
   lock (sim.cffi_build) instead of building it again.
 """
+import json
 import os
 import subprocess
 import sys
@@ -17,6 +18,9 @@ from pathlib import Path
 
 import pytest
 from cpu_report import pytest_runtest_protocol  # noqa: F401  (AOA_TEST_CPU=FILE: per-test CPU seconds)
+from shared_run import shared_run
+
+ROOT = Path(__file__).resolve().parent.parent
 
 #: the longest tests (about 10 s or more alone on this machine, `pytest --durations=30`), sent first;
 #: a name that is gone only changes the order
@@ -60,7 +64,7 @@ def pytest_sessionstart(session):
     if n < 1 or session.config.option.collectonly or session.config.args_source != pytest.Config.ArgsSource.TESTPATHS:
         return   # a serial run, or a run of chosen files: each test builds what it needs
     args = [f"{p}:" + ",".join(f"{k}={v}" for k, v in sorted(d.items())) for p, d in prebuilt()]
-    root = Path(__file__).resolve().parent.parent
+    root = ROOT
     log = root / "build" / "prebuild.log"
     log.parent.mkdir(exist_ok=True)
     _prebuild["log"] = log
@@ -75,6 +79,18 @@ def pytest_sessionfinish(session):
     proc = _prebuild.pop("proc", None)
     if proc is not None and proc.wait():   # a failed build fails its tests too, with the compiler's words
         sys.stderr.write(f"\nprebuilding the extensions failed ({proc.returncode}): see {_prebuild['log']}\n")
+
+
+@pytest.fixture(scope="session")
+def measurement_flights(tmp_path_factory):
+    """`python -m sim measure --params bebop1 --seed 0`: the six measurement flights with the
+    sensors' noise (CSV logs and truth.json), flown once per run for test_sim_measure and
+    test_fits (about 40 CPU seconds); (folder, truth)."""
+    out, r = shared_run(tmp_path_factory, "measure-bebop1-seed0",
+                        [sys.executable, "-m", "sim", "measure", "--params", "bebop1", "--out", "{out}", "--seed", "0"],
+                        cwd=ROOT, timeout=600)
+    assert r["returncode"] == 0, r["stderr"]
+    return out, json.loads((out / "truth.json").read_text())
 
 
 def _module_fixtures(item) -> list[str]:

@@ -408,16 +408,11 @@ def _truth(truth: dict, section: str, key: str) -> float:
 
 
 @pytest.fixture(scope="module")
-def measured(tmp_path_factory):
-    """Run the simulator's measurement flights once for this module."""
+def measured(measurement_flights):
+    """The simulator's measurement flights (`python -m sim measure --seed 0`, conftest: flown once per run)."""
     if not MEASURE.exists():
         pytest.skip("sim/measure.py does not exist yet: round-trip tests need `python -m sim measure`")
-    import json
-    out = tmp_path_factory.mktemp("measure")
-    r = subprocess.run([PY, "-m", "sim", "measure", "--params", "bebop1", "--out", str(out), "--seed", "0"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    return out, json.loads((out / "truth.json").read_text())
+    return measurement_flights
 
 
 def test_column_option_reads_other_names(tmp_path, capsys):

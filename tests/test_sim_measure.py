@@ -16,10 +16,9 @@ GE = GroundEffect.from_params(P)
 
 
 @pytest.fixture(scope="module")
-def cli_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("meas")
-    assert main(["--params", "bebop1", "--out", str(out), "--seed", "3"]) == 0
-    return out
+def cli_out(measurement_flights):
+    """The folder `python -m sim measure --params bebop1 --seed 0` wrote (conftest: flown once per run)."""
+    return measurement_flights[0]
 
 
 @pytest.fixture(scope="module")
