@@ -25,8 +25,10 @@ $(STAMP): pyproject.toml
 	touch $@
 
 TEST_WORKERS ?= 2
-test: setup  ## run the whole test suite on TEST_WORKERS processes (default 2; tests/conftest.py keeps shared fixtures together)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+# PYTHONDONTWRITEBYTECODE cleared: pytest keeps its assertion-rewritten test modules in
+# tests/__pycache__ (gitignored) instead of rewriting all of them in every worker on every run (~8 CPU s each)
+test: setup  ## run the whole test suite on TEST_WORKERS processes (default 2; tests/conftest.py keeps shared fixtures together, prebuilds the extensions)
+	PYTHONDONTWRITEBYTECODE= $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 bench: setup  ## run the benchmarks; results in bench/results/<name>.json (AUTHORS=DIR: also bench_authors.py on the authors' code)
 	@set -e; for b in bench/bench_*.py; do \

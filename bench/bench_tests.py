@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -25,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-#: the Makefile's `test` recipe after `$(PY) -m pytest` (TEST_WORKERS=2)
+#: the Makefile's `test` recipe after `$(PY) -m pytest` (TEST_WORKERS=2; it clears PYTHONDONTWRITEBYTECODE too)
 TEST_ARGS = ["-q", "-n", "2", "--dist", "loadgroup"]
 
 
@@ -35,7 +36,7 @@ def run_suite(clone: Path, python: str, label: str, top: int) -> dict:
     cpu_file.unlink(missing_ok=True)
     builds = clone / "build" / "host" / "builds.jsonl"
     built_before = len(builds.read_text().splitlines()) if builds.exists() else 0
-    env = dict(os.environ, PYTHONPATH=str(clone), AOA_TEST_CPU=str(cpu_file))
+    env = dict(os.environ, PYTHONPATH=str(clone), AOA_TEST_CPU=str(cpu_file), PYTHONDONTWRITEBYTECODE="")  # as make test
     log = clone / f".log_{label}.txt"
     t0 = time.monotonic()
     with open(log, "w") as out:
@@ -65,6 +66,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rev", default="HEAD", help="the commit to clone (default HEAD: uncommitted changes are not run)")
     ap.add_argument("--top", type=int, default=15, help="how many of the longest tests to keep (default 15)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "tests.json")
+    ap.add_argument("--keep", type=Path, default=None, help="copy each run's per-test lines and log into this folder")
     a = ap.parse_args(argv)
     runs = a.runs.split(",")
     if not runs or any(r not in ("cold", "warm") for r in runs):
@@ -81,6 +83,11 @@ def main(argv=None) -> int:
             print(f"{label}: {r['wall_s']} s wall, {r['cpu_s']} CPU s, {r['extensions_built']} extensions built "
                   f"({r['extensions_cpu_s']} CPU s); {r['outcome']}")
             results.append(r)
+            if a.keep:
+                a.keep.mkdir(parents=True, exist_ok=True)
+                for f in (f".cpu_{label}.jsonl", f".log_{label}.txt", "build/host/builds.jsonl"):
+                    if (clone / f).exists():
+                        shutil.copy(clone / f, a.keep / f"{rev}_{label}_{Path(f).name.lstrip('.')}")
     load = os.getloadavg()
     out = {"name": "make_test", "value": results[0]["wall_s"], "unit": "s", "target": 300, "rev": rev,
            "command": "python bench/bench_tests.py " + " ".join(argv if argv is not None else sys.argv[1:]),
