@@ -22,18 +22,26 @@ from shared_run import shared_run
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: the longest tests (about 10 s or more alone on this machine, `pytest --durations=30`), sent first;
-#: a name that is gone only changes the order
+#: the longest tests, a module fixture's cost counted on its first test (CPU seconds on a fresh clone,
+#: bench/bench_tests.py, AOA_TEST_CPU), sent first; a name that is gone only changes the order
 LONGEST = (
-    "tests/test_structure.py::test_every_module_imports_on_its_own",
-    "tests/test_experiments.py::test_paper_on_one_pool_equals_the_parts_run_one_after_the_other",
-    "tests/test_experiments.py::test_paper_runs_every_part_into_one_report",
+    "tests/test_experiments.py::test_paper_on_one_pool_equals_the_parts_run_one_after_the_other",   # 114
+    "tests/test_arm_trace.py::test_arm_binaries_are_static_arm_executables",                      # 82
+    "tests/test_fits.py::test_roundtrip_all_fits_chained",              # 38 + the measurement flights' 40
+    "tests/test_experiments.py::test_paper_runs_every_part_into_one_report",                      # 35
+    "tests/test_mcu.py::test_the_bare_metal_replay_is_the_host_build_and_the_closed_loop[fixed-1-cortex-m4]",
+    "tests/test_experiments.py::test_trained_agents_beat_always_crash_and_mostly_always_save",     # 19
     "tests/test_fullchain_loop.py::test_python_reference_estimator_equals_the_core_over_100_episodes",
-    "tests/test_flight_e2e.py::test_bus_run_draws_the_streams_of_the_batch_agent",
-    "tests/test_flight_e2e.py::test_twenty_episodes_over_ivy_and_ftp_equal_the_offline_critic",
-    "tests/test_sim_fullchain.py::test_shaped_accelerometer_noise_c_equals_python_and_has_its_spectrum",
+    "tests/test_fits.py::test_roundtrip_ground_effect_noise_free",
     "tests/test_hostile_bus.py::test_a_flood_at_the_ground_station_changes_nothing_it_learns",
+    "tests/test_fullchain_loop.py::test_hover_estimate_has_the_papers_flight_statistics",
+    "tests/test_sim_measure.py::test_descent_estimate_follows_eq18_with_filter_delay",
+    "tests/test_sim_fullchain.py::test_shaped_accelerometer_noise_c_equals_python_and_has_its_spectrum",
+    "tests/test_telemetry_steps.py::test_the_q_learned_by_telemetry_equals_the_q_from_the_csv_logs",
+    "tests/test_structure.py::test_every_module_imports_on_its_own",                              # 12
+    "tests/test_flight_e2e.py::test_bus_run_draws_the_streams_of_the_batch_agent",
     "tests/test_planning_critic.py::test_ground_station_plans_over_the_bus_resumes_and_equals_the_offline_replay",
+    "tests/test_flight_e2e.py::test_twenty_episodes_over_ivy_and_ftp_equal_the_offline_critic",
     "tests/test_ground_faults.py::test_a_restarted_drone_is_resynchronised_from_its_status",
     "tests/test_sim_fullchain.py::test_c_port_is_bit_identical_tick_for_tick",
     "tests/test_experiments.py::test_same_results_for_workers_scheduler_split_and_resume",
