@@ -46,18 +46,36 @@ def run_suite(clone: Path, python: str, label: str, top: int) -> dict:
     wall = time.monotonic() - t0
     lines = log.read_text().splitlines()
     tests = [json.loads(ln) for ln in cpu_file.read_text().splitlines()] if cpu_file.exists() else []
+    rows = [json.loads(ln) for ln in builds.read_text().splitlines()[built_before:]] if builds.exists() else []
+    return {"label": label, "wall_s": round(wall, 1), "cpu_s": round(ru.ru_utime + ru.ru_stime, 1),
+            "exit": os.waitstatus_to_exitcode(status), "outcome": lines[-1] if lines else "", **summary(tests, rows, top)}
+
+
+def summary(tests: list[dict], builds: list[dict], top: int) -> dict:
+    """Per-test lines (tests/cpu_report.py) and build lines (sim.cffi_build) in short: counts, sums,
+    extensions built twice, the longest tests by CPU and by wall."""
     for t in tests:
         t["cpu"] = round(t["cpu_self"] + t["cpu_children"], 2)
-    rows = [json.loads(ln) for ln in builds.read_text().splitlines()[built_before:]] if builds.exists() else []
-    twice = sorted(n for n, k in Counter(r["name"] for r in rows).items() if k > 1)
+    twice = sorted(n for n, k in Counter(r["name"] for r in builds).items() if k > 1)
     keep = ("nodeid", "wall", "cpu")
-    return {"label": label, "wall_s": round(wall, 1), "cpu_s": round(ru.ru_utime + ru.ru_stime, 1),
-            "exit": os.waitstatus_to_exitcode(status), "outcome": lines[-1] if lines else "",
-            "tests": len(tests), "tests_cpu_s": round(sum(t["cpu"] for t in tests), 1),
-            "extensions_built": len(rows), "extensions_cpu_s": round(sum(r["cpu"] for r in rows), 1),
+    return {"tests": len(tests), "tests_cpu_s": round(sum(t["cpu"] for t in tests), 1),
+            "extensions_built": len(builds), "extensions_cpu_s": round(sum(r["cpu"] for r in builds), 1),
             "extensions_built_twice": twice,
             "top_cpu": [{k: t[k] for k in keep} for t in sorted(tests, key=lambda t: -t["cpu"])[:top]],
             "top_wall": [{k: t[k] for k in keep} for t in sorted(tests, key=lambda t: -t["wall"])[:top]]}
+
+
+def paired(before: list[dict], after: list[dict], top: int) -> dict:
+    """Two runs' per-test lines compared on the tests both finished: CPU sums and the largest changes
+    (a run cut short on a loaded machine still gives a like-for-like figure)."""
+    cpu = lambda t: t["cpu_self"] + t["cpu_children"]          # noqa: E731
+    a, b = {t["nodeid"]: cpu(t) for t in before}, {t["nodeid"]: cpu(t) for t in after}
+    common = sorted(set(a) & set(b), key=lambda k: b[k] - a[k])
+    return {"tests_before": len(a), "tests_after": len(b), "common": len(common),
+            "common_cpu_before_s": round(sum(a[k] for k in common), 1),
+            "common_cpu_after_s": round(sum(b[k] for k in common), 1),
+            "largest_changes": [{"nodeid": k, "cpu_before": round(a[k], 2), "cpu_after": round(b[k], 2)}
+                                for k in common[:top]]}
 
 
 def main(argv=None) -> int:
@@ -67,7 +85,13 @@ def main(argv=None) -> int:
     ap.add_argument("--top", type=int, default=15, help="how many of the longest tests to keep (default 15)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "tests.json")
     ap.add_argument("--keep", type=Path, default=None, help="copy each run's per-test lines and log into this folder")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"),
+                    help="only compare two runs' per-test lines (AOA_TEST_CPU files); prints JSON")
     a = ap.parse_args(argv)
+    if a.compare:
+        before, after = ([json.loads(ln) for ln in p.read_text().splitlines()] for p in a.compare)
+        print(json.dumps(paired(before, after, a.top), indent=1))
+        return 0
     runs = a.runs.split(",")
     if not runs or any(r not in ("cold", "warm") for r in runs):
         ap.error(f"--runs takes cold and/or warm separated by commas, not {a.runs!r}")
