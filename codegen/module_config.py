@@ -224,6 +224,25 @@ def glue_defines() -> tuple[Define, ...]:
     )
 
 
+def task_defines(params) -> tuple[Define, ...]:
+    """Where a ceiling or a wall is (the GCS settings' defaults, codegen.paparazzi_context); none for
+    the ground (its AIRFLOW_OA_OBSTACLE_HEIGHT is a glue define)."""
+    from codegen.paparazzi_context import wall_edge_distance
+    tk = params.task
+    if tk.obstacle == "ceiling":
+        return (Define(PREFIX + "CEILING_HEIGHT", f"{float(params.flight.land_height)!r}f",
+                       "ENU height of the ceiling above the local origin; distance = this - ENU z (GCS setting)", "m",
+                       "flight.land_height"),)
+    if tk.obstacle == "wall":
+        return (Define(PREFIX + "WALL_HEADING", f"{float(tk.heading)!r}f",
+                       "approach direction to the wall, from local east toward north (GCS setting)", "deg",
+                       "task.heading"),
+                Define(PREFIX + "WALL_DISTANCE", f"{wall_edge_distance(params)!r}f",
+                       "the wall's plane this far from the local origin along the heading; default the arena's "
+                       "edge (GCS setting)", "m", "flight.arena_*, task.heading"))
+    return ()
+
+
 def nps_defines(params) -> tuple[Define, ...]:
     """The NPS rehearsal's state signal (airflow_oa_nps.c): Eq 18 of [ground_effect] plus the noise of
     [filters], as the simulator's paper mode (sim/groundeffect.py, sim/noise.py); doubles."""
@@ -253,4 +272,4 @@ def nps_defines(params) -> tuple[Define, ...]:
 
 def defines(params) -> tuple[Define, ...]:
     """Every tunable of the module, core first."""
-    return core_defines(params) + glue_defines() + nps_defines(params)
+    return core_defines(params) + glue_defines() + task_defines(params) + nps_defines(params)

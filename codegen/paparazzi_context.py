@@ -19,6 +19,7 @@ Paparazzi tree against paparazzi_api/:
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -76,6 +77,53 @@ TARGETS: dict[str, dict[str, str]] = {
     },
 }
 
+#: the flight plan of each task (conf/flight_plans/<name>.xml): codegen renders the one of the
+#: profile's task, the only one the rendered module can fly (docs/flight_plans.md)
+FLIGHT_PLANS = {"ground": "airflow_oa_training", "ceiling": "airflow_oa_ceiling", "wall": "airflow_oa_wall"}
+#: the wall task's flight height (ENU, m): a choice, out of the ground's effect (Eq 18) and below
+#: the arena's land height
+WALL_FLIGHT_HEIGHT = 1.5
+
+
+def wall_edge_distance(params) -> float:
+    """How far the arena's edge is from the local origin along the wall task's heading: the
+    default wall (AIRFLOW_OA_WALL_DISTANCE), e.g. the arena's net."""
+    fl, h = params.flight, math.radians(params.task.heading)
+    ts = []
+    for d, lo, hi in ((math.cos(h), fl.arena_x_min, fl.arena_x_max), (math.sin(h), fl.arena_y_min, fl.arena_y_max)):
+        if abs(d) > 1e-9:
+            ts.append((hi if d > 0 else lo) / d)
+    return round(min(ts), 3)
+
+
+def task_context(params) -> dict[str, Any]:
+    """The task's numbers for the flight plan and the glue: the obstacle, its default position,
+    the start point (the start distance from it), the approach direction."""
+    tk, ep, fl = params.task, params.episode, params.flight
+    out: dict[str, Any] = {"obstacle": tk.obstacle, "heading": float(tk.heading), "z_ge": float(ep.z_ge),
+                           "z_term": float(ep.z_term)}
+    if tk.obstacle == "ceiling":
+        ceiling = float(fl.land_height)
+        start = round(ceiling - ep.start_height, 3)
+        if not start > ep.z_ge:
+            raise ValueError(f"ceiling task: the start point would be {start} m high (flight.land_height "
+                             f"{ceiling} m - episode.start_height {ep.start_height} m), inside the ground's "
+                             f"effect (episode.z_ge {ep.z_ge} m); raise flight.land_height or lower the start height")
+        out.update(ceiling_height=ceiling, start_height=start)
+    elif tk.obstacle == "wall":
+        h = math.radians(tk.heading)
+        wall = wall_edge_distance(params)
+        sx, sy = (wall - ep.start_height) * math.cos(h), (wall - ep.start_height) * math.sin(h)
+        if not (fl.arena_x_min <= sx <= fl.arena_x_max and fl.arena_y_min <= sy <= fl.arena_y_max):
+            raise ValueError(f"wall task: the start point ({sx:.2f}, {sy:.2f}) m, episode.start_height "
+                             f"{ep.start_height} m from the arena's edge along task.heading {tk.heading} deg, is "
+                             f"outside the arena; lower the start height or enlarge flight.arena_*")
+        out.update(wall_distance=wall, flight_height=WALL_FLIGHT_HEIGHT, psi_deg=round(90.0 - tk.heading, 6),
+                   start_x=round(sx, 3), start_y=round(sy, 3),
+                   wall_x=round(wall * math.cos(h), 3), wall_y=round(wall * math.sin(h), 3))
+    return out
+
+
 #: pprzlink msg_class ids as in Paparazzi's conf/messages.xml
 MSG_CLASS_IDS = {"telemetry": 1, "datalink": 2}
 
@@ -99,6 +147,23 @@ class Setting:
     doc: str = ""
 
 
+def _task_settings(params) -> tuple[Setting, ...]:
+    """Where the obstacle is: the ground's surface height, the ceiling's height, or the wall's
+    heading and distance (module_config.task_defines: their airframe defines)."""
+    obstacle = params.task.obstacle
+    if obstacle == "ceiling":
+        return (Setting("airflow_oa_ceiling_height", "float", "AIRFLOW_OA_CEILING_HEIGHT", "0.5", "10.0", "0.01",
+                        "ceiling_z", unit="m", doc="ENU height of the ceiling; distance = this - ENU z"),)
+    if obstacle == "wall":
+        return (Setting("airflow_oa_wall_heading", "float", "AIRFLOW_OA_WALL_HEADING", "-180.0", "180.0", "1.0",
+                        "wall_hdg", unit="deg", doc="approach direction, from local east toward north (task.heading)"),
+                Setting("airflow_oa_wall_distance", "float", "AIRFLOW_OA_WALL_DISTANCE", "0.0", "20.0", "0.01",
+                        "wall_dist", unit="m", doc="the wall's plane, this far from the local origin along the "
+                                                   "heading; distance = this - position . heading"))
+    return (Setting("airflow_oa_obstacle_height", "float", "AIRFLOW_OA_OBSTACLE_HEIGHT", "-2.0", "2.0", "0.01",
+                    "obstacle_z", unit="m", doc="ENU height of the obstacle surface"),)
+
+
 def _settings(params) -> tuple[Setting, ...]:
     fl = params.flight
     return (
@@ -106,8 +171,7 @@ def _settings(params) -> tuple[Setting, ...]:
                 values="OFF|ON", doc="0: never touch vertical guidance (the flight plan keeps it)"),
         Setting("airflow_oa_log_enabled", "uint8_t", "AIRFLOW_OA_LOG_ENABLED", "0", "1", "1", "log",
                 values="OFF|ON", doc="write the episode CSV logs"),
-        Setting("airflow_oa_obstacle_height", "float", "AIRFLOW_OA_OBSTACLE_HEIGHT", "-2.0", "2.0", "0.01",
-                "obstacle_z", unit="m", doc="ENU height of the obstacle surface"),
+        *_task_settings(params),
         Setting("airflow_oa_episode_budget", "uint16_t", f"{fl.episode_budget}u", "0", "65535", "1", "budget",
                 doc="episodes per flight, then airflow_oa_episodes_finished() (0: no limit; flight.episode_budget)"),
         Setting("airflow_oa_no_position_timeout", "float", f"{fl.no_position_timeout!r}f", "0.05", "60", "0.05",
@@ -192,7 +256,9 @@ def extra_context(params, messages: tuple[Message, ...] = MESSAGES, paparazzi: s
             "land_height": float(params.flight.land_height),
             "kill_height": float(params.flight.kill_height),
             "datalink_timeout": float(params.flight.datalink_timeout),
+            "file": FLIGHT_PLANS[params.task.obstacle],
         },
+        "task": task_context(params),
     }}
 
 

@@ -83,13 +83,20 @@ def render(params, out_dir: str | Path, only: str | None = None, paparazzi: str 
     """
     from codegen.context import build_context
     from codegen.messages import with_ids
-    from codegen.module_config import core_defines, glue_defines, nps_defines
+    from codegen.module_config import core_defines, glue_defines, nps_defines, task_defines
+    from codegen.paparazzi_context import FLIGHT_PLANS
     from codegen.signkey import KEY_BYTES
     out_dir = Path(out_dir)
     if numeric not in NUMERIC:
         raise ValueError(f"numeric {numeric!r}: one of {', '.join(NUMERIC)}")
     ctx = build_context(params, with_ids(msg_ids or {}), paparazzi, numeric)
-    ctx["config"] = {"core": core_defines(params), "glue": glue_defines() + nps_defines(params)}
+    if paparazzi == "v5" and params.task.obstacle == "wall":
+        raise ValueError("a wall task needs Paparazzi master's guided horizontal navigation "
+                         "(NAV_HORIZONTAL_MODE_GUIDED), which 5.x has not; render it with --paparazzi master")
+    ctx["config"] = {"core": core_defines(params),
+                     "glue": glue_defines() + task_defines(params) + nps_defines(params)}
+    # one flight plan: the task's (the module flies no other); the others are not rendered
+    skip = {Path("conf/flight_plans") / f"{n}.xml" for t, n in FLIGHT_PLANS.items() if t != params.task.obstacle}
     if sign_key is not None and len(sign_key) != KEY_BYTES:
         raise ValueError(f"sign_key has {len(sign_key)} bytes, a signing key {KEY_BYTES}")
     ctx["sign_key_hex"] = sign_key.hex() if sign_key is not None else ""
@@ -97,6 +104,8 @@ def render(params, out_dir: str | Path, only: str | None = None, paparazzi: str 
     env = _env()
     files: dict[Path, bytes] = {}
     for rel in templates():
+        if rel.with_suffix("") in skip:
+            continue
         if only is None or rel.with_suffix("").match(only):
             text = env.get_template(rel.as_posix()).render(**ctx)
             files[rel.with_suffix("")] = (text.rstrip("\n") + "\n").encode("utf-8")
