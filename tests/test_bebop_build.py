@@ -13,6 +13,7 @@
 """
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import struct
@@ -71,9 +72,24 @@ FAKE_PAPARAZZI_C = r'''/*
 #include "autopilot.h"
 #include "modules/nav/common_flight_plan.h"
 #include "firmwares/rotorcraft/navigation.h"
+#include "firmwares/rotorcraft/guidance/guidance_h.h"
 #include "modules/airflow_oa/airflow_oa.h"
 
 #define DT (1.0f / 512.0f)
+/* the task the module was rendered for: 0 ground, 1 ceiling (START 1 m below it: the flight plan
+   holds 2.5 m), 2 wall (the flight plan holds 1.5 m high and START 2.5 m east, 1 m before the wall
+   at x = 3.5 m on heading 0: horizontal set-points drive x) */
+#ifndef FAKE_TASK
+#define FAKE_TASK 0
+#endif
+#if FAKE_TASK == 1
+#define FAKE_START_Z 2.5f
+#elif FAKE_TASK == 2
+#define FAKE_START_Z 1.5f
+#else
+#define FAKE_START_Z 1.0f
+#endif
+#define FAKE_START_X 2.5f
 #ifndef FAKE_HDR
 #define FAKE_HDR 4  /* pprzlink 2.0 payload header bytes */
 #endif
@@ -185,8 +201,13 @@ static void nav_run(void)
     return;
   }
   nav.vertical_mode = nav_block == BLK_LAND ? NAV_VERTICAL_MODE_CLIMB : NAV_VERTICAL_MODE_ALT;  /* stay / flare */
+  nav.horizontal_mode = NAV_HORIZONTAL_MODE_WAYPOINT;
   if (nav_block == BLK_GAIN || nav_block == BLK_EPISODES) {
+#if FAKE_TASK == 2
+    airflow_oa_nav_horizontal();  /* the stay's post_call */
+#else
     airflow_oa_nav_vertical();  /* the stay's post_call */
+#endif
   }
 }
 
@@ -201,6 +222,27 @@ static void record(int kind, float v)
 void guidance_v_set_z(float z) { record(1, z); }
 void guidance_v_set_vz(float vz) { record(2, vz); }
 void guidance_v_set_th(float th) { record(3, th); }
+/* horizontal guided set-points (NED north, east): 4 position, 5 velocity; the heading asked */
+static int hset_kind = 0;
+static float hset_n = 0.0f, hset_e = 0.0f, heading_sp = -1.0f;
+static void record_h(int kind, float n, float e)
+{
+  if (kind != hset_kind || (n - hset_n) * (n - hset_n) + (e - hset_e) * (e - hset_e) > 1e-8f) {
+    printf("HSET %lu %d %.6f %.6f\n", tick, kind, (double)n, (double)e);
+  }
+  hset_kind = kind;
+  hset_n = n;
+  hset_e = e;
+}
+void guidance_h_set_pos(float x, float y) { record_h(4, x, y); }
+void guidance_h_set_vel(float vx, float vy) { record_h(5, vx, vy); }
+void guidance_h_set_heading(float heading)
+{
+  if (heading != heading_sp) {
+    printf("HEADING %lu %.6f\n", tick, (double)heading);
+  }
+  heading_sp = heading;
+}
 
 /* ---- messages sent by the glue ---- */
 static int episode_sent = 0;
@@ -314,7 +356,22 @@ static int controller(void)
       (guidance_v.mode == GUIDANCE_V_MODE_NAV && nav.vertical_mode == NAV_VERTICAL_MODE_GUIDED)) {
     return 1;
   }
+  if (guidance_v.mode == GUIDANCE_V_MODE_NAV && nav.horizontal_mode == NAV_HORIZONTAL_MODE_GUIDED) {
+    return 5;  /* the module's horizontal set-points, the flight plan's height */
+  }
   return 2;
+}
+
+/* the module's set-point is an approach to the obstacle (the scenarios' trigger) */
+static int approaching(void)
+{
+#if FAKE_TASK == 2
+  return hset_kind == 5 && hset_e > 0.0f;   /* east, to the wall */
+#elif FAKE_TASK == 1
+  return set_kind == 2 && set_val < 0.0f;   /* up (NED), to the ceiling */
+#else
+  return set_kind == 2 && set_val > 0.0f;   /* down (NED), to the ground */
+#endif
 }
 
 static void fake_pose(void)
@@ -353,8 +410,8 @@ static void step(void)
     } else if (set_kind == 3) {
       vz = 1.0f;
     }
-  } else if (who == 2) {
-    vz = (1.0f - pos.z) * 2.0f;  /* the flight plan holds the START height */
+  } else if (who == 2 || who == 5) {
+    vz = (FAKE_START_Z - pos.z) * 2.0f;  /* the flight plan holds the START height */
   } else if (who == 4) {
     vz = pos.z > 0.0f ? -1.0f : 0.0f;
   }
@@ -367,6 +424,15 @@ static void step(void)
     acc.z = (int32_t)(-(9.81f + a) * (1 << INT32_ACCEL_FRAC));
     vz = vz_now;
   }
+#if FAKE_TASK == 2
+  {  /* east: the module's horizontal set-points, else the flight plan holds START (no lag) */
+    float vx = who == 5 ? (hset_kind == 4 ? (hset_e - pos.x) * 5.0f : hset_kind == 5 ? hset_e : 0.0f)
+               : who == 2 ? (FAKE_START_X - pos.x) * 2.0f : 0.0f;
+    pos.x += vx * DT;
+    speed_enu.x = vx;
+    speed_ned.y = vx;
+  }
+#endif
   pos.z += vz * DT;
   speed_enu.z = vz;
   speed_ned.z = -vz;
@@ -432,7 +498,10 @@ int main(int argc, char **argv)
   }
   guidance_v.mode = GUIDANCE_V_MODE_NAV;
   nav.vertical_mode = NAV_VERTICAL_MODE_ALT;
-  pos.z = 1.0f;
+  pos.z = FAKE_START_Z;
+#if FAKE_TASK == 2
+  pos.x = FAKE_START_X;
+#endif
   airflow_oa_init();
   airflow_oa_start();
   if (getenv("AOA_BUDGET")) {   /* the GCS settings (dl_settings of the module XML) */
@@ -466,7 +535,7 @@ int main(int argc, char **argv)
     while (trig < 0 && tick < 40000) {
       step();
       int save = strcmp(scenario, "gcs_block") == 0;
-      if ((save && set_kind == 3) || (!save && set_kind == 2 && set_val > 0.0f)) {
+      if ((save && set_kind == 3) || (!save && approaching())) {
         trig = (long)tick + (save ? 100 : 300);
       }
     }
@@ -529,13 +598,15 @@ int main(int argc, char **argv)
   run(2);
   printf("PHASE stopped %lu %d\n", tick, airflow_oa_episodes_finished());
   printf("Z %.4f\n", (double)pos.z);
+  printf("X %.4f\n", (double)pos.x);
   return 0;
 }
 '''
 
 
-def _render(out: Path, paparazzi: str = "master") -> Path:
-    render(load_params(ROOT / "params" / "bebop1.toml"), out, paparazzi=paparazzi)
+def _render(out: Path, paparazzi: str = "master", task: str = "ground") -> Path:
+    overlays = [] if task == "ground" else [f"tasks/{task}"]
+    render(load_params(ROOT / "params" / "bebop1.toml", overlays=overlays), out, paparazzi=paparazzi)
     for protocol in ("2.0", "1.0"):
         gen = out / f"_gen{protocol}"
         for rel, text in pprzlink_headers(protocol=protocol).items():
@@ -1227,3 +1298,112 @@ def test_glue_downlinks_the_steps_its_log_holds(overlay, tmp_path):
         assert getattr(got, k).tolist() == getattr(want, k).tolist()
     assert (got.outcome, got.total_reward, got.episode) == (want.outcome, want.total_reward, want.episode)
     assert got.outcome == Outcome.CRASH
+
+
+# ---- the ceiling and wall tasks (docs/flight_plans.md): the glue flies the task's axis ----
+#: the fake's build for each task: FAKE_TASK, and paper mode (AIRFLOW_OA_INJECT: the core's inertial
+#: height check is the ground's vertical one, docs/flight_plans.md "Before flying")
+TASK_DEFINES = {"ceiling": ("-DFAKE_TASK=1", "-DAIRFLOW_OA_INJECT=1"), "wall": ("-DFAKE_TASK=2", "-DAIRFLOW_OA_INJECT=1")}
+
+
+@pytest.fixture(scope="module", params=sorted(TASK_DEFINES))
+def task_fake(tmp_path_factory, request):
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    task = request.param
+    overlay = _render(tmp_path_factory.mktemp(f"overlay_{task}"), task=task)
+    work = tmp_path_factory.mktemp(f"fake_{task}")
+    (work / "logs").mkdir()
+    exe = _build_fake(overlay, "2.0", work, work / "logs", defines=TASK_DEFINES[task])
+    params = load_params(ROOT / "params" / "bebop1.toml", overlays=[f"tasks/{task}"])
+    return task, exe, work / "logs", params
+
+
+def _fly(exe, logs, policies, scenario=None):
+    env = {"AOA_LOG_DIR": str(logs)}
+    if scenario:
+        env["AOA_SCENARIO"] = scenario
+    run = subprocess.run([str(exe), *[p.hex() for p in policies]], capture_output=True, text=True, timeout=120,
+                         env=env)
+    assert run.returncode == 0, run.stderr
+    return [line.split() for line in run.stdout.splitlines()]
+
+
+def test_task_episode_flies_the_tasks_axis_and_saves_away(task_fake, tmp_path):
+    """One episode into the obstacle (the safety controller's crash at z_term), one saved at once:
+    the ceiling's on vertical guidance with the distance's sign (an approach climbs, NED up; the
+    return and the save descend), the wall's on guidance_h's guided velocity and position along the
+    heading (east for heading 0, facing it: psi 90 deg), with no vertical set-point at all."""
+    task, exe, _logs, params = task_fake
+    ep, gd = params.episode, params.guidance
+    crash = _policy_payload(seq=1, episode=1, flags=0)
+    save = _policy_payload(seq=2, episode=2, flags=0, actions=[int(Action.SAVE)] * 27)
+    events = _fly(exe, tmp_path, [crash, save])
+    phases = _ev(events, "PHASE")
+    ep_start = int(phases[2][1])
+    eps = _ev(events, "RL_EPISODE")
+    assert len(eps) == 2
+    assert int(eps[0][4]) == Outcome.CRASH and float(eps[0][6]) <= ep.z_term + 0.01
+    # from the start distance to the crash distance at the approach speed, after the fake's 0.1 s
+    # vertical lag (its horizontal axis has none)
+    lag = 0.1 if task == "ceiling" else 0.0
+    assert int(eps[0][5]) == pytest.approx(((ep.start_height - ep.z_term) / gd.descent_speed + lag) * 512, rel=0.01)
+    assert int(eps[1][4]) != Outcome.CRASH and float(eps[1][6]) > ep.z_ge
+    crashed = int(eps[0][0])
+    assert _ev(events, "MODE") == []
+    final = {e[0]: float(e[1]) for e in events if e[0] in ("Z", "X")}
+    if task == "ceiling":
+        ceiling = params.flight.land_height
+        assert _ev(events, "HSET") == []
+        # (tick, kind, NED value): 1 z, 2 vz
+        sets = [(int(t), int(k), float(v)) for t, k, v in _ev(events, "SET")]
+        along = [(t, k, v) for t, k, v in sets if t >= ep_start]
+        start_z = -(ceiling - ep.start_height)   # NED z of START, start_height below the ceiling
+    else:
+        wall = params.flight.arena_x_max  # heading 0: the wall at the arena's east edge
+        assert _ev(events, "SET") == []                                          # the height is the flight plan's
+        assert [int(c) for _, c in _ev(events, "CTRL")].count(1) == 0
+        assert float(_ev(events, "HEADING")[0][1]) == pytest.approx(math.pi / 2)  # facing east (NED psi)
+        hsets = [(int(t), int(k), float(n), float(e)) for t, k, n, e in _ev(events, "HSET")]
+        assert all(n == pytest.approx(0.0, abs=1e-6) for _t, _k, n, _e in hsets)  # along the heading only
+        # (tick, kind, value along the heading as the ceiling's NED sign: toward the obstacle negative)
+        along = [(t, k - 3, -e) for t, k, _n, e in hsets if t >= ep_start]
+        start_z = -(wall - ep.start_height)      # east of START, negated like the rest
+    approach = along[0]
+    assert approach[1:] == (2, pytest.approx(-gd.descent_speed))                 # toward the obstacle
+    assert any(k == 2 and v > 0 for t, k, v in along if approach[0] < t <= crashed)  # the return: away
+    hover = [a for a in along if a[0] > crashed and a[1] == 1][0]
+    assert hover[2] == pytest.approx(start_z, abs=1e-3)                          # back at START
+    second = [a for a in along if a[0] > hover[0]]
+    assert second[0][1:] == (2, pytest.approx(-gd.descent_speed))
+    assert second[1][1:] == (2, pytest.approx(ep.save_climb_speed))              # the save: away
+    if task == "ceiling":
+        assert final["Z"] == pytest.approx(ceiling - ep.start_height, abs=0.01)
+        assert any(c == "1" for _, c in _ev(events, "CTRL"))
+    else:
+        assert final["X"] == pytest.approx(wall - ep.start_height, abs=0.01)
+        assert final["Z"] == pytest.approx(1.5, abs=0.01)
+
+
+@pytest.mark.parametrize("scenario", ["home", "rc"])
+def test_task_failsafe_releases_the_tasks_axis_for_good(task_fake, scenario, tmp_path):
+    """HOME or the RC mid-approach: the module lets go of its axis within a tick (the wall's
+    horizontal guided mode too: CTRL leaves 5), no set-point follows until the Episodes block is
+    entered anew, the episode ends ABORTED, and the next one flies."""
+    task, exe, _logs, _params = task_fake
+    events = _fly(exe, tmp_path, [_policy_payload(seq=1, episode=1, flags=0), _policy_payload(seq=2, episode=2)],
+                  scenario=scenario)
+    ours = 5 if task == "wall" else 1
+    kind = "HSET" if task == "wall" else "SET"
+    event = int(_ev(events, "EVENT")[0][0])
+    ctrl = [(int(t), int(c)) for t, c in _ev(events, "CTRL")]
+    sets = [int(e[0]) for e in _ev(events, kind)]
+    assert [c for t, c in ctrl if t < event][-1] == ours
+    released = [t for t, c in ctrl if t >= event and c != ours][0]
+    assert released <= event + 1
+    reenter = int([p for p in _ev(events, "PHASE") if p[0] == "reenter"][0][1])
+    assert not [t for t in sets if event < t < reenter]
+    assert not [c for t, c in ctrl if event < t < reenter and c == ours]
+    eps = _ev(events, "RL_EPISODE")
+    assert int(eps[0][4]) == Outcome.ABORTED and len(eps) == 2 and int(eps[1][4]) != Outcome.ABORTED
+    assert [t for t, c in ctrl if t >= reenter and c == ours]
