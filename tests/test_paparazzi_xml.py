@@ -8,6 +8,7 @@ functions and variables).
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -383,3 +384,148 @@ def test_airframe_and_telemetry_validate_against_the_trees_dtds(out, rel, dtd):
     assert os.path.isfile(path), f"PAPARAZZI_HOME={os.environ['PAPARAZZI_HOME']} has no {dtd}"
     r = subprocess.run(["xmllint", "--noout", "--dtdvalid", path, str(out / rel)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+# ---- a flight plan per task (docs/flight_plans.md) ----
+from codegen.paparazzi_context import FLIGHT_PLANS  # noqa: E402
+
+TASKS = ("ground", "ceiling", "wall")
+#: sha256 of the ground's rendered airflow_oa_training.xml (bebop1, master) before the ceiling and
+#: wall flight plans existed: the ground's flight plan is unchanged bit for bit
+GROUND_FLIGHT_PLAN_SHA256 = "cb1d716a7ec378ddeb020c0b56da5d1ba19e48600dfa3cdb1a95c5d32e481494"
+
+
+def _task_params(task):
+    return load_params(ROOT / "params" / "bebop1.toml", overlays=[] if task == "ground" else [f"tasks/{task}"])
+
+
+@pytest.fixture(scope="module", params=TASKS)
+def task_out(request, tmp_path_factory):
+    task = request.param
+    d = tmp_path_factory.mktemp(f"overlay_{task}")
+    render(_task_params(task), d)
+    return task, d, _task_params(task)
+
+
+def _flight_plan(task_out):
+    task, d, _ = task_out
+    return d / "conf" / "flight_plans" / f"{FLIGHT_PLANS[task]}.xml"
+
+
+def test_one_flight_plan_per_task_the_grounds_unchanged(task_out):
+    """codegen renders the flight plan of the profile's task and no other (the module flies only
+    that task); the ground's is the training flight plan as it was."""
+    task, d, _ = task_out
+    assert sorted(p.name for p in (d / "conf" / "flight_plans").iterdir()) == [f"{FLIGHT_PLANS[task]}.xml"]
+    if task == "ground":
+        import hashlib
+        assert hashlib.sha256(_flight_plan(task_out).read_bytes()).hexdigest() == GROUND_FLIGHT_PLAN_SHA256
+    # the airframe and the glue header name the flight plan rendered with them
+    assert f"conf/flight_plans/{FLIGHT_PLANS[task]}.xml" in (d / AIRFRAME).read_text()
+
+
+def test_task_flight_plan_meets_the_dtd(task_out):
+    root = ET.parse(_flight_plan(task_out)).getroot()
+    tags = [c.tag for c in root]
+    assert all(t in FP_ORDER for t in tags) and tags == sorted(tags, key=FP_ORDER.index) and "blocks" in tags
+    for a in ("name", "lat0", "lon0", "max_dist_from_home", "ground_alt", "security_height", "alt"):
+        assert root.get(a) is not None, a
+    for b in root.findall("blocks/block"):
+        assert {c.tag for c in b} <= FP_BLOCK_CHILDREN, b.get("name")
+    for el in root.iter():
+        if el.tag in FP_ATTRS:
+            req, opt = FP_ATTRS[el.tag]
+            assert req <= set(el.attrib) <= req | opt, (el.tag, el.attrib)
+    wps = {w.get("name") for w in root.findall("waypoints/waypoint")}
+    for sec in root.findall("sectors/sector"):
+        corners = [c.get("name") for c in sec.findall("corner")]
+        assert len(corners) >= 3 and set(corners) <= wps
+    blocks = [b.get("name") for b in root.findall("blocks/block")]
+    for el in root.iter():
+        assert el.get("deroute") is None or el.get("deroute") in blocks
+        assert el.tag != "deroute" or el.get("block") in blocks
+
+
+def test_task_flight_plan_start_exceptions_and_handover(task_out):
+    """The start point start_height from the obstacle (below the ceiling; before the wall on the
+    heading, at the arena's edge by default), [flight]'s exceptions as in the ground's plan plus the
+    task's own (nearer than z_ge without the module in control: land here), the granted blocks'
+    post_call on the task's axis, and every module function named declared in the glue header."""
+    task, d, params = task_out
+    ep, fl = params.episode, params.flight
+    root = ET.parse(_flight_plan(task_out)).getroot()
+    wps = {w.get("name"): w for w in root.findall("waypoints/waypoint")}
+    start = wps["START"]
+    if task == "ceiling":
+        assert float(start.get("height")) == pytest.approx(fl.land_height - ep.start_height)
+        assert float(wps["CLIMB"].get("height")) == float(start.get("height"))
+    elif task == "wall":
+        h = math.radians(params.task.heading)
+        assert (float(wps["WALL"].get("x")), float(wps["WALL"].get("y"))) == (fl.arena_x_max, 0.0)  # heading 0
+        dist = (float(wps["WALL"].get("x")) - float(start.get("x"))) * math.cos(h) + \
+               (float(wps["WALL"].get("y")) - float(start.get("y"))) * math.sin(h)
+        assert dist == pytest.approx(ep.start_height)
+        heading = [c.get("fun") for c in root.iter("call_once") if "nav_set_heading_deg" in c.get("fun")]
+        assert heading == ["nav_set_heading_deg(90.0 - airflow_oa_wall_heading)"]  # NED course of the heading
+    else:
+        assert float(start.get("height")) == pytest.approx(ep.start_height)
+    conds = [(e.get("cond"), e.get("deroute")) for e in root.findall("exceptions/exception")]
+    flight = [c for c in conds if "airflow_oa_" not in c[0]]
+    assert len(flight) == 5 and all("autopilot_in_flight()" in c for c, _ in flight)
+    assert {f"(datalink_time @GT {fl.datalink_timeout})", "!InsideArena(GetPosX(), GetPosY())",
+            f"(GetPosHeight() @GT {fl.land_height})", f"(GetPosHeight() @GT {fl.kill_height})",
+            "electrical.bat_critical"} == {c.split(" @AND ")[0] for c, _ in flight}
+    near = [c for c in conds if "airflow_oa_" in c[0]]
+    if task == "ground":
+        assert near == []
+    else:
+        assert len(near) == 1 and near[0][1] == "land here"
+        assert near[0][0].startswith(f"(airflow_oa_obstacle_distance() @LT {ep.z_ge}) @AND !airflow_oa_in_control()")
+        assert "(nav_block @LT IndexOfBlock('land here'))" in near[0][0]
+    post = "airflow_oa_nav_horizontal()" if task == "wall" else "airflow_oa_nav_vertical()"
+    byname = {b.get("name"): b for b in root.findall("blocks/block")}
+    posts = {(b.get("name"), st.get("post_call")) for b in byname.values() for st in b.iter("stay") if st.get("post_call")}
+    assert posts == {("Rotor gain hover", post), ("Episodes", post)}
+    glue_h = (d / MODDIR / "airflow_oa.h").read_text()
+    for el in root.iter():
+        for attr in ("fun", "cond", "until", "post_call"):
+            for name in re.findall(r"\b(airflow_oa_\w+)\(", el.get(attr) or ""):
+                assert re.search(rf"extern (bool|float) {name}\(void\);", glue_h), name
+    for var in re.findall(r"\b(airflow_oa_\w+)\b(?!\()", "".join(el.get("fun") or "" for el in root.iter())):
+        assert re.search(rf"extern \w+ {var};", glue_h), var  # a GCS setting
+
+
+@pytest.mark.skipif(not os.environ.get("PAPARAZZI_HOME") or shutil.which("xmllint") is None,
+                    reason="set PAPARAZZI_HOME to a Paparazzi tree (and install libxml2-utils) to validate "
+                           "against its conf/flight_plans/flight_plan.dtd")
+def test_task_flight_plan_validates_against_the_trees_dtd(task_out):
+    dtd = os.path.join(os.environ["PAPARAZZI_HOME"], "conf", "flight_plans", "flight_plan.dtd")
+    assert os.path.isfile(dtd), f"PAPARAZZI_HOME={os.environ['PAPARAZZI_HOME']} has no {dtd}"
+    r = subprocess.run(["xmllint", "--noout", "--dtdvalid", dtd, str(_flight_plan(task_out))],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_task_settings_in_the_module_xml(task_out):
+    """The GCS settings of where the obstacle is, each on a glue global with its airframe define's
+    default: the ground's surface height, the ceiling's height, the wall's heading and distance."""
+    task, d, params = task_out
+    root = ET.parse(d / "conf/modules/airflow_oa.xml").getroot()
+    vars_ = {s.get("var"): s for s in root.findall("settings/dl_settings/dl_settings/dl_setting")}
+    want = {"ground": {"airflow_oa_obstacle_height"}, "ceiling": {"airflow_oa_ceiling_height"},
+            "wall": {"airflow_oa_wall_heading", "airflow_oa_wall_distance"}}
+    assert {v for v in vars_ if any(v in w for w in want.values())} == want[task]
+    config_h = (d / MODDIR / "aoa_config.h").read_text()
+    expect = {"ceiling": {"AIRFLOW_OA_CEILING_HEIGHT": params.flight.land_height},
+              "wall": {"AIRFLOW_OA_WALL_HEADING": params.task.heading,
+                       "AIRFLOW_OA_WALL_DISTANCE": params.flight.arena_x_max}}.get(task, {})
+    for name, value in expect.items():
+        m = re.search(rf"#define {name} (\S+)f ", config_h)
+        assert m and float(m.group(1)) == value, name
+    if task == "wall":
+        assert float(vars_["airflow_oa_wall_heading"].get("min")) == -180.0
+
+
+def test_a_wall_task_needs_paparazzi_master(tmp_path):
+    with pytest.raises(ValueError, match="--paparazzi master"):
+        render(_task_params("wall"), tmp_path, paparazzi="v5")
