@@ -189,7 +189,9 @@ def airframe_lines(overlay: Path) -> str:
         "  </module>",
         "to the telemetry file, in the mode you fly:",
         *[f'  <message name="{t}" period="0.5"/>' for t in tele],
-        "and use the flight plan conf/flight_plans/airflow_oa_training.xml (set lat0/lon0).",
+        *[f"and use the flight plan conf/flight_plans/{fp.name} (set lat0/lon0)." for fp in
+          sorted((overlay / "conf" / "flight_plans").glob("airflow_oa_*.xml"))[:1]]
+        or ["and use the flight plan conf/flight_plans/airflow_oa_training.xml (set lat0/lon0)."],
     ])
 
 

@@ -160,6 +160,8 @@ def _main(argv: list[str]) -> int:
     except OSError as exc:
         raise UsageError(f"cannot write the overlay to {args.out}: {exc.strerror or exc}; nothing was "
                          "changed there, free space or choose another --out") from None
+    except ValueError as exc:  # a task the tree or the arena cannot fly (codegen.paparazzi_context)
+        raise UsageError(str(exc)) from None
     for p in paths:
         print(p)
     if args.new_sign_key:

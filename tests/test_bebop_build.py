@@ -1407,3 +1407,19 @@ def test_task_failsafe_releases_the_tasks_axis_for_good(task_fake, scenario, tmp
     eps = _ev(events, "RL_EPISODE")
     assert int(eps[0][4]) == Outcome.ABORTED and len(eps) == 2 and int(eps[1][4]) != Outcome.ABORTED
     assert [t for t, c in ctrl if t >= reenter and c == ours]
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+@pytest.mark.parametrize("task,paparazzi", [("ceiling", "master"), ("ceiling", "v5"), ("wall", "master")])
+def test_task_glue_builds_warning_free_with_paparazzis_flags(task, paparazzi, tmp_path):
+    """The ceiling's and the wall's glue under Paparazzi's warnings (-Werror), on the Bebop and in
+    NPS; the wall's against master's guidance_h.h (5.x refuses it: tests/test_paparazzi_xml.py)."""
+    out = _render(tmp_path / "o", paparazzi, task=task)
+    glue = out / MODDIR / "airflow_oa.c"
+    for flags in (CFLAGS, [f for f in CFLAGS if f != BOARD] + ["-DUSE_NPS"]):
+        r = _cc("gcc", flags, _includes(out, paparazzi=paparazzi), glue, tmp_path / "x.o")
+        assert r.returncode == 0, (task, paparazzi, r.stderr)
+    if shutil.which(CROSS):
+        arm = [*CFLAGS, "-mfloat-abi=softfp", "-mfpu=vfp", "-march=armv7-a"]
+        r = _cc(CROSS, arm, _includes(out, paparazzi=paparazzi), glue, tmp_path / "a.o")
+        assert r.returncode == 0, (task, paparazzi, r.stderr)
