@@ -182,6 +182,8 @@ def remove(home: Path) -> list[Path]:
 
 def airframe_lines(overlay: Path) -> str:
     tele = [name for name, _, _ in _fragment(overlay).get("telemetry", []) if name == "RL_STATUS"]
+    plans = sorted((overlay / "conf" / "flight_plans").glob("airflow_oa_*.xml"))  # the task's (codegen.render)
+    plan = plans[0].name if plans else "airflow_oa_training.xml"
     return "\n".join([
         "Add to the airframe file (docs/paparazzi.md):",
         '  <module name="airflow_oa">',
@@ -189,9 +191,7 @@ def airframe_lines(overlay: Path) -> str:
         "  </module>",
         "to the telemetry file, in the mode you fly:",
         *[f'  <message name="{t}" period="0.5"/>' for t in tele],
-        *[f"and use the flight plan conf/flight_plans/{fp.name} (set lat0/lon0)." for fp in
-          sorted((overlay / "conf" / "flight_plans").glob("airflow_oa_*.xml"))[:1]]
-        or ["and use the flight plan conf/flight_plans/airflow_oa_training.xml (set lat0/lon0)."],
+        f"and use the flight plan conf/flight_plans/{plan} (set lat0/lon0).",
     ])
 
 
