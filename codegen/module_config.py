@@ -21,6 +21,7 @@ simulation of the profile.
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -224,10 +225,20 @@ def glue_defines() -> tuple[Define, ...]:
     )
 
 
+def wall_edge_distance(params) -> float:
+    """How far the arena's edge is from the local origin along the wall task's heading: the
+    default wall (AIRFLOW_OA_WALL_DISTANCE), e.g. the arena's net."""
+    fl, h = params.flight, math.radians(params.task.heading)
+    ts = []
+    for d, lo, hi in ((math.cos(h), fl.arena_x_min, fl.arena_x_max), (math.sin(h), fl.arena_y_min, fl.arena_y_max)):
+        if abs(d) > 1e-9:
+            ts.append((hi if d > 0 else lo) / d)
+    return round(min(ts), 3)
+
+
 def task_defines(params) -> tuple[Define, ...]:
     """Where a ceiling or a wall is (the GCS settings' defaults, codegen.paparazzi_context); none for
     the ground (its AIRFLOW_OA_OBSTACLE_HEIGHT is a glue define)."""
-    from codegen.paparazzi_context import wall_edge_distance
     tk = params.task
     if tk.obstacle == "ceiling":
         return (Define(PREFIX + "CEILING_HEIGHT", f"{float(params.flight.land_height)!r}f",

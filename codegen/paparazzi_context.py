@@ -28,7 +28,7 @@ from typing import Any
 from codegen.columns import NAMES as COLUMN_NAMES
 from codegen.derived import LOG_RING
 from codegen.messages import DOWNLINK_SIGN_LINK, MESSAGES, PPRZ_TYPES, SIGNATURE_FIELDS, STEPS_PER_PART, Message
-from codegen.module_config import defines
+from codegen.module_config import defines, wall_edge_distance
 
 MODULE = "airflow_oa"
 #: module directory under sw/airborne/modules/
@@ -83,17 +83,6 @@ FLIGHT_PLANS = {"ground": "airflow_oa_training", "ceiling": "airflow_oa_ceiling"
 #: the wall task's flight height (ENU, m): a choice, out of the ground's effect (Eq 18) and below
 #: the arena's land height
 WALL_FLIGHT_HEIGHT = 1.5
-
-
-def wall_edge_distance(params) -> float:
-    """How far the arena's edge is from the local origin along the wall task's heading: the
-    default wall (AIRFLOW_OA_WALL_DISTANCE), e.g. the arena's net."""
-    fl, h = params.flight, math.radians(params.task.heading)
-    ts = []
-    for d, lo, hi in ((math.cos(h), fl.arena_x_min, fl.arena_x_max), (math.sin(h), fl.arena_y_min, fl.arena_y_max)):
-        if abs(d) > 1e-9:
-            ts.append((hi if d > 0 else lo) / d)
-    return round(min(ts), 3)
 
 
 def task_context(params) -> dict[str, Any]:
