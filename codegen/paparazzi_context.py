@@ -108,8 +108,8 @@ def task_context(params) -> dict[str, Any]:
                              f"{ep.start_height} m from the arena's edge along task.heading {tk.heading} deg, is "
                              f"outside the arena; lower the start height or enlarge flight.arena_*")
         out.update(wall_distance=wall, flight_height=WALL_FLIGHT_HEIGHT, psi_deg=round(90.0 - tk.heading, 6),
-                   start_x=round(sx, 3), start_y=round(sy, 3),
-                   wall_x=round(wall * math.cos(h), 3), wall_y=round(wall * math.sin(h), 3))
+                   start_x=round(sx, 3) + 0.0, start_y=round(sy, 3) + 0.0,  # + 0.0: no "-0.0"
+                   wall_x=round(wall * math.cos(h), 3) + 0.0, wall_y=round(wall * math.sin(h), 3) + 0.0)
     return out
 
 
