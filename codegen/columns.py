@@ -45,6 +45,13 @@ COLUMNS: tuple[Column, ...] = (
     Column("explore", "int32", "-", "0 greedy, 1 episode-long exploratory, 2 eps-greedy"),
     Column("vz_cmd", "float", "m/s", "vertical speed command to guidance, up positive"),
     Column("throttle_cmd", "float", "-", "direct throttle command in [0, 1] (save), else -1"),
+    # the other estimates (Eq 13-17; 0 in paper mode and in the fixed core), after the older layout's
+    # columns: readers select by name, so a log without them still reads
+    Column("f_ext_x", "float", "N/kg", "F_ext,x/m estimate (Eq 13)"),
+    Column("f_ext_y", "float", "N/kg", "F_ext,y/m estimate (Eq 14)"),
+    Column("tau_x", "float", "rad/s^2", "external roll torque per roll inertia estimate (Eq 15)"),
+    Column("tau_y", "float", "rad/s^2", "external pitch torque per pitch inertia estimate (Eq 16)"),
+    Column("tau_z", "float", "rad/s^2", "external yaw torque per yaw inertia estimate (Eq 17)"),
 )
 
 NAMES: tuple[str, ...] = tuple(c.name for c in COLUMNS)

@@ -76,6 +76,7 @@ RECORD_EXPR: dict[str, str] = {
     "rpm_1": "in->rpm[0]", "rpm_2": "in->rpm[1]", "rpm_3": "in->rpm[2]", "rpm_4": "in->rpm[3]",
     "f_ext_z": "m->f_ext_z", "state": "m->state", "action": "m->action", "explore": "m->explore",
     "vz_cmd": "m->cmd.vz_sp", "throttle_cmd": "m->cmd.throttle",
+    "f_ext_x": "m->f_ext_x", "f_ext_y": "m->f_ext_y", "tau_x": "m->tau_x", "tau_y": "m->tau_y", "tau_z": "m->tau_z",
 }
 
 

@@ -118,6 +118,17 @@ def core_defines(params) -> tuple[Define, ...]:
         _real("K_OVER_M", params.vehicle.k_over_m, "(m/s^2)/(rad/s)^2",
               "rotor gain k/m until the Eq 10 initialisation", "vehicle.k_over_m"),
         _real("KD_Z", params.vehicle.kd_z, "N s^2/m/kg", "vertical drag per unit mass (Eq 12)", "vehicle.kd_z"),
+        _real("KD_X", params.vehicle.kd_x, "N s^2/m/kg", "longitudinal drag per unit mass (Eq 13)", "vehicle.kd_x"),
+        _real("KD_Y", params.vehicle.kd_y, "N s^2/m/kg", "lateral drag per unit mass (Eq 14)", "vehicle.kd_y"),
+        _real("ROLL_ARM_GAIN", params.vehicle.arm_x / params.vehicle.ixx_over_m, "1/m",
+              "roll lever per roll inertia, d_x / (Ixx/m) (Eq 15)", "vehicle.arm_x, vehicle.ixx_over_m"),
+        _real("PITCH_ARM_GAIN", params.vehicle.arm_y / params.vehicle.iyy_over_m, "1/m",
+              "pitch lever per pitch inertia, d_y / (Iyy/m) (Eq 16)", "vehicle.arm_y, vehicle.iyy_over_m"),
+        _real("L_OVER_IZZ", params.vehicle.l_over_izz, "1/(rad/s)^2/s^2", "rotor torque gain l/Izz (Eq 17)",
+              "vehicle.l_over_izz"),
+        Define(PREFIX + "STATE_SIGNAL", "0u", "the actor's state signal: 0 F_ext,z/m (Eq 12, ground and ceiling), "
+               "1 F_ext,x/m (Eq 13), 2 F_ext,y/m (Eq 14), 3 tau_x/Ixx (Eq 15), 4 tau_y/Iyy (Eq 16), "
+               "5 tau_z/Izz (Eq 17); the fixed core has 0 only", "", "", "AOA_STATE_SIGNAL", "uint8_t"),
         _real("SIGNAL_MAX", d["signal_max"], "", "sensor inputs beyond +-this are held like NaN"),
         Define(PREFIX + "SAVE_MODE", d["save_mode"], "what a save commands: AOA_CMD_THROTTLE or AOA_CMD_CLIMB",
                "", "episode.save_form", "AOA_SAVE_MODE", "int32_t"),

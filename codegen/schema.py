@@ -252,6 +252,8 @@ FIELDS: tuple[Field, ...] = (
        "(the paper: larger for a quadcopter; no published number, assumed)"),
     _f("ceiling", "c_min", "m", 0.001, 0.5,
        "rotor-to-ceiling distances below this are clamped (Eq 2's pole is at about 0.063 R)"),
+    _f("ceiling", "height", "m", 0.2, 50.0,
+       "the full chain's ceiling world: the ceiling's height above the floor (sim.chain_world)"),
     _f("wall", "onset", "m", 0.05, 5.0,
        "distance from the wall where its effects rise clearly (McKinnon via the paper II.A.3: 0.35 m)"),
     _f("wall", "onset_fraction", "", 0.001, 0.9, "the wall's effects at onset, as a fraction of those at d_ref"),
@@ -260,6 +262,10 @@ FIELDS: tuple[Field, ...] = (
     _f("wall", "force_away", "N/kg", 0.0, 5.0, "specific force away from the wall at d_ref (assumed)"),
     _f("wall", "force_down", "N/kg", 0.0, 5.0,
        "downward specific force at d_ref (assumed); its torque on the wall-side rotor pair is the wall's torque"),
+    _f("wall", "distance", "m", 0.0, 50.0,
+       "the full chain's wall world: horizontal distance from the take-off point to the wall (sim.chain_world)"),
+    _f("wall", "bearing", "rad", -3.1416, 3.1416,
+       "the full chain's wall world: NED azimuth of the wall seen from the take-off point (0 north, +x)"),
 )
 
 #: sections only a true vehicle's profile has (the full chain's vehicle, sensors and world): all keys or none

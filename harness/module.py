@@ -24,7 +24,8 @@ _NP = {"float": "<f4", "aoa_real": "<f4", "int32_t": "<i4", "uint32_t": "<u4", "
 #: fields of aoa_t exposed per instance by Core.out
 OUT_FIELDS = ("tick", "phase", "f_ext_z", "state", "action", "explore", "episode", "ep_tick", "z_expl",
               "k_over_m", "prev_index", "log_count", "log_dropped", "uplink_rejected", "has_pending",
-              "summary_pending", "rng", "z_flags", "drift_z", "drift_v", "drift_on", "ge_count")
+              "summary_pending", "rng", "z_flags", "drift_z", "drift_v", "drift_on", "ge_count",
+              "f_ext_x", "f_ext_y", "tau_x", "tau_y", "tau_z", "state_sig")
 
 
 def _dtype(ffi, ctype: str, fields=None) -> np.dtype:

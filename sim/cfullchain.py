@@ -52,16 +52,18 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
     # C's own trig cache (fullchain.h cfull_t.trig): NaN keys, so each vehicle's first step evaluates the polynomials
     chain.trig_cache = np.full((chain.n, 9), np.nan)
     fc.trig = ffi.cast("double *", chain.trig_cache.ctypes.data)
+    # the obstacle wrench (sim.chain_world), filled in numpy before each step; NULL: the ground world
+    fc.wrench = ffi.NULL if chain.world is None else ffi.cast("double *", chain.world.wrench.ctypes.data)
 
 
 class CFullChain(FullChain):
     """n true vehicles with their sensors, sensed and stepped in C (see sim.fullchain.FullChain)."""
 
     def __init__(self, n: int, truth, sensors: ChainSensors | None = None, ext=None, inflow: float | None = None,
-                 wobble: Wobble = Wobble()):
+                 wobble: Wobble = Wobble(), world: str = "ground"):
         self.ffi, self.lib = cplant.build() if ext is None else ext
         super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
-                         inflow=inflow, wobble=wobble)
+                         inflow=inflow, wobble=wobble, world=world)
         self.plant.c_plant.inflow = self.inflow
         self.c_chain = self.ffi.new("cfull_t *")
         fill_struct(self.c_chain, self.ffi, self)
@@ -90,5 +92,9 @@ class CFullChain(FullChain):
     def step(self, mode, vz_sp, throttle, z_sp=None) -> None:
         np.copyto(self._mode, mode, casting="unsafe")
         zsp = self.ffi.NULL if z_sp is None else self._input(2, z_sp)
+        if self.world is not None:
+            self.world.update(self.plant.z, self.veh)
         self.lib.cfull_step(self.c_chain, self.plant.c_plant, self.ffi.cast("int64_t *", self._mode.ctypes.data),
                             self._input(0, vz_sp), self._input(1, throttle), zsp)
+        if self.world is not None:
+            self.world.advance(self.veh)

@@ -137,10 +137,11 @@ class ChainVehicle:
             self.dist[:, j] = self.dist[:, j] * self.dist_a + nz[:, j] * self.dist_b[j]
 
     def step(self, cmd: np.ndarray, rates_meas: np.ndarray, ins_vn: np.ndarray, ins_psi: np.ndarray,
-             f_ext: np.ndarray | None) -> None:
+             f_ext: np.ndarray | None, wrench: np.ndarray | None = None) -> None:
         """One tick at the vertical loop's throttle `cmd` (1/9600), with the gyro rates
         `rates_meas` (n, 3) for the attitude loop, the INS NED speed `ins_vn` (n, 2) and heading
-        for the horizontal loop, and F_ext,z/m (None: no airflow)."""
+        for the horizontal loop, F_ext,z/m (None: no airflow) and an obstacle's wrench (n, 5):
+        F_ext x y z / m and tau x y per inertia, body frame (None: the ground world)."""
         pl, dt = self.plant, self.dt
         att, rates, vel = self.att, self.rates, self.vel
         phi, theta, psi = att[:, 0], att[:, 1], att[:, 2]
@@ -183,6 +184,10 @@ class ChainVehicle:
         az = thrust * -(w * self.inflow + 1.0)
         if f_ext is not None:
             az = az + f_ext
+        if wrench is not None:       # a ceiling or wall world (sim.chain_world)
+            spec[:, 0] = spec[:, 0] + wrench[:, 0]
+            spec[:, 1] = spec[:, 1] + wrench[:, 1]
+            az = az + wrench[:, 2]
         spec[:, 2] = az - np.abs(w) * w * self.kd_z
         # Eq 5 (body frame) and Eq 6 (per unit inertia), accelerations of the current state
         ud = ((r * v - q * w) - sth * G) + spec[:, 0]
@@ -191,6 +196,9 @@ class ChainVehicle:
         pd = (q * self.c_p * r + roll * self.arm_x_ixx) + self.dist[:, 0]
         qd = (p * self.c_q * r + pitch * self.arm_y_iyy) + self.dist[:, 1]
         rd = -yaw + self.dist[:, 2]
+        if wrench is not None:
+            pd = pd + wrench[:, 3]
+            qd = qd + wrench[:, 4]
         # semi-implicit Euler: rates and speeds, then attitude with the new rates
         p += pd * dt
         q += qd * dt

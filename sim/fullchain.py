@@ -42,6 +42,7 @@ from codegen.butterworth import Q_BUTTER2
 from sim.filters import butter_sos, section_coeffs
 from sim.groundeffect import Eq18Batch, GroundEffect, f_ext_eq18
 from sim.chain_vehicle import ChainVehicle, Wobble, cos_poly, sin_poly
+from sim.chain_world import ChainWorld, check_world
 from sim.plant import G, VerticalPlant, reset_selection
 from sim.vertical_loop import HOVER
 
@@ -150,8 +151,10 @@ class FullChain:
     """
 
     def __init__(self, n: int, truth, sensors: ChainSensors | None = None, plant=None,
-                 inflow: float | None = None, wobble: Wobble = Wobble()):
-        """sensors, inflow: default the truth's [sensors] and chain.inflow."""
+                 inflow: float | None = None, wobble: Wobble = Wobble(), world: str = "ground"):
+        """sensors, inflow: default the truth's [sensors] and chain.inflow; world: "ground" (Eq 18
+        only), "ceiling" or "wall" (sim.chain_world: that obstacle's wrench on top)."""
+        check_world(world, truth)
         self.n = n
         self.truth = truth
         self.s = sensors = ChainSensors.from_params(truth) if sensors is None else sensors
@@ -159,6 +162,7 @@ class FullChain:
         # the true vehicle in Paparazzi's loop (the C port passes its CVerticalPlant)
         self.plant = VerticalPlant(n, truth) if plant is None else plant
         self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
+        self.world = None if world == "ground" else ChainWorld(n, truth, world)
         acc_sigma = sensors.acc_sigma
         if acc_sigma is None:
             acc_sigma = calibrated_acc_sigma(truth, sensors.target_sigma, sensors.acc_lsb, sensors.acc_shape_hz)
@@ -207,6 +211,8 @@ class FullChain:
         sel = slice(None) if mask is None else mask
         self.plant.reset(mask, z0a if mask is None else self._full(z0a, mask))
         self.veh.reset(sel)
+        if self.world is not None:
+            self.world.reset(sel)
         self.tick[sel] = 0
         self.vib_phase[sel] = 0.0
         self.acc_nf[sel] = 0.0
@@ -313,7 +319,14 @@ class FullChain:
         zdd_meas = ((m[:, 2] * acc[:, 0] + m[:, 5] * acc[:, 1]) + m[:, 8] * acc[:, 2]).astype(np.float64) + G
         cmd = pl.loop.run(np.asarray(mode), -np.asarray(vz_sp, dtype=np.float64), throttle,
                           -self.ins_z, -self.ins_vz, zdd_meas)
-        self.veh.step(cmd, self.rate_bfp / RATE_FRAC, self.ins_vn, self.ins_att[:, 2], pl.f_ext if pl.airflow else None)
+        wr = None
+        if self.world is not None:
+            self.world.update(pl.z, self.veh)
+            wr = self.world.wrench
+        self.veh.step(cmd, self.rate_bfp / RATE_FRAC, self.ins_vn, self.ins_att[:, 2], pl.f_ext if pl.airflow else None,
+                      wr)
+        if self.world is not None:
+            self.world.advance(self.veh)
         if pl.airflow:
             self._eq18.evaluate(pl.z, pl.f_ext)
         if z_sp is not None:

@@ -95,7 +95,7 @@ def _moved(p, f):
     elif f.kind is int:
         tries = [v + 1, v - 1]
     else:
-        tries = [v * 1.1, v * 0.9, v + 0.01, v - 0.01]
+        tries = [t for t in (v * 1.1, v * 0.9, v + 0.01, v - 0.01) if t != v]   # 0 * 1.1 is no move
     for t in tries:
         try:
             return p.replace(**{f"{f.section}__{f.name}": t})

@@ -305,6 +305,11 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   if (pl->airflow) {
     az = az + pl->f_ext[i];
   }
+  if (fc->wrench) {  /* a ceiling or wall world */
+    s0 = s0 + fc->wrench[5 * i];
+    s1 = s1 + fc->wrench[5 * i + 1];
+    az = az + fc->wrench[5 * i + 2];
+  }
   s2 = az - fabs(w) * w * pl->kd_z;
   /* Eq 5 (body frame), Eq 6 (per unit inertia) */
   ud = ((r * v - q * w) - sth * G) + s0;
@@ -313,6 +318,10 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
   pd = (q * fc->c_p * r + roll * fc->arm_x_ixx) + dist[0];
   qd = (p * fc->c_q * r + pitch * fc->arm_y_iyy) + dist[1];
   rd = -yaw + dist[2];
+  if (fc->wrench) {
+    pd = pd + fc->wrench[5 * i + 3];
+    qd = qd + fc->wrench[5 * i + 4];
+  }
   /* semi-implicit Euler */
   p = p + pd * dt;
   q = q + qd * dt;

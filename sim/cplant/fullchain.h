@@ -51,6 +51,9 @@ typedef struct {
   /* n x 9, C's own: phi, sin, cos and theta, sin, cos of the attitude the last step left, psi, sin,
      cos of the last fix (sin_poly and cos_poly are not recomputed for the same angle's bits) */
   double *trig;
+  /* n x 5 or NULL (the ground world): the obstacle wrench of this step, F_ext x y z / m and tau x y
+     per inertia, body frame (sim.chain_world, from the true state before the step) */
+  double *wrench;
 } cfull_t;
 
 /* this tick's readings of vehicle i from its true state in pl; nz: its CFULL_N_NOISE normals */

@@ -1,8 +1,10 @@
 /*
- * aoa_estimator.c -- external vertical force per unit mass (section III.B).
+ * aoa_estimator.c -- external forces and torques per unit mass / inertia (section III.B).
  * Every raw signal through its own Butterworth4 (filters.imu_cutoff, III.C;
- * coefficients in aoa_config.h), then Eq 12; Eq 10 rotor-gain initialisation during INIT; or the injected
- * state signal (paper mode). Copied by codegen; do not edit.
+ * coefficients in aoa_config.h), then Eq 12 (F_ext,z), Eq 13-14 (F_ext,x, F_ext,y) and Eq 15-17
+ * (torques per inertia, the rate derivatives by the difference of the filtered rates); Eq 10
+ * rotor-gain initialisation during INIT; or the injected state signal (paper mode). The actor's
+ * state signal is one of them, AOA_STATE_SIGNAL. Copied by codegen; do not edit.
  *
  * Each filter runs on the signal minus its first good sample x0 and x0 is
  * added back: the same output as Paparazzi's filter started at x0 (its DC
@@ -16,6 +18,7 @@
  * The fixed core (AOA_FIXED, docs/fixed_point.md): each filter's state in its signal's format
  * AOA_QF_*, omega = rpm 2 pi / 60 in Q AOA_QR, sum omega^2 in Q AOA_QOM2, k/m in Q AOA_QKM (their
  * product in int64); Eq 10's ratio an int64 division (no float), its mean an exact int64 sum.
+ * It computes Eq 12 only (Eq 13-17 read 0, AOA_STATE_SIGNAL must be 0): the Cortex-M budget.
  */
 #include "aoa_core.h"
 #include "aoa_filters.h"
@@ -47,6 +50,13 @@ static const uint8_t aoa_qf[AOA_N_SIG] = {AOA_QF_ACC_X, AOA_QF_ACC_Y, AOA_QF_ACC
 #define AOA_K_OVER_M_INIT AOA_K_OVER_M
 #endif
 
+#if AOA_FIXED && AIRFLOW_OA_STATE_SIGNAL != 0
+#error "the fixed core computes Eq 12 only: AIRFLOW_OA_STATE_SIGNAL must be 0 (F_ext,z/m)"
+#endif
+#if AIRFLOW_OA_STATE_SIGNAL > 5
+#error "AIRFLOW_OA_STATE_SIGNAL: 0 F_ext,z, 1 F_ext,x, 2 F_ext,y, 3 tau_x, 4 tau_y, 5 tau_z"
+#endif
+
 void aoa_est_init(aoa_t *m)
 {
   uint32_t i;
@@ -62,6 +72,63 @@ void aoa_est_init(aoa_t *m)
   m->km_count = 0;
   m->init_ticks = 0;
   m->f_ext_z = AOA_R(0.0f);
+  m->f_ext_x = AOA_R(0.0f);
+  m->f_ext_y = AOA_R(0.0f);
+  m->tau_x = AOA_R(0.0f);
+  m->tau_y = AOA_R(0.0f);
+  m->tau_z = AOA_R(0.0f);
+#if !AOA_FIXED
+  m->rate_prev[0] = m->rate_prev[1] = m->rate_prev[2] = 0.0f;
+  m->rate_have = 0u;
+#endif
+  m->state_sig = AOA_R(0.0f);
+}
+
+#if !AOA_FIXED
+/* Eq 13-17 from this tick's filtered signals f and the rotor gain k (every rotor alike, Eq 10):
+   F_drag/m = -kD v|v| per axis; pd = (p_f[t] - p_f[t-1]) * freq, 0 on the estimator's first tick */
+static void aoa_est_eq13_17(aoa_t *m, const aoa_real *f)
+{
+  aoa_real om, o1, o2, o3, o4, pd = 0.0f, qd = 0.0f, rd = 0.0f;
+  aoa_real u = f[AOA_SIG_U], v = f[AOA_SIG_V], w = f[AOA_SIG_W];
+  aoa_real p = f[AOA_SIG_P], q = f[AOA_SIG_Q], r = f[AOA_SIG_R];
+  aoa_real au = u < 0.0f ? -u : u, av = v < 0.0f ? -v : v;
+  om = f[AOA_SIG_RPM_1] * AOA_RPM_TO_RAD;
+  o1 = om * om;
+  om = f[AOA_SIG_RPM_2] * AOA_RPM_TO_RAD;
+  o2 = om * om;
+  om = f[AOA_SIG_RPM_3] * AOA_RPM_TO_RAD;
+  o3 = om * om;
+  om = f[AOA_SIG_RPM_4] * AOA_RPM_TO_RAD;
+  o4 = om * om;
+  if (m->rate_have) {
+    pd = (p - m->rate_prev[0]) * (aoa_real)AOA_FREQ;
+    qd = (q - m->rate_prev[1]) * (aoa_real)AOA_FREQ;
+    rd = (r - m->rate_prev[2]) * (aoa_real)AOA_FREQ;
+  }
+  m->rate_prev[0] = p;
+  m->rate_prev[1] = q;
+  m->rate_prev[2] = r;
+  m->rate_have = 1u;
+  m->f_ext_x = f[AOA_SIG_ACC_X] + q * w - r * v + AOA_KD_X * u * au;                        /* Eq 13 */
+  m->f_ext_y = f[AOA_SIG_ACC_Y] + r * u - p * w + AOA_KD_Y * v * av;                        /* Eq 14 */
+  m->tau_x = pd - m->k_over_m * (((o1 - o2) - o3) + o4) * AOA_ROLL_ARM_GAIN;                 /* Eq 15 */
+  m->tau_y = qd - m->k_over_m * (((o1 + o2) - o3) - o4) * AOA_PITCH_ARM_GAIN;                /* Eq 16 */
+  m->tau_z = rd + AOA_L_OVER_IZZ * (((o1 - o2) + o3) - o4);                                  /* Eq 17 */
+}
+#endif
+
+/* the actor's state signal of this tick (AOA_STATE_SIGNAL) */
+static aoa_real aoa_est_signal(const aoa_t *m)
+{
+  switch (AOA_STATE_SIGNAL) {
+    case 1u: return m->f_ext_x;
+    case 2u: return m->f_ext_y;
+    case 3u: return m->tau_x;
+    case 4u: return m->tau_y;
+    case 5u: return m->tau_z;
+    default: return m->f_ext_z;
+  }
 }
 
 aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
@@ -79,6 +146,7 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
   if (m->inject) {  /* paper mode: the state signal is given, the filters are not needed;
                        an unknown one (NaN, inf, absurd) is kept as it is: aoa_bin puts it in bin 0 */
     m->f_ext_z = in->f_ext_inject;
+    m->state_sig = in->f_ext_inject;
     return m->f_ext_z;
   }
   raw[AOA_SIG_ACC_X] = in->acc_x;
@@ -181,6 +249,7 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
     fz = f[AOA_SIG_ACC_Z] + f[AOA_SIG_P] * f[AOA_SIG_V] - f[AOA_SIG_Q] * f[AOA_SIG_U]
          + m->k_over_m * sum_om2 - drag;
   }
+  aoa_est_eq13_17(m, f);  /* before Eq 10's update: this tick's gain, as Eq 12 */
   if (m->phase == AOA_PHASE_INIT && m->init_ticks < AOA_INIT_TICKS) {
     /* Eq 10: k/m = (-wd_hat - p v + q u) / sum_i omega_i^2, mean over the good ticks of
        the window (every Eq 10 signal good on this tick) after the first AOA_INIT_SETTLE_TICKS,
@@ -210,5 +279,6 @@ aoa_real aoa_est_step(aoa_t *m, const aoa_sensors_t *in)
 #endif
 
   m->f_ext_z = fz;
+  m->state_sig = aoa_est_signal(m);
   return fz;
 }
