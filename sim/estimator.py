@@ -83,7 +83,8 @@ class Estimator:
     """Batched per-tick estimator for n vehicles (see the module docstring).
 
     `step(raw)` takes a mapping of the RAW signals (arrays of shape (n,)) and
-    updates `f_ext_z`, `f_ext_x`, `f_ext_y`, `tau` (n, 3) and the gains `k` (n, 4).
+    updates `f_ext_z`, `f_ext_x`, `f_ext_y`, `tau` (n, 3), the gains `k` (n, 4) and
+    `y` (n, 13), this tick's filtered signals in RAW order.
     """
 
     def __init__(self, n: int, params, init: str = "equal_gain", k_over_m: float | np.ndarray | None = None):
@@ -134,6 +135,7 @@ class Estimator:
             self.primed |= prime                     # (never a good sample yet: x stays 0)
         first = self.ticks == 0
         y = self.filt.step(x)
+        self.y = y
         ax, ay, az, p, q, r, u, v, w = (y[:, j] for j in range(9))
         om2 = (y[:, 9:13] * RPM2RADS) ** 2
         kd_x, kd_y, kd_z = self.kd
