@@ -43,6 +43,9 @@ class Engine:
     def __init__(self, core, world: str, plant=None, chain=None):
         if world not in WORLDS or (world == "chain") != (chain is not None) or (world == "paper" and plant is None):
             raise ValueError(f"world {world!r}: 'paper' with plant=, or 'chain' with chain=")
+        if chain is not None and getattr(chain, "world", None) is not None:
+            raise ValueError(f"the engine flies the ground world only; this chain has a {chain.world.kind} world "
+                             "(its wrench is computed in numpy per step): fly it with harness.obstacle_chain")
         self.ffi, self.lib = ffi, lib = core.ffi, core.lib
         self.core, self.world = core, world
         n = self.n = core.n

@@ -49,6 +49,9 @@ class Reference:
             raise ValueError(f"world {world!r}: 'paper' with plant=, or 'chain' with chain=")
         if chain is not None and not hasattr(chain, "c_chain"):
             raise ValueError("the chain world needs a sim.cfullchain.CFullChain (its one-vehicle C steps)")
+        if chain is not None and getattr(chain, "world", None) is not None:
+            raise ValueError(f"the engine flies the ground world only; this chain has a {chain.world.kind} world "
+                             "(its wrench is computed in numpy per step): fly it with harness.obstacle_chain")
         self.ffi, self.lib = ffi, lib = core.ffi, core.lib
         self.core, self.world, self.n = core, world, core.n
         self.chain = chain
