@@ -15,7 +15,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("README.md", "docs/authors_code.md", "docs/paper_headline.json", "bench/results/episodes_seeds.json",
            "bench/results/chain_ceiling.json", "bench/results/authors_side_by_side.json",
            "bench/results/authors_side_by_side_100.json", "bench/results/differences.json",
-           "docs/mcu.md", "bench/results/mcu_size.json", "docs/obstacles.md", "bench/results/obstacles.json")
+           "docs/mcu.md", "bench/results/mcu_size.json", "docs/obstacles.md", "bench/results/obstacles.json",
+           "docs/obstacle_chain.md", "bench/results/obstacle_chain.json")
 
 
 @pytest.mark.parametrize("rel", sorted(readme.BLOCKS))

@@ -1,5 +1,5 @@
 """The docs' numbers, generated from committed results: a number copied by hand goes stale, so
-README.md, docs/authors_code.md, docs/mcu.md and docs/obstacles.md each hold one generated block (``BLOCKS``) and
+README.md, docs/authors_code.md, docs/mcu.md, docs/obstacles.md and docs/obstacle_chain.md each hold one generated block (``BLOCKS``) and
 tests/test_readme_numbers.py fails when one differs from what this module renders.
 
 Sources (all committed): docs/paper_headline.json (the compact summary of the `make paper` run
@@ -8,7 +8,8 @@ main job over seeds), bench/results/chain_ceiling.json (the best fixed policies)
 bench/results/authors_side_by_side*.json (the authors' code beside this project),
 bench/results/differences.json (each difference's effect), bench/results/mcu_size.json
 (`make mcu`: the core's size on Cortex-M and its bare-metal replays) and bench/results/obstacles.json
-(the obstacle laws' SNR and detection distances, `python -m sim obstacles`).
+(the obstacle laws' SNR and detection distances, `python -m sim obstacles`), bench/results/obstacle_chain.json
+(the on-board estimates' SNR near each obstacle in the full chain, bench/bench_obstacle_chain.py).
 
     python -m harness experiments readme            # rewrite the blocks
     python -m harness experiments readme --check    # exit 1 if a block is stale
@@ -170,9 +171,24 @@ def render_obstacles(root: Path = ROOT) -> str:
     return "\n".join(lines + ["", END])
 
 
+def render_obstacle_chain(root: Path = ROOT) -> str:
+    """docs/obstacle_chain.md's block: each on-board estimate's SNR near each obstacle in the full chain."""
+    t = _load(root, "bench/results/obstacle_chain.json")
+    lines = [BEGIN, "", f"`{t['command']}` ({t['vehicles']} vehicles, {t['seconds']:g} s of hover each, "
+             f"reached at {t['approach_speed']:g} m/s):", "",
+             "| obstacle | estimate | at | A estimated | A true | sigma (far hover) | SNR | vs the ground |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in t["cases"]:
+        unit = "rad/s^2" if r["estimate"].startswith("tau") else "N/kg"
+        lines.append(f"| {r['case']} | {r['estimate']} | {r['distance_m']:g} m | {r['signal_est']:+.3f} {unit} | "
+                     f"{r['signal_truth']:+.3f} | {r['sigma_far_hover']:.3f} | {r['snr_db']:+.1f} dB | "
+                     f"{r['snr_db_vs_ground']:+.1f} dB |")
+    return "\n".join(lines + ["", END])
+
+
 #: the files with a generated block, and what renders it
 BLOCKS = {"README.md": render, "docs/authors_code.md": render_authors, "docs/mcu.md": render_mcu,
-          "docs/obstacles.md": render_obstacles}
+          "docs/obstacles.md": render_obstacles, "docs/obstacle_chain.md": render_obstacle_chain}
 
 
 def splice(text: str, block: str, name: str = "README.md") -> str:
