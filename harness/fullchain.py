@@ -38,16 +38,19 @@ class ChainFlight:
 
     def __init__(self, n: int, params, truth, seed: int = 1, sensors: ChainSensors | None = None,
                  log: bool = False, core_seeds=None, z_init: float | None = None, ac_id: int = 1,
-                 loop: str = "c", wobble: Wobble = Wobble()):
+                 loop: str = "c", wobble: Wobble = Wobble(), world: str = "ground"):
         """loop: "c" (the engine) or "python" (its reference); wobble: the true vehicle's hover wobble
-        (sim.chain_vehicle; Wobble().off() without the disturbance)."""
+        (sim.chain_vehicle; Wobble().off() without the disturbance); world: "ground", or "ceiling" /
+        "wall" (sim.chain_world; loop "python" only: the engine's C loop has the ground world only)."""
+        if world != "ground" and loop != "python":
+            raise ValueError(f"world={world!r} needs loop='python' (the engine's C loop flies the ground world only)")
         cls = engine_class(loop)
         params = as_flown(params)   # the save the vehicle flies (flight.save_as_flown)
         self.n, self.params, self.truth, self.ac_id = n, params, truth, ac_id
         seeds = np.arange(1, n + 1, dtype=np.uint32) if core_seeds is None else core_seeds
         self.core = Core(n, params, seeds=seeds, ac_id=ac_id, inject=False, log=log)
         # on the core's extension (sim.extension: one per profile), as the engine needs
-        self.chain = CFullChain(n, truth, sensors, ext=(self.core.ffi, self.core.lib), wobble=wobble)
+        self.chain = CFullChain(n, truth, sensors, ext=(self.core.ffi, self.core.lib), wobble=wobble, world=world)
         self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i])) for i in range(n)]
         self.engine = cls(self.core, "chain", chain=self.chain)
         for i, g in enumerate(self.gens):

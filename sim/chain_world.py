@@ -57,36 +57,41 @@ class ChainWorld:
         self.pos[sel] = 0.0
         self.wrench[sel] = 0.0
 
-    def distance(self, z: np.ndarray) -> np.ndarray:
-        """Centre-to-obstacle distance [m] of each vehicle at true height z (ceiling) or at its
-        horizontal position (wall)."""
+    def distance(self, z: np.ndarray, rows=slice(None)) -> np.ndarray:
+        """Centre-to-obstacle distance [m] of the vehicles `rows` at true height z (ceiling) or at
+        their horizontal position (wall)."""
         if self.kind == "ceiling":
             return self.truth.ceiling.height - z
-        return self.truth.wall.distance - (self.pos[:, 0] * self.normal[0] + self.pos[:, 1] * self.normal[1])
+        pos = self.pos[rows]
+        return self.truth.wall.distance - (pos[:, 0] * self.normal[0] + pos[:, 1] * self.normal[1])
 
-    def update(self, z: np.ndarray, veh) -> None:
-        """This step's wrench from the true state (height z, sim.chain_vehicle.ChainVehicle veh)."""
-        d = self.distance(z)
-        self.dist[:] = d
+    def update(self, z: np.ndarray, veh, rows=slice(None)) -> None:
+        """This step's wrench from the true state (height z, sim.chain_vehicle.ChainVehicle veh) of
+        the vehicles `rows` (all, or a slice of one: the engine's Python reference steps one by one)."""
+        d = self.distance(z[rows], rows)
+        self.dist[rows] = d
+        att = veh.att[rows]
         if self.kind == "ceiling":
-            thrust = veh.omega4 * veh.omega4 * self.k
-            wr = ceiling_wrench(d, self.truth, veh.att[:, 0], veh.att[:, 1], thrust)
+            om = veh.omega4[rows]
+            wr = ceiling_wrench(d, self.truth, att[:, 0], att[:, 1], om * om * self.k)
         else:
-            wr = wall_wrench(d, self.truth, bearing=self.truth.wall.bearing - veh.att[:, 2])
-        self.wrench[:, 0] = wr.fx
-        self.wrench[:, 1] = wr.fy
-        self.wrench[:, 2] = wr.fz
-        self.wrench[:, 3] = wr.tx
-        self.wrench[:, 4] = wr.ty
+            wr = wall_wrench(d, self.truth, bearing=self.truth.wall.bearing - att[:, 2])
+        out = self.wrench[rows]
+        out[:, 0] = wr.fx
+        out[:, 1] = wr.fy
+        out[:, 2] = wr.fz
+        out[:, 3] = wr.tx
+        out[:, 4] = wr.ty
 
-    def advance(self, veh) -> None:
+    def advance(self, veh, rows=slice(None)) -> None:
         """The horizontal position after the step: NED speed = R^T (u, v, w) at the new attitude."""
-        att = veh.att
+        att, vel = veh.att[rows], veh.vel[rows]
         sph, cph, sth, cth = sin_poly(att[:, 0]), cos_poly(att[:, 0]), sin_poly(att[:, 1]), cos_poly(att[:, 1])
         sps, cps = sin_poly(att[:, 2]), cos_poly(att[:, 2])
-        u, v, w = veh.vel[:, 0], veh.vel[:, 1], veh.vel[:, 2]
+        u, v, w = vel[:, 0], vel[:, 1], vel[:, 2]
         # the rows of Paparazzi's NED-to-body matrix (sim.fullchain.rmat_n2b), transposed
         vn = (cth * cps) * u + (sph * sth * cps - cph * sps) * v + (cph * sth * cps + sph * sps) * w
         ve = (cth * sps) * u + (sph * sth * sps + cph * cps) * v + (cph * sth * sps - sph * cps) * w
-        self.pos[:, 0] += vn * self.dt
-        self.pos[:, 1] += ve * self.dt
+        pos = self.pos[rows]
+        pos[:, 0] += vn * self.dt
+        pos[:, 1] += ve * self.dt

@@ -45,7 +45,8 @@ class Engine:
             raise ValueError(f"world {world!r}: 'paper' with plant=, or 'chain' with chain=")
         if chain is not None and getattr(chain, "world", None) is not None:
             raise ValueError(f"the engine flies the ground world only; this chain has a {chain.world.kind} world "
-                             "(its wrench is computed in numpy per step): fly it with harness.obstacle_chain")
+                             "(its wrench is computed in numpy per step): use its Python reference, "
+                             "sim.reference (ChainFlight(loop='python'))")
         self.ffi, self.lib = ffi, lib = core.ffi, core.lib
         self.core, self.world = core, world
         n = self.n = core.n

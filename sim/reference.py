@@ -49,9 +49,6 @@ class Reference:
             raise ValueError(f"world {world!r}: 'paper' with plant=, or 'chain' with chain=")
         if chain is not None and not hasattr(chain, "c_chain"):
             raise ValueError("the chain world needs a sim.cfullchain.CFullChain (its one-vehicle C steps)")
-        if chain is not None and getattr(chain, "world", None) is not None:
-            raise ValueError(f"the engine flies the ground world only; this chain has a {chain.world.kind} world "
-                             "(its wrench is computed in numpy per step): fly it with harness.obstacle_chain")
         self.ffi, self.lib = ffi, lib = core.ffi, core.lib
         self.core, self.world, self.n = core, world, core.n
         self.chain = chain
@@ -158,8 +155,13 @@ class Reference:
             if self.hover_z and pl.loop.mode[i] == MODE_OF_COMMAND[CommandMode.HOVER]:
                 pl.loop.z_sp[i] = -float(cmd["z_sp"][i])
         else:
+            world, rows = self.chain.world, slice(i, i + 1)
+            if world is not None:         # a ceiling or wall world: its wrench in numpy (sim.chain_world)
+                world.update(self.plant.z, self.chain.veh, rows)
             lib.cfull_step_one(self.fc, self.pl, i, mode, float(cmd["vz_sp"][i]), self._thr,
                                float(cmd["z_sp"][i]), 1)
+            if world is not None:
+                world.advance(self.chain.veh, rows)
             if self.faults is not None:
                 self._account(i)
 

@@ -98,3 +98,20 @@ def test_the_ceiling_wrench_follows_the_true_height():
         c = TRUTH.ceiling.height - ch.z[0]
     assert ch.world.wrench[0, 2] == pytest.approx(float(ceiling_fz(c, TRUTH)[0]), rel=0.03)
     assert ch.world.wrench[0, 2] < -0.05          # pulled up (-0.086 N/kg at 0.3 m)
+
+
+def test_chain_flight_in_a_wall_world_with_the_python_loop():
+    """ChainFlight(world="wall") runs on the engine's Python reference (the C loop refuses it): each
+    vehicle's wrench is its own, the one near the wall is pushed, the far one is not."""
+    from harness.fullchain import ChainFlight
+    P = load_params("bebop1")
+    with pytest.raises(ValueError, match="loop='python'"):
+        ChainFlight(1, P, TRUTH, world="wall")
+    fl = ChainFlight(2, P, TRUTH, seed=3, loop="python", world="wall")
+    w = fl.chain.world
+    w.pos[0] = (TRUTH.wall.distance - TRUTH.wall.d_ref) * np.array(w.normal)
+    fl.run(200)
+    law = wall_wrench(w.dist, TRUTH, bearing=TRUTH.wall.bearing - fl.chain.veh.att[:, 2])
+    assert w.dist[0] < 0.25 and w.dist[1] > 0.9
+    np.testing.assert_allclose(w.wrench[:, 0], law.fx, rtol=1e-3, atol=1e-9)
+    assert w.wrench[0, 0] < -0.1 and abs(w.wrench[1, 0]) < 1e-3
