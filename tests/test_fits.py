@@ -351,6 +351,41 @@ def test_drag_fit(tmp_path):
     assert abs(res.values[("vehicle", "kd_z")] / KD_Z - 1) < 0.1
 
 
+def sideways_log(axis: str, kd: float, seconds: float = 12.0, seed: int = 5, acc_noise: float = 0.3):
+    """Back and forth along body x (axis "x") or y: acc = F_drag/m minus the Coriolis terms Eq 13 / 14
+    add back (F_ext = 0), F_drag/m = -kD s|s|, s = u or v."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * FS)
+    d = _base(n, rng)
+    t = d.pop("t")
+    s = np.sin(2 * np.pi * 0.2 * t) + 0.4 * np.sin(2 * np.pi * 0.55 * t + 0.5)
+    d["u" if axis == "x" else "v"] = s
+    d["r"] = 0.2 * np.sin(2 * np.pi * 0.3 * t)          # some yaw: the Coriolis terms are not zero
+    drag = -kd * s * np.abs(s)
+    d["acc_x"] = d["acc_y"] = acc_noise * rng.standard_normal(n)
+    if axis == "x":
+        d["acc_x"] = drag - d["q"] * d["w"] + d["r"] * d["v"] + acc_noise * rng.standard_normal(n)
+    else:
+        d["acc_y"] = drag - d["r"] * d["u"] + d["p"] * d["w"] + acc_noise * rng.standard_normal(n)
+    return d
+
+
+@pytest.mark.parametrize("axis,kd", [("x", 0.35), ("y", 0.22)])
+def test_horizontal_drag_fit(tmp_path, axis, kd):
+    """kD_x / kD_y (Eq 13 / 14, F_ext = 0) recovered from a back-and-forth log to 3 %, written as
+    vehicle.kd_x / kd_y; a log without motion along that axis is refused."""
+    out = tmp_path / "p.toml"
+    log = _write(tmp_path / "side.csv", sideways_log(axis, kd))
+    assert _run("drag", log, "--axis", axis, "--out", out) == 0
+    assert abs(getattr(load_params(out).vehicle, f"kd_{axis}") / kd - 1) < 0.03
+    from codegen.fits import FitError
+    from codegen.fits.drag import fit_drag_horizontal
+    still = sideways_log("y" if axis == "x" else "x", kd)
+    still["u" if axis == "x" else "v"] = np.full(len(still["tick"]), 0.01)   # hovering along this axis
+    with pytest.raises(FitError, match="no motion along body"):
+        fit_drag_horizontal(still, axis, FS)
+
+
 def test_inertia_fit(tmp_path):
     params = tmp_path / "arm.toml"
     from codegen.paramsfile import update_params

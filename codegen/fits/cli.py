@@ -78,13 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("log", help="hover log (CSV)")
     _common(r)
 
-    d = sub.add_parser("drag", help="kD_z from an up-and-down flight (Eq 12, F_ext = 0)",
+    d = sub.add_parser("drag", help="kD_z from an up-and-down flight (Eq 12, F_ext = 0); --axis x/y: kD_x, kD_y",
                        description="Vertical drag kD_z: F_drag,z/m from Eq 12 with F_ext = 0, fitted to "
-                                   "-kD_z w|w| by linear least squares.")
+                                   "-kD_z w|w| by linear least squares; --axis x (y): kD_x (kD_y) from a "
+                                   "forward-backward (sideways) flight, Eq 13 (14) fitted to -kD u|u| (-kD v|v|).")
     d.add_argument("log", help="up-and-down log (CSV)")
     d.add_argument("--k-over-m", type=number(1e-12, 1), default=None,
                    help="rotor gain k/m (default: the profile's vehicle.k_over_m)")
     d.add_argument("--offset", action="store_true", help="fit a constant offset as well")
+    d.add_argument("--axis", choices=("z", "x", "y"), default="z", help="which drag (default z, Eq 12)")
     _common(d)
 
     i = sub.add_parser("inertia", help="Ixx/m, Iyy/m from a pitch and a roll manoeuvre (Eq 15/16)",
@@ -168,6 +170,10 @@ def _run(args: argparse.Namespace) -> int:
         from codegen.fits.rotor_gains import REQUIRED, fit_rotor_gains
         log = _read(args.log, REQUIRED, fs, args)
         res, logs = fit_rotor_gains(log, fs, fc, args.trim, args.log), [args.log]
+    elif args.fit == "drag" and args.axis != "z":
+        from codegen.fits.drag import REQUIRED_XY, fit_drag_horizontal
+        log = _read(args.log, REQUIRED_XY[args.axis], fs, args)
+        res, logs = fit_drag_horizontal(log, args.axis, fs, fc, args.trim, args.offset, args.log), [args.log]
     elif args.fit == "drag":
         from codegen.fits.drag import REQUIRED, fit_drag
         log = _read(args.log, REQUIRED, fs, args)

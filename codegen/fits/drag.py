@@ -1,4 +1,5 @@
-"""Vertical drag coefficient kD_z from an up-and-down flight (section III.B, Eq 9/12).
+"""Drag coefficients: kD_z from an up-and-down flight (section III.B, Eq 9/12), kD_x / kD_y
+from a forward-backward / sideways flight (Eq 13 / 14, the same way; `fit_drag_horizontal`).
 
 With no external force, Eq 12 solved for the drag gives per sample
 
@@ -81,3 +82,42 @@ def fit_drag(log: Mapping[str, np.ndarray], k_over_m: float, fs: float = 512.0, 
     return FitResult("vertical drag (Eq 12, F_ext = 0, linear least squares)",
                      {("vehicle", "kd_z"): kd}, {("vehicle", "kd_z"): float(se[0])},
                      len(y), float(np.sqrt(np.mean(res ** 2))), "N/kg", extra)
+
+
+#: the columns of a horizontal drag fit, per axis (Eq 13: acc_x, q w - r v; Eq 14: acc_y, r u - p w)
+REQUIRED_XY = {"x": ("acc_x", "q", "r", "u", "v", "w"), "y": ("acc_y", "p", "r", "u", "v", "w")}
+
+
+def fit_drag_horizontal(log: Mapping[str, np.ndarray], axis: str, fs: float = 512.0, fc: float = 3.0,
+                        trim_s: float = 0.25, offset: bool = False, path: str = "horizontal log") -> FitResult:
+    """kD_x (axis "x", Eq 13) or kD_y ("y", Eq 14) with F_ext = 0: F_drag/m = acc_x + q w - r v
+    (acc_y + r u - p w) fitted to -kD u|u| (-kD v|v|) by linear least squares, every term through
+    the module's filter first, as `fit_drag`. No rotor term: the thrust has no x or y part."""
+    if axis not in REQUIRED_XY:
+        raise FitError(f"axis={axis!r}: use x (Eq 13, kD_x) or y (Eq 14, kD_y)")
+    g = {c: np.asarray(log[c], dtype=float) for c in REQUIRED_XY[axis]}
+    if axis == "x":
+        drag, speed = g["acc_x"] + g["q"] * g["w"] - g["r"] * g["v"], g["u"]
+    else:
+        drag, speed = g["acc_y"] + g["r"] * g["u"] - g["p"] * g["w"], g["v"]
+    name = "u" if axis == "x" else "v"
+    y = lowpass(drag, fs, fc)
+    x = lowpass(-speed * np.abs(speed), fs, fc)
+    sl = trim(len(y), fs, trim_s)
+    y, x, st = y[sl], x[sl], speed[sl]
+    require_rows(path, len(y), int(1.0 * fs), f"drag {axis} (1 s of flight after trimming)")
+    if np.max(np.abs(st)) < 0.05:
+        raise FitError(f"{path}: singular normal equations: |{name}| never exceeds 0.05 m/s, the log has no "
+                       f"motion along body {axis} to fit the drag; nothing written")
+    ratio = fs / (2.0 * fc) if fc > 0 else 1.0
+    coef, se, res = linear_fit(x, y, offset, f"{path}: drag {axis} fit", max(ratio, 1.0))
+    kd = float(coef[0])
+    if kd < 0:
+        raise FitError(f"{path}: the drag fit gives kD_{axis} = {kd:.4g} < 0 (drag pushing along the motion): "
+                       f"check the sign of {name} and acc_{axis}; nothing written")
+    key = ("vehicle", f"kd_{axis}")
+    extra = {f"max |{name}| [m/s]": float(np.max(np.abs(st)))}
+    if offset:
+        extra["offset [N/kg]"] = float(coef[1])
+    return FitResult(f"drag along body {axis} (Eq {13 if axis == 'x' else 14}, F_ext = 0, linear least squares)",
+                     {key: kd}, {key: float(se[0])}, len(y), float(np.sqrt(np.mean(res ** 2))), "N/kg", extra)
