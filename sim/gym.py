@@ -108,8 +108,8 @@ class AirflowDescentEnv(gym.Env):
 
     def _decision(self, outcome: Outcome = Outcome.RUNNING):
         m = self.m
-        info = {"outcome": int(outcome), "z": float(m.hook.z), "tick": int(m.ep_tick), "f_ext": float(m.f_ext_z)}
-        return self._obs(m.f_ext_z, m.state), info
+        info = {"outcome": int(outcome), "z": float(m.hook.z), "tick": int(m.ep_tick), "f_ext": float(m.state_sig)}
+        return self._obs(m.state_sig, m.state), info    # the task's state signal (AOA_STATE_SIGNAL)
 
     def _end(self):
         """The episode's end: the state of its last tick (the core's bin of the signal there)."""

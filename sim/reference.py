@@ -196,14 +196,14 @@ class Reference:
         if b.tick_z is not None and b.live[i] and phase != c.phase_end and ep_tick > 0:
             b.tick_z[i, ep_tick - 1] = s["z"][i]
             if b.tick_fext is not None:
-                b.tick_fext[i, ep_tick - 1] = out["f_ext_z"][i]
+                b.tick_fext[i, ep_tick - 1] = out["state_sig"][i]
         if b.live[i] and phase == c.phase_end:
             b.live[i], b.ready[i] = 0, 1
             b.crashed[i] = action == c.action_aborted
             b.ep_ticks[i] = ep_tick
             b.z_end[i] = s["z"][i]
             if b.fext_end is not None:
-                b.fext_end[i] = out["f_ext_z"][i]
+                b.fext_end[i] = out["state_sig"][i]
             c.agent_ticks += ep_tick
 
     def _inject(self, i: int) -> None:

@@ -52,7 +52,7 @@ static inline void log_tick(aoa_episodes_t *b, long i, const aoa_t *mi, const ao
     /* ep_tick 0: a policy pending whose episode has not started (no trusted height yet) */
     b->tick_z[i * b->cap + (long)mi->ep_tick - 1] = AOA_OUT(si->z);
     if (b->tick_fext) {
-      b->tick_fext[i * b->cap + (long)mi->ep_tick - 1] = AOA_OUT(mi->f_ext_z);
+      b->tick_fext[i * b->cap + (long)mi->ep_tick - 1] = AOA_OUT(mi->state_sig);
     }
   }
   if (b->live[i] && mi->phase == b->phase_end) {
@@ -62,7 +62,7 @@ static inline void log_tick(aoa_episodes_t *b, long i, const aoa_t *mi, const ao
     b->ep_ticks[i] = mi->ep_tick;
     b->z_end[i] = AOA_OUT(si->z);
     if (b->fext_end) {
-      b->fext_end[i] = AOA_OUT(mi->f_ext_z);
+      b->fext_end[i] = AOA_OUT(mi->state_sig);
     }
     b->agent_ticks += mi->ep_tick;
   }

@@ -79,8 +79,8 @@ typedef struct {
   float *decision_z;       /* n x cap: sensor height at each decision */
   int32_t *decision_tick;  /* n x cap: episode tick of each decision, or NULL */
   float *tick_z;           /* n x cap: sensor height of each episode tick, or NULL */
-  float *tick_fext;        /* n x cap: the core's state signal f_ext_z of each episode tick, or NULL */
-  float *fext_end;         /* n: f_ext_z at the tick that ended the episode, or NULL (with tick_fext) */
+  float *tick_fext;        /* n x cap: the core's state signal (state_sig: f_ext_z by default) of each episode tick, or NULL */
+  float *fext_end;         /* n: the state signal at the tick that ended the episode, or NULL (with tick_fext) */
   int64_t *ep_ticks;       /* ticks of the episode that ended */
   float *z_end;            /* n: sensor height at its last tick */
   int64_t agent_ticks;     /* += ticks of every episode that ends */
