@@ -11,7 +11,8 @@ ceiling's far value: everything else equal), a wall ahead and to the right at it
 Per estimate: A = mean over the vehicles of the hover's mean at the reference point minus that
 at the far point; sigma = the mean within-hover std at the far point (what an agent sees as
 noise: sensor noise and, for the torques, the hover's disturbance torques too); SNR = 10
-log10(A^2 / sigma^2) dB, the form of the paper's Eq 22. A_truth: the true obstacle's part (the
+log10(A^2 / sigma^2) dB, the form of the paper's Eq 22; sigma_no_disturbance: the same far
+hover without the wobble's disturbance torque (sim.chain_vehicle.Wobble.off: sensor noise only). A_truth: the true obstacle's part (the
 wrench's mean at the reference point; the ground: Eq 18 of the truth at the true heights).
 Writes bench/results/obstacle_chain.json.
 
@@ -46,6 +47,7 @@ def main(argv=None) -> int:
 
     from codegen.schema import load_params
     from harness.obstacle_chain import hover_at
+    from sim.chain_vehicle import Wobble
     from sim.groundeffect import GroundEffect, f_ext_eq18
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -61,16 +63,17 @@ def main(argv=None) -> int:
     t0 = time.time()
     flights = {}
 
-    def fly(key, world, changes, dist):
+    def fly(key, world, changes, dist, wobble=Wobble()):
         if key not in flights:
             tr = truth.replace(**changes) if changes else truth
-            flights[key] = hover_at(params, tr, world, dist, ticks, n=a.vehicles, seed=a.seed)
+            flights[key] = hover_at(params, tr, world, dist, ticks, n=a.vehicles, seed=a.seed, wobble=wobble)
             print(f"{key}: {time.time() - t0:.0f} s", flush=True)
         return flights[key]
 
     fly("ground_far", "ground", {}, 1.5)
     fly("ceiling_far", "ground", {}, truth.ceiling.height - 0.25)
     fly("wall_far", "wall", {}, truth.wall.distance)
+    quiet = fly("wall_far_quiet", "wall", {}, truth.wall.distance, Wobble().off())
     ge = GroundEffect.from_params(truth)
     rows = []
     for case, world, changes, dist, est, col, far in CASES:
@@ -79,6 +82,7 @@ def main(argv=None) -> int:
         e, ef = r["c_" + est], rf["c_" + est]
         amp = float(np.mean(e.mean(axis=0) - ef.mean(axis=0)))
         sigma = float(np.mean(ef.std(axis=0)))
+        sigma_q = float(np.mean(quiet["c_" + est].std(axis=0)))
         if col == "ground":
             a_truth = float(np.mean(f_ext_eq18(r["z"], ge)) - np.mean(f_ext_eq18(rf["z"], ge)))
         else:
@@ -86,7 +90,9 @@ def main(argv=None) -> int:
         rows.append({"case": case, "estimate": est, "distance_m": d,
                      "mean_distance_m": float(np.mean(r["obst_dist"])),
                      "signal_est": amp, "signal_truth": a_truth, "sigma_far_hover": sigma,
-                     "snr_db": 10.0 * math.log10(amp * amp / (sigma * sigma))})
+                     "snr_db": 10.0 * math.log10(amp * amp / (sigma * sigma)),
+                     "sigma_no_disturbance": sigma_q,
+                     "snr_db_no_disturbance": 10.0 * math.log10(amp * amp / (sigma_q * sigma_q))})
         print(f"{case:11s} {est:8s} d={d:.2f} A_est={amp:+.4f} A_true={a_truth:+.4f} sigma={sigma:.4f} "
               f"SNR={rows[-1]['snr_db']:+.1f} dB", flush=True)
     ground = rows[0]["snr_db"]

@@ -176,13 +176,14 @@ def render_obstacle_chain(root: Path = ROOT) -> str:
     t = _load(root, "bench/results/obstacle_chain.json")
     lines = [BEGIN, "", f"`{t['command']}` ({t['vehicles']} vehicles, {t['seconds']:g} s of hover each, "
              f"reached at {t['approach_speed']:g} m/s):", "",
-             "| obstacle | estimate | at | A estimated | A true | sigma (far hover) | SNR | vs the ground |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| obstacle | estimate | at | A estimated | A true | sigma (far hover) | SNR | vs the ground "
+             "| SNR without the disturbance torque |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in t["cases"]:
         unit = "rad/s^2" if r["estimate"].startswith("tau") else "N/kg"
         lines.append(f"| {r['case']} | {r['estimate']} | {r['distance_m']:g} m | {r['signal_est']:+.3f} {unit} | "
                      f"{r['signal_truth']:+.3f} | {r['sigma_far_hover']:.3f} | {r['snr_db']:+.1f} dB | "
-                     f"{r['snr_db_vs_ground']:+.1f} dB |")
+                     f"{r['snr_db_vs_ground']:+.1f} dB | {r['snr_db_no_disturbance']:+.1f} dB |")
     return "\n".join(lines + ["", END])
 
 
