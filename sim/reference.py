@@ -155,8 +155,13 @@ class Reference:
             if self.hover_z and pl.loop.mode[i] == MODE_OF_COMMAND[CommandMode.HOVER]:
                 pl.loop.z_sp[i] = lib.cplant_hover_sp(self.pl, float(cmd["z_sp"][i]))
         else:
+            world, rows = self.chain.world, slice(i, i + 1)
+            if world is not None:         # a ceiling or wall world: its wrench in numpy (sim.chain_world)
+                world.update(self.plant.z, self.chain.veh, rows)
             lib.cfull_step_one(self.fc, self.pl, i, mode, float(cmd["vz_sp"][i]), self._thr,
                                float(cmd["z_sp"][i]), 1)
+            if world is not None:
+                world.advance(self.chain.veh, rows)
             if self.faults is not None:
                 self._account(i)
 
@@ -191,14 +196,14 @@ class Reference:
         if b.tick_z is not None and b.live[i] and phase != c.phase_end and ep_tick > 0:
             b.tick_z[i, ep_tick - 1] = s["z"][i]
             if b.tick_fext is not None:
-                b.tick_fext[i, ep_tick - 1] = out["f_ext_z"][i]
+                b.tick_fext[i, ep_tick - 1] = out["state_sig"][i]
         if b.live[i] and phase == c.phase_end:
             b.live[i], b.ready[i] = 0, 1
             b.crashed[i] = action == c.action_aborted
             b.ep_ticks[i] = ep_tick
             b.z_end[i] = s["z"][i]
             if b.fext_end is not None:
-                b.fext_end[i] = out["f_ext_z"][i]
+                b.fext_end[i] = out["state_sig"][i]
             c.agent_ticks += ep_tick
 
     def _inject(self, i: int) -> None:
