@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from codegen.paparazzi_context import FLIGHT_PLANS
 from codegen.render import render, static_files, templates
 from codegen.schema import load_params
 
@@ -35,7 +36,11 @@ def test_render_twice_identical_bytes(tmp_path):
     a = render(p, tmp_path / "a")
     b = render(p, tmp_path / "b")
     assert [x.relative_to(tmp_path / "a") for x in a] == [x.relative_to(tmp_path / "b") for x in b]
-    assert len(a) == len(templates()) + len(static_files())
+    # every template and static file but the other tasks' flight plans (one plan per module)
+    plans = [t for t in templates() if t.parts[:2] == ("conf", "flight_plans")]
+    assert len(plans) == len(FLIGHT_PLANS)
+    assert len(a) == len(templates()) + len(static_files()) - (len(plans) - 1)
+    assert [x.name for x in a if x.parent.name == "flight_plans"] == [FLIGHT_PLANS["ground"] + ".xml"]
     for x, y in zip(a, b):
         assert x.read_bytes() == y.read_bytes(), x
         assert x.read_bytes().endswith(b"\n") and not x.read_bytes().endswith(b"\n\n")
