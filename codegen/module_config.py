@@ -33,6 +33,23 @@ from codegen.derived import derived, flit
 PREFIX = "AIRFLOW_OA_"
 #: AOA_STATE_SIGNAL codes: the estimate the actor bins (aoa_estimator.c; [task] signal names it)
 STATE_SIGNALS = ("f_ext_z", "f_ext_x", "f_ext_y", "tau_x", "tau_y", "tau_z")
+#: the level body axis of a wall task's distance per state signal (AIRFLOW_OA_DIST_AXIS 1: x, 2: y):
+#: f_ext_x / tau_y read a wall ahead, f_ext_y / tau_x one on the right (sim.obstacles.wall_wrench)
+WALL_AXIS = {"f_ext_x": 1, "tau_y": 1, "f_ext_y": 2, "tau_x": 2, "tau_z": 1, "f_ext_z": 1}
+#: the force-balance check's sign per state signal: -1 where the obstacle's effect reads positive
+#: (a wall on the right lifts the near rotors: tau_x > 0), so sign * signal < ge_check_force is near
+GE_CHECK_SIGNS = {"tau_x": -1}
+
+
+def dist_axis(task) -> tuple[int, int]:
+    """(AIRFLOW_OA_DIST_AXIS, AIRFLOW_OA_DIST_SIGN) of a [task]: the axis the distance lies along
+    (0 vertical, 1 / 2 level body x / y) and the sign of its acceleration per acceleration along it
+    (ground up +1; ceiling -1, away is down; wall -1, moving toward it shrinks it)."""
+    if task.obstacle == "ground":
+        return 0, 1
+    if task.obstacle == "ceiling":
+        return 0, -1
+    return WALL_AXIS[task.signal], -1
 G = 9.81
 #: the climb limit's stopping deceleration: half of what zero thrust gives
 CLIMB_STOP_ACCEL = G / 2.0
@@ -155,6 +172,7 @@ def core_defines(params) -> tuple[Define, ...]:
 def safety_defines(params) -> list[Define]:
     """The sensor checks (docs/sensor_checks.md, [safety]) and the rewards of the log trailer."""
     sf, ep, rw, fr, fl = params.safety, params.episode, params.rewards, params.episode.freq, params.flight
+    axis, sign = dist_axis(params.task)
     return [
         _real("K_OVER_M_TOL", sf.k_over_m_tol, "", "Eq 10 result kept only within K_OVER_M * (1 +- this)",
               "safety.k_over_m_tol"),
@@ -197,12 +215,23 @@ def safety_defines(params) -> list[Define]:
               "inertial height check: a height further than this from the filter is not trusted", "safety.drift_residual"),
         _real("DT", 1.0 / fr, "s", "tick length", "episode.freq"),
         _real("GE_CHECK_FORCE", sf.ge_check_force, "N/kg",
-              "force-balance height check: F_ext,z/m below this is deep in ground effect", "safety.ge_check_force"),
+              "force-balance height check: the state signal (F_ext,z/m for the ground) below this is deep in the "
+              "obstacle's effect", "safety.ge_check_force"),
         _real("GE_CHECK_HEIGHT", sf.ge_check_height, "m",
               "force-balance height check: a height above this contradicts deep ground effect", "safety.ge_check_height"),
         _ticks("GE_CHECK_TICKS", max(1, round(sf.ge_check_time * fr)),
                "force-balance height check: ticks of deep ground effect before the height is not trusted",
                "safety.ge_check_time"),
+        Define(PREFIX + "DIST_AXIS", f"{axis}u", "the distance's axis for the inertial check, the save's look-ahead and "
+               "the blind climb: 0 vertical, 1 level body x, 2 level body y (the wall's task signal)", "",
+               "task.obstacle, task.signal", "AOA_DIST_AXIS", "uint8_t"),
+        Define(PREFIX + "DIST_SIGN", str(sign), "the distance's acceleration per acceleration along its axis: +1 the "
+               "ground (up), -1 a ceiling (down is away) or a wall (toward it)", "", "task.obstacle",
+               "AOA_DIST_SIGN", "int32_t"),
+        Define(PREFIX + "GE_CHECK_SIGN", str(GE_CHECK_SIGNS.get(params.task.signal, 1)),
+               "force-balance height check: the state signal times this below GE_CHECK_FORCE is deep in the "
+               "obstacle's effect (-1 for tau_x: a wall on the right reads positive)", "", "task.signal",
+               "AOA_GE_CHECK_SIGN", "int32_t"),
         _real("REWARD_CRASH", rw.crash, "", "crash penalty (Eq 19), log trailer", "rewards.crash"),
         _real("REWARD_SAVE_HIGH", rw.save_high, "", "save above z_ge (Eq 20)", "rewards.save_high"),
         _real("REWARD_SAVE_LOW", rw.save_low, "", "save at z_term, linear to 0 at z_ge (Eq 20)", "rewards.save_low"),

@@ -44,15 +44,42 @@ static void aoa_cmd_hover(aoa_t *m, aoa_real z)
   aoa_cmd_set(m, AOA_CMD_HOVER, AOA_R(0.0f), z, AOA_R(-1.0f));
 }
 
-/* the vertical acceleration (up) of this tick from the accelerometer: the specific force rotated
-   to NED (small angles, no libm: sin x = x, cos x = 1 - x^2/2; < 2e-4 of g below 5 deg) plus
-   gravity. Not finite (a bad IMU sample): 0, the speed is held */
-static aoa_real aoa_accel_up(const aoa_sensors_t *in)
+/* the task's distance axis (docs/sensor_checks.md "Per task"): AOA_DIST_AXIS 0 vertical, 1 / 2 the
+   level direction of body x / y (a wall ahead / on the right); AOA_DIST_SIGN the distance's
+   acceleration per acceleration along it (ground +1: up; ceiling -1: down is away; wall -1: the
+   distance shrinks as the vehicle moves toward it). The ground's code is the one it always was */
+#define AOA_DIST_GROUND (AOA_DIST_AXIS == 0u && AOA_DIST_SIGN > 0)
+
+/* the level acceleration along body x (AOA_DIST_AXIS 1) or y (2) from the specific force, to second
+   order in the attitude: x = cos th ax + sin ph sin th ay + cos ph sin th az, y = cos ph ay - sin ph az
+   (gravity has no level part) */
+static aoa_real aoa_level_acc(aoa_real ax, aoa_real ay, aoa_real az, aoa_real ph, aoa_real th)
 {
-  aoa_real cphi = AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), in->phi), in->phi));
-  aoa_real cth = AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), in->theta), in->theta));
-  aoa_real a = AOA_SUB(-AOA_ADD(AOA_ADD(AOA_MUL(-in->theta, in->acc_x), AOA_MUL(AOA_MUL(in->phi, cth), in->acc_y)),
-                                AOA_MUL(AOA_MUL(cphi, cth), in->acc_z)), AOA_G);
+  if (AOA_DIST_AXIS == 1u) {
+    return AOA_ADD(AOA_ADD(AOA_MUL(ax, AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), th), th))),
+                           AOA_MUL(AOA_MUL(ph, th), ay)), AOA_MUL(th, az));
+  }
+  return AOA_SUB(AOA_MUL(ay, AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), ph), ph))), AOA_MUL(ph, az));
+}
+
+/* the distance's acceleration (away positive) of this tick from the accelerometer: vertical, the
+   specific force rotated to NED (small angles, no libm: sin x = x, cos x = 1 - x^2/2; < 2e-4 of g
+   below 5 deg) plus gravity, or level (aoa_level_acc), times AOA_DIST_SIGN. Not finite (a bad IMU
+   sample): 0, the speed is held */
+static aoa_real aoa_accel_dist(const aoa_sensors_t *in)
+{
+  aoa_real a;
+  if (AOA_DIST_AXIS == 0u) {
+    aoa_real cphi = AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), in->phi), in->phi));
+    aoa_real cth = AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_MUL(AOA_R(0.5f), in->theta), in->theta));
+    a = AOA_SUB(-AOA_ADD(AOA_ADD(AOA_MUL(-in->theta, in->acc_x), AOA_MUL(AOA_MUL(in->phi, cth), in->acc_y)),
+                         AOA_MUL(AOA_MUL(cphi, cth), in->acc_z)), AOA_G);
+  } else {
+    a = aoa_level_acc(in->acc_x, in->acc_y, in->acc_z, in->phi, in->theta);
+  }
+  if (AOA_DIST_SIGN < 0) {
+    a = -a;
+  }
 #if AOA_FIXED  /* an unknown input: unknown (the float core's NaN) */
   if (!AOA_FINITE(in->phi) || !AOA_FINITE(in->theta) || !AOA_FINITE(in->acc_x) || !AOA_FINITE(in->acc_y) ||
       !AOA_FINITE(in->acc_z)) {
@@ -95,6 +122,11 @@ static void aoa_cmd_blind(aoa_t *m)
                : (m->frz_int < -AOA_BLIND_ACCEL_MAX ? -AOA_BLIND_ACCEL_MAX : m->frz_int);
   a = AOA_ADD(AOA_MUL(AOA_BLIND_KP, e), m->frz_int);
   a = a > AOA_BLIND_ACCEL_MAX ? AOA_BLIND_ACCEL_MAX : (a < -AOA_BLIND_ACCEL_MAX ? -AOA_BLIND_ACCEL_MAX : a);
+  if (!AOA_DIST_GROUND) {  /* a ceiling or a wall: a throttle only pushes up (the glue has no throttle
+                              command there); its guidance flies the blind speed set-point */
+    aoa_cmd_climb(m, vt);
+    return;
+  }
   aoa_cmd_set(m, AOA_CMD_THROTTLE, AOA_R(0.0f), m->z_good, AOA_MUL(AOA_BLIND_THROTTLE, AOA_ADD(AOA_R(1.0f), AOA_DIV_G(a))));
 }
 
@@ -181,22 +213,28 @@ static void aoa_blind_start(aoa_t *m, const aoa_sensors_t *in)
 static void aoa_blind_integrate(aoa_t *m, const aoa_sensors_t *in)
 {
   const aoa_real dt = AOA_TICK_DT;
-  m->frz_vz = AOA_ADD(m->frz_vz, AOA_MUL(aoa_accel_up(in), dt));
+  m->frz_vz = AOA_ADD(m->frz_vz, AOA_MUL(aoa_accel_dist(in), dt));
   m->frz_dz = AOA_ADD(m->frz_dz, AOA_MUL(m->frz_vz, dt));
 }
 
-/* the accelerometer's vertical acceleration (m/s^2, up): the specific force rotated to the
-   vertical (NED-to-body third column -sin(theta), sin(phi) cos(theta), cos(phi) cos(theta), to
-   second order: no libm in the tick) plus gravity; a bad sample holds the last good one */
+/* the accelerometer's acceleration of the distance (m/s^2, away positive): vertical, the specific
+   force rotated to the vertical (NED-to-body third column -sin(theta), sin(phi) cos(theta),
+   cos(phi) cos(theta), to second order: no libm in the tick) plus gravity, or level along the task's
+   body axis (aoa_level_acc), times AOA_DIST_SIGN; a bad sample holds the last good one */
 static aoa_real aoa_drift_acc(aoa_t *m, const aoa_sensors_t *in)
 {
-  aoa_real ax = in->acc_x, ay = in->acc_y, az = in->acc_z, ph = in->phi, th = in->theta;
+  aoa_real ax = in->acc_x, ay = in->acc_y, az = in->acc_z, ph = in->phi, th = in->theta, a;
   if (ax < AOA_SIGNAL_MAX && ax > -AOA_SIGNAL_MAX && ay < AOA_SIGNAL_MAX && ay > -AOA_SIGNAL_MAX &&
       az < AOA_SIGNAL_MAX && az > -AOA_SIGNAL_MAX && ph < AOA_R(1.0f) && ph > AOA_R(-1.0f) && th < AOA_R(1.0f) && th > AOA_R(-1.0f)) {
-    aoa_real f_down = AOA_ADD(AOA_SUB(AOA_MUL(az, AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_R(0.5f), AOA_ADD(AOA_MUL(ph, ph),
-                                                                                        AOA_MUL(th, th))))),
-                                      AOA_MUL(th, ax)), AOA_MUL(ph, ay));
-    m->drift_a = -AOA_ADD(f_down, AOA_G);
+    if (AOA_DIST_AXIS == 0u) {
+      aoa_real f_down = AOA_ADD(AOA_SUB(AOA_MUL(az, AOA_SUB(AOA_R(1.0f), AOA_MUL(AOA_R(0.5f), AOA_ADD(AOA_MUL(ph, ph),
+                                                                                          AOA_MUL(th, th))))),
+                                        AOA_MUL(th, ax)), AOA_MUL(ph, ay));
+      a = -AOA_ADD(f_down, AOA_G);
+    } else {
+      a = aoa_level_acc(ax, ay, az, ph, th);
+    }
+    m->drift_a = AOA_DIST_SIGN < 0 ? -a : a;
   }
   return m->drift_a;
 }
@@ -217,9 +255,10 @@ void aoa_drift_seed(aoa_t *m, const aoa_sensors_t *in)
      driven by the accelerometer (z'' = a, corrected by the height with gains 2w, w^2): a height
      more than DRIFT_RESIDUAL from it is refused until the episode ends (it is aborted);
    - force balance: while the vehicle is not climbing (not SAVING, no positive climb command: the
-     Butterworth4 estimate lags a climb out of ground effect), an estimate F_ext,z/m (Eq 12)
-     below GE_CHECK_FORCE for GE_CHECK_TICKS ticks says deep in ground effect (Eq 18: a few cm),
-     which a height reading above GE_CHECK_HEIGHT contradicts */
+     Butterworth4 estimate lags a climb out of ground effect), the task's state signal (Eq 12-17,
+     AOA_STATE_SIGNAL; the ground's F_ext,z/m) times GE_CHECK_SIGN below GE_CHECK_FORCE for
+     GE_CHECK_TICKS ticks says deep in the obstacle's effect (Eq 18: a few cm), which a distance
+     reading above GE_CHECK_HEIGHT contradicts */
 static uint8_t aoa_consistency_check(aoa_t *m, const aoa_sensors_t *in, uint8_t ok)
 {
   uint8_t bad = 0;
@@ -245,7 +284,8 @@ static uint8_t aoa_consistency_check(aoa_t *m, const aoa_sensors_t *in, uint8_t 
   }
   if (m->phase != AOA_PHASE_IDLE && m->phase != AOA_PHASE_INIT && m->phase != AOA_PHASE_SAVING &&
       !(m->cmd.mode == AOA_CMD_CLIMB && m->cmd.vz_sp > AOA_R(0.0f)) && in->z_valid &&
-      in->z > AOA_GE_CHECK_HEIGHT && AOA_KNOWN_LT(m->f_ext_z, AOA_GE_CHECK_FORCE)) {  /* NaN height or estimate: no */
+      in->z > AOA_GE_CHECK_HEIGHT && AOA_KNOWN_LT(AOA_GE_CHECK_SIGN < 0 ? -m->state_sig : m->state_sig,
+                                                 AOA_GE_CHECK_FORCE)) {  /* NaN height or estimate: no */
     if (m->ge_count < AOA_GE_CHECK_TICKS) {
       m->ge_count++;
     }
@@ -554,7 +594,7 @@ void aoa_safety_tick(aoa_t *m, const aoa_sensors_t *in)
      range, rate and frozen checks here */
   uint8_t z_ok;
   m->vz_in = in->vz;
-  m->az_in = aoa_accel_up(in);
+  m->az_in = aoa_accel_dist(in);
   z_ok = aoa_height_check(m, in);
 
   m->state = -1;
