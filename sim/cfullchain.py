@@ -54,6 +54,8 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
     fc.trig = ffi.cast("double *", chain.trig_cache.ctypes.data)
     # the obstacle wrench (sim.chain_world), filled in numpy before each step; NULL: the ground world
     fc.wrench = ffi.NULL if chain.world is None else ffi.cast("double *", chain.world.wrench.ctypes.data)
+    # the horizontal loop's speed set-point (sim.chain_task: a wall task); NULL: the hover's zero speed
+    fc.vn_sp = ffi.NULL if chain.vn_sp is None else ffi.cast("double *", chain.vn_sp.ctypes.data)
 
 
 class CFullChain(FullChain):
@@ -70,6 +72,11 @@ class CFullChain(FullChain):
         self._in = [self.ffi.new("cplant_in_t *") for _ in range(3)]
         self._keep: list = [None, None, None]
         self._mode = np.zeros(n, np.int64)
+
+    def speed_setpoints(self) -> np.ndarray:
+        super().speed_setpoints()
+        self.c_chain.vn_sp = self.ffi.cast("double *", self.vn_sp.ctypes.data)
+        return self.vn_sp
 
     def _input(self, k: int, a) -> object:
         """cplant_in_t over a float64 or float32 array of n (strided views too; a float32 throttle

@@ -137,11 +137,12 @@ class ChainVehicle:
             self.dist[:, j] = self.dist[:, j] * self.dist_a + nz[:, j] * self.dist_b[j]
 
     def step(self, cmd: np.ndarray, rates_meas: np.ndarray, ins_vn: np.ndarray, ins_psi: np.ndarray,
-             f_ext: np.ndarray | None, wrench: np.ndarray | None = None) -> None:
+             f_ext: np.ndarray | None, wrench: np.ndarray | None = None, vn_sp: np.ndarray | None = None) -> None:
         """One tick at the vertical loop's throttle `cmd` (1/9600), with the gyro rates
         `rates_meas` (n, 3) for the attitude loop, the INS NED speed `ins_vn` (n, 2) and heading
         for the horizontal loop, F_ext,z/m (None: no airflow) and an obstacle's wrench (n, 5):
-        F_ext x y z / m and tau x y per inertia, body frame (None: the ground world)."""
+        F_ext x y z / m and tau x y per inertia, body frame (None: the ground world); vn_sp (n, 2): the
+        horizontal loop's NED speed set-point, -K (v - vn_sp) (None: zero, the hover's hold)."""
         pl, dt = self.plant, self.dt
         att, rates, vel = self.att, self.rates, self.vel
         phi, theta, psi = att[:, 0], att[:, 1], att[:, 2]
@@ -149,6 +150,8 @@ class ChainVehicle:
         u, v, w = vel[:, 0], vel[:, 1], vel[:, 2]
         # horizontal loop -> attitude loop -> mixer -> four actuators
         sps, cps = sin_poly(ins_psi), cos_poly(ins_psi)
+        if vn_sp is not None:
+            ins_vn = ins_vn - vn_sp
         an, ae = ins_vn[:, 0] * self.neg_k_g, ins_vn[:, 1] * self.neg_k_g      # a_n / g, a_e / g
         sp = (self.att_sp[:, 0] + (ae * cps - an * sps), self.att_sp[:, 1] - (an * cps + ae * sps), self.att_sp[:, 2])
         ad = [(sp[j] - att[:, j]) * self.kp[j] - rates_meas[:, j] * self.kd[j] for j in range(3)]

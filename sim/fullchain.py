@@ -163,6 +163,8 @@ class FullChain:
         self.plant = VerticalPlant(n, truth) if plant is None else plant
         self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
         self.world = None if world == "ground" else ChainWorld(n, truth, world)
+        self.vn_sp = None      # (n, 2) NED speed set-point of the horizontal loop (speed_setpoints)
+        self.task = None       # sim.chain_task.ChainTask: the glue of a ceiling or wall task (ChainFlight)
         acc_sigma = sensors.acc_sigma
         if acc_sigma is None:
             acc_sigma = calibrated_acc_sigma(truth, sensors.target_sigma, sensors.acc_lsb, sensors.acc_shape_hz)
@@ -201,6 +203,13 @@ class FullChain:
     def spec(self) -> np.ndarray:
         """true body specific force (n, 3) [m/s^2]"""
         return self.veh.spec
+
+    def speed_setpoints(self) -> np.ndarray:
+        """Give the horizontal loop a NED speed set-point per vehicle (north, east; zero: the hover's
+        hold, as without one) and return the (n, 2) array the caller writes before each step."""
+        if self.vn_sp is None:
+            self.vn_sp = np.zeros((self.n, 2))
+        return self.vn_sp
 
     def reset(self, mask: np.ndarray | None = None, z0: float | np.ndarray = 1.0) -> None:
         """Selected vehicles hover level and at rest at z0 with their INS on a fresh fix there."""
@@ -324,7 +333,7 @@ class FullChain:
             self.world.update(pl.z, self.veh)
             wr = self.world.wrench
         self.veh.step(cmd, self.rate_bfp / RATE_FRAC, self.ins_vn, self.ins_att[:, 2], pl.f_ext if pl.airflow else None,
-                      wr)
+                      wr, self.vn_sp)
         if self.world is not None:
             self.world.advance(self.veh)
         if pl.airflow:

@@ -9,8 +9,9 @@ The same two worlds, vehicle after vehicle, tick after tick (engine.h):
     lfilter recursion written out, sim.noise), the sensors z (the start height outside an
     episode), vz, acc_z, f_ext_inject = float32(f_ext + noise), aoa_step, the plant's tick;
   chain: N_NOISE standard normals (times scale[i]), the true vehicle's sensors, the sensor struct
-    filled by sim.fullchain.FullChain.glue (airflow_oa.c's glue), the faults, aoa_step, the loop
-    on the INS and the true vehicle, the faults' accounting.
+    filled by sim.fullchain.FullChain.glue (airflow_oa.c's glue; a ceiling or wall task's distance
+    and commands by chain.task, sim.chain_task), the faults, aoa_step, the loop on the INS and the
+    true vehicle, the faults' accounting (a task's true distance for the height).
 Options as the engine's: ``set_episodes`` (sim.engine.Episodes: decision logs and episode ends;
 a vehicle waiting for its next policy stands still), ``inject_faults`` (sim.engine.Faults),
 ``set("active" | "scale", ...)``, ``hover_z``, the caller's actor (``hook``, ``waiting``, ``act``). The vehicle models are the ones the engine steps
@@ -133,6 +134,8 @@ class Reference:
                 lib.cfull_sense_one(self.fc, self.pl, i, self._nzptr)
                 for k, v in self.chain.glue(slice(i, i + 1)).items():
                     s[k][i] = v[0]
+                if self.chain.task is not None:   # a ceiling or wall task: its distance (sim.chain_task)
+                    self.chain.task.sense(i, s)
                 s["z_valid"][i] = 1
                 s["f_ext_inject"][i] = 0.0
                 if self.faults is not None:
@@ -158,8 +161,10 @@ class Reference:
             world, rows = self.chain.world, slice(i, i + 1)
             if world is not None:         # a ceiling or wall world: its wrench in numpy (sim.chain_world)
                 world.update(self.plant.z, self.chain.veh, rows)
-            lib.cfull_step_one(self.fc, self.pl, i, mode, float(cmd["vz_sp"][i]), self._thr,
-                               float(cmd["z_sp"][i]), 1)
+            vz_sp, z_sp = float(cmd["vz_sp"][i]), float(cmd["z_sp"][i])
+            if self.chain.task is not None:      # the command on the task's axis (sim.chain_task)
+                mode, vz_sp, z_sp = self.chain.task.command(i, int(cmd["mode"][i]), mode, vz_sp, z_sp)
+            lib.cfull_step_one(self.fc, self.pl, i, mode, vz_sp, self._thr, z_sp, 1)
             if world is not None:
                 world.advance(self.chain.veh, rows)
             if self.faults is not None:
@@ -236,7 +241,8 @@ class Reference:
 
     def _account(self, i: int) -> None:
         """engine.c account: the true height seen under the active fault, then the fault counted down."""
-        f, z = self.faults, float(self.plant.z[i])
+        f = self.faults
+        z = float(self.plant.z[i]) if self.chain.task is None else self.chain.task.distance(i)
         k = int(f.kind[i])
         if z < f.z_min[i, k]:
             f.z_min[i, k] = z

@@ -261,8 +261,13 @@ static void vehicle_step(cfull_t *fc, cplant_t *pl, long i, double cmd)
 
   /* horizontal loop (speed hold on the INS) -> attitude loop -> mixer */
   sin_cos(&trig[6], psi_ins, &sps, &cps);
-  an = vn[0] * neg_k_g;
-  ae = vn[1] * neg_k_g;
+  if (fc->vn_sp) {  /* a speed set-point (a wall task): -K (v - v_sp) */
+    an = (vn[0] - fc->vn_sp[2 * i]) * neg_k_g;
+    ae = (vn[1] - fc->vn_sp[2 * i + 1]) * neg_k_g;
+  } else {
+    an = vn[0] * neg_k_g;
+    ae = vn[1] * neg_k_g;
+  }
   set0 = sp[0] + (ae * cps - an * sps);
   set1 = sp[1] - (an * cps + ae * sps);
   /* rb * (1 / 4096) = rb / 4096, exactly */

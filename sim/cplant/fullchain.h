@@ -54,6 +54,9 @@ typedef struct {
   /* n x 5 or NULL (the ground world): the obstacle wrench of this step, F_ext x y z / m and tau x y
      per inertia, body frame (sim.chain_world, from the true state before the step) */
   double *wrench;
+  /* n x 2 or NULL (none: hold the hover): the horizontal loop's NED speed set-point (north, east) of
+     this step, a wall task's glue (sim.chain_task) */
+  double *vn_sp;
 } cfull_t;
 
 /* this tick's readings of vehicle i from its true state in pl; nz: its CFULL_N_NOISE normals */

@@ -1,0 +1,106 @@
+"""The glue of a ceiling or wall task in the full chain: the core's distance from the INS, its
+commands on the task's axis (airflow_oa.c's task glue, docs/flight_plans.md, in numpy).
+
+The ground task's glue is sim.fullchain.FullChain.glue (the height above the ground). A ceiling
+or wall task flies the same core in distances (docs/task_worlds.md); this turns the chain's INS
+into the distance and the core's commands into set-points on the task's axis:
+
+  ceiling  distance = ceiling.height - INS height, its rate = -INS vertical speed; a climb at vz
+           (away) is a vertical speed of -vz, a hover at distance d holds the height ceiling - d.
+  wall     the motion capture's horizontal position (the true position of mocap_delay ticks ago,
+           a fix every mocap_period ticks, pos_sigma of white noise from this glue's own stream:
+           the chain's N_NOISE normals are the ground's) gives distance = wall.distance -
+           position . n, n the wall's NED direction (wall.bearing); its rate = -INS NED speed . n.
+           A climb at vz is the speed set-point -vz n (guidance_h_set_vel), a hover at distance d
+           the speed set-point SPEED_GAIN/2 (distance - d) n (guidance_h_set_pos, damping 0.71);
+           the chain's horizontal loop (-K v, K = 3 1/s, the hover's speed hold) is given
+           v_sp + (v_sp - v) (SPEED_GAIN / K - 1), so the speed loop's gain is SPEED_GAIN; the
+           vertical loop holds the take-off height. A throttle command holds the position (the
+           glue has none for a wall: the core's blind climb flies a climb command there).
+
+The true distance (`distance`) is the one the world's wrench is evaluated at (sim.chain_world).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from codegen.protocol import CommandMode
+from sim.plant import G
+from sim.vertical_loop import CLIMB, HOVER
+
+TASKS = ("ceiling", "wall")
+#: m/s, the wall glue's horizontal speed limit (Paparazzi's guidance_h reference speed bound): a
+#: return at episode.return_speed (1 m/s) could not stop within return_tol of the start point
+SPEED_MAX = 0.5
+
+
+class ChainTask:
+    """The task glue of chain (a sim.fullchain.FullChain with the task's world) for params' [task]."""
+
+    def __init__(self, chain, params, seed: int = 1, z_fly: float = 1.0):
+        kind = params.task.obstacle
+        if kind not in TASKS:
+            raise ValueError(f"task.obstacle = {kind!r}: the chain's task glue is for {', '.join(TASKS)} "
+                             f"(the ground's is FullChain.glue)")
+        if chain.world is None or chain.world.kind != kind:
+            have = "ground" if chain.world is None else chain.world.kind
+            raise ValueError(f"a {kind} task flies in the {kind} world (world={kind!r}); the chain has the {have} world")
+        self.kind, self.chain, self.truth = kind, chain, chain.truth
+        self.n = chain.n
+        self.z_fly = float(z_fly)
+        if kind == "wall":
+            b = self.truth.wall.bearing
+            self.normal = np.array([math.cos(b), math.sin(b)])
+            s = chain.s
+            self.period, self.hist_len, self.pos_sigma = s.mocap_period, chain.hist_len, s.pos_sigma
+            self.hist = np.zeros((self.n, self.hist_len, 2))
+            self.ins_pos = np.zeros((self.n, 2))
+            self.meas = np.full(self.n, float(self.truth.wall.distance))
+            self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i, 21])) for i in range(self.n)]
+            k = -chain.veh.neg_k_g * G                      # the chain's horizontal speed gain K
+            gain = 1.0 / params.guidance.ref_tau             # guidance's speed loop gain
+            self.boost = gain / k - 1.0                      # K (1 + boost) = gain
+            self.kp = gain / 4.0                             # the hover's distance gain: critically damped
+            self.vmax = SPEED_MAX
+            self.vn_sp = chain.speed_setpoints()
+
+    def distance(self, i: int) -> float:
+        """Vehicle i's true distance to the obstacle now [m]."""
+        w = self.chain.world
+        return float(w.distance(self.chain.plant.z[i:i + 1], slice(i, i + 1))[0])
+
+    def sense(self, i: int, s) -> None:
+        """After cfull_sense_one of vehicle i: its distance and rate into the core's sensor struct s."""
+        ch, f32 = self.chain, np.float32
+        if self.kind == "ceiling":
+            s["z"][i] = f32(self.truth.ceiling.height - ch.ins_z[i])
+            s["vz"][i] = -f32(ch.ins_vz[i])
+            return
+        t = int(ch.tick[i]) - 1                              # the tick this sense was (fullchain.py sense)
+        self.hist[i, t % self.hist_len] = ch.world.pos[i]
+        if t % self.period == 0:
+            self.ins_pos[i] = self.hist[i, (t + 1) % self.hist_len] + self.gens[i].standard_normal(2) * self.pos_sigma
+        self.meas[i] = self.truth.wall.distance - float(self.ins_pos[i] @ self.normal)
+        s["z"][i] = f32(self.meas[i])
+        s["vz"][i] = f32(-float(ch.ins_vn[i] @ self.normal))
+
+    def command(self, i: int, cmd_mode: int, mode: int, vz_sp: float, z_sp: float) -> tuple[int, float, float]:
+        """The vertical loop's (mode, vz_sp up, z_sp height) for vehicle i from the core's command
+        (cmd_mode a CommandMode, mode its loop mode, vz_sp and z_sp in distances); a wall task
+        also writes the horizontal speed set-point."""
+        if self.kind == "ceiling":
+            if mode == CLIMB:
+                return CLIMB, -vz_sp, z_sp
+            return HOVER, 0.0, self.truth.ceiling.height - z_sp
+        if cmd_mode == CommandMode.CLIMB:
+            v = -vz_sp
+        elif cmd_mode == CommandMode.HOVER:
+            v = self.kp * (self.meas[i] - z_sp)
+        else:
+            v = 0.0
+        v = min(max(v, -self.vmax), self.vmax)
+        sp = v * self.normal
+        self.vn_sp[i] = sp + (sp - self.chain.ins_vn[i]) * self.boost
+        return HOVER, 0.0, self.z_fly
