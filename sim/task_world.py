@@ -134,16 +134,26 @@ def law(params, d) -> np.ndarray:
     return {"f_ext_x": wr.fx, "f_ext_y": wr.fy, "tau_x": wr.tx, "tau_y": wr.ty}[tk.signal]
 
 
-#: the tasks each chain has a world for (the full chain's ceiling and wall: issue 21, not yet)
-CHAIN_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground",)}
+#: the tasks each chain has a world for: the full chain's ceiling and wall fly on the engine's Python
+#: loop (sim.chain_task, the drone process of harness.bus_session), not in its C loop (the batch)
+CHAIN_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground", "ceiling", "wall")}
+C_LOOP_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground",)}
 
 
-def check_chain(params, chain: str) -> None:
-    """A UsageError when ``chain`` has no world for the profile's task; a ParamError naming the missing
-    section when its law's profile lacks it (both before any work starts)."""
+def check_chain(params, chain: str, loop: str = "c", numeric: str = "float") -> None:
+    """A UsageError when ``chain`` on ``loop`` ("c": the batch engine, "python": the drone process)
+    has no world for the profile's task, or the fixed core cannot estimate its signal; a ParamError
+    naming the missing section when its law's profile lacks it (all before any work starts)."""
     from codegen.schema import UsageError
     ob = params.task.obstacle
     if ob not in CHAIN_TASKS.get(chain, ()):
-        raise UsageError(f"--task {ob}: the full chain has no {ob} world yet; fly it with --chain paper "
+        raise UsageError(f"--task {ob}: the {chain} chain has no {ob} world; fly it with --chain paper "
                          f"(sim.task_world)")
+    if loop == "c" and ob not in C_LOOP_TASKS[chain]:
+        raise UsageError(f"--task {ob} --chain full: the batch engine's C loop flies the ground world only (it "
+                         f"has no {ob} wrench nor the task's axis); fly it in the drone process (make episodes "
+                         f"TASK={ob}) or with --chain paper")
+    if numeric == "fixed" and chain == "full" and params.task.signal != "f_ext_z":
+        raise UsageError(f"--numeric fixed: the fixed core estimates F_ext,z/m only (Eq 12), not task.signal = "
+                         f"{params.task.signal!r}; use --numeric float")
     task_world(params)

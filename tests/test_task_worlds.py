@@ -196,15 +196,22 @@ def _cli(main, argv, capsys) -> tuple[int, str]:
     return rc, capsys.readouterr().err
 
 
-def test_the_full_chain_refuses_a_ceiling_or_wall_task(capsys, tmp_path):
-    from harness.bus_session import main as episodes
+def test_the_full_chain_flies_a_ceiling_or_wall_task_only_on_the_python_loop(capsys, tmp_path):
+    """The batch (the engine's C loop) refuses a ceiling or wall task naming why; the drone process
+    (make episodes, harness.bus_session: the engine's Python loop, sim.chain_task) takes it."""
+    from codegen.schema import UsageError
     from harness.experiments.cli import main as experiments
-    rc, err = _cli(episodes, ["--task", "ceiling", "--out", str(tmp_path)], capsys)    # make episodes TASK=ceiling
-    assert rc == 2 and "the full chain has no ceiling world yet" in err and err.count("\n") == 1
-    rc, err = _cli(episodes, ["--task", "wall", "--config", "paper", "--out", str(tmp_path)], capsys)
-    assert rc == 2 and "the full chain has no wall world yet" in err
+    from sim.task_world import check_chain
     rc, err = _cli(experiments, ["train", "--task", "ceiling", "--chain", "full", "--out", str(tmp_path)], capsys)
-    assert rc == 2 and "the full chain has no ceiling world yet" in err
+    assert rc == 2 and "the batch engine's C loop flies the ground world only" in err and err.count("\n") == 1
+    for t in ("ceiling", "wall"):
+        check_chain(TASKS[t], "full", loop="python")
+        check_chain(TASKS[t], "paper")
+        with pytest.raises(UsageError, match=f"make episodes TASK={t}"):
+            check_chain(TASKS[t], "full")
+    check_chain(TASKS["ceiling"], "full", loop="python", numeric="fixed")     # F_ext,z/m: the fixed core has it
+    with pytest.raises(UsageError, match="fixed core estimates F_ext,z/m only"):
+        check_chain(TASKS["wall"], "full", loop="python", numeric="fixed")
 
 
 def test_a_task_the_profile_cannot_carry_exits_2_naming_the_key(capsys, tmp_path):
