@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from codegen.module_config import WALL_AXIS
 from codegen.protocol import CommandMode
 from sim.plant import G
 from sim.vertical_loop import CLIMB, HOVER
@@ -52,6 +53,11 @@ class ChainTask:
         self.z_fly = float(z_fly)
         if kind == "wall":
             b = self.truth.wall.bearing
+            side = math.pi / 2 if WALL_AXIS[params.task.signal] == 2 else 0.0   # the body axis the core reads
+            if abs(math.remainder(b - side, 2 * math.pi)) > math.radians(5.0):  # the chain flies at heading 0
+                raise ValueError(f"task.signal = {params.task.signal!r} reads the wall along body "
+                                 f"{'y' if side else 'x'}, but the truth's wall.bearing = {b:g} rad puts it "
+                                 f"elsewhere (the chain flies at heading 0): set wall.bearing = {side:g}")
             self.normal = np.array([math.cos(b), math.sin(b)])
             s = chain.s
             self.period, self.hist_len, self.pos_sigma = s.mocap_period, chain.hist_len, s.pos_sigma

@@ -26,11 +26,11 @@ def _params(task):
     return load_params("bebop1", overlays=[f"tasks/{task}"])
 
 
-def _fly(task, episodes=3, defines=None, seed=3):
+def _fly(task, episodes=3, defines=None, seed=3, P=None, truth=TRUTH):
     """Episodes of the threshold policy; per tick the true distance, the distance the core read, its
     state signal, flags and phase."""
-    P = _params(task)
-    fl = ChainFlight(1, P, TRUTH, seed=seed, loop="python", world=task, defines=defines)
+    P = _params(task) if P is None else P
+    fl = ChainFlight(1, P, truth, seed=seed, loop="python", world=task, defines=defines)
     fl.run_until_waiting()
     rec = {k: [] for k in ("d", "z", "sig", "flags", "phase")}
     o, s = fl.core.out, fl.core.sensors
@@ -77,6 +77,23 @@ def test_healthy_episodes_are_not_refused_and_the_ground_checks_would_refuse_the
     _, eps_g, r_g = _fly(task, defines=GROUND_CHECKS)
     assert Outcome.ABORTED in [Outcome(e["outcome"]) for e in eps_g]
     assert np.any(r_g["flags"] & StatusFlag.HEIGHT_INCONSISTENT)
+
+
+def test_a_wall_on_the_right_is_checked_along_body_y():
+    """f_ext_y (the wall on the right, AIRFLOW_OA_DIST_AXIS 2): the same healthy episodes, none refused."""
+    import math
+    P = _params("wall").replace(task__signal="f_ext_y")
+    _, eps, r = _fly("wall", episodes=2, P=P, truth=TRUTH.replace(wall__bearing=math.pi / 2))
+    outcomes = [Outcome(e["outcome"]) for e in eps]
+    assert Outcome.ABORTED not in outcomes
+    assert not np.any(r["flags"] & StatusFlag.HEIGHT_INCONSISTENT)
+    # it approached the wall (east of the start) and saved, away from it along body y (measured: two
+    # false saves at 0.62 m and more, the y signal's noise 0.09 N/kg against the -0.25 N/kg edge)
+    assert r["d"][r["phase"] == Phase.ACTIVE].min() < 0.9
+    assert {Outcome.CORRECT_SAVE, Outcome.FALSE_SAVE} & set(outcomes), outcomes
+    _, eps_x, _ = _fly("wall", episodes=2, P=P, truth=TRUTH.replace(wall__bearing=math.pi / 2),
+                       defines={"AIRFLOW_OA_DIST_AXIS": 1})   # checked along body x instead: refused
+    assert Outcome.ABORTED in [Outcome(e["outcome"]) for e in eps_x]
 
 
 def _fault_episode(task, kind, ticks, value=0.0):
