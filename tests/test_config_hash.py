@@ -122,7 +122,12 @@ def test_the_hash_changes_exactly_when_the_compiled_module_does():
             assert differs == (_compiled(p2) != _compiled(base)), f"{f.section}.{f.name}"
             if differs:
                 changed.add(f"{f.section}.{f.name}")
-    assert named - {"episode.freq"} <= changed, sorted(named - changed)   # freq: 512 only, cannot move
+    # freq: 512 only, cannot move; the [task] keys: a ground profile has no [task] to move (below)
+    assert named - {"episode.freq", "task.obstacle", "task.signal"} <= changed, sorted(named - changed)
+    tasks = [P.overlay(f"tasks/{t}") for t in ("ceiling", "wall")]
+    tasks.append(tasks[1].replace(task__signal="f_ext_y"))              # the wall on the right: body y
+    hashes = {config_hash(p) for p in [P] + tasks}
+    assert len(hashes) == 4 and all(_compiled(p) != _compiled(P) for p in tasks)
     assert {"state.n_bins", "rewards.crash", "episode.decision_ticks", "filters.imu_cutoff"} <= changed
     assert not {"learning.gamma", "learning.alpha0", "learning.lambda_", "learning.learner"} & changed
 
