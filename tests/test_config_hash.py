@@ -23,7 +23,7 @@ import pytest
 from codegen.config_hash import WIRE, config_hash, hash_text, hashed, serialise
 from codegen.derived import derived
 from codegen.module_config import core_defines
-from codegen.schema import FIELDS, ParamError, load_params, parse_changes
+from codegen.schema import FIELDS, PARAMS_DIR, ParamError, load_params, parse_changes
 from harness.checkpoint import read_json
 from harness.ivylink import IvyLink, bus_address, free_port
 from harness.module import Core
@@ -111,7 +111,8 @@ def test_the_hash_changes_exactly_when_the_compiled_module_does():
     named = {k.strip() for d in core_defines(P) for k in d.key.split(",") if k.strip()}
     changed = set()
     for base in (P, P.replace(episode__save_form="throttle", episode__save_throttle=0.8),
-                 P.replace(episode__save_form="climb", episode__save_climb_speed=1.0)):
+                 P.replace(episode__save_form="climb", episode__save_climb_speed=1.0),
+                 load_params("bebop1", [PARAMS_DIR / "overlays" / "tasks" / "wall.toml"])):  # [task] moves there
         for f in FIELDS:
             if f.section not in base.to_dict():
                 continue
@@ -122,8 +123,9 @@ def test_the_hash_changes_exactly_when_the_compiled_module_does():
             assert differs == (_compiled(p2) != _compiled(base)), f"{f.section}.{f.name}"
             if differs:
                 changed.add(f"{f.section}.{f.name}")
-    # freq: 512 only, cannot move; the [task] keys: a ground profile has no [task] to move (below)
-    assert named - {"episode.freq", "task.obstacle", "task.signal"} <= changed, sorted(named - changed)
+    # freq: 512 only, cannot move; task.obstacle: the wall's cannot move alone (its save form, z_expl),
+    # the tasks' hashes below
+    assert named - {"episode.freq", "task.obstacle"} <= changed, sorted(named - changed)
     tasks = [P.overlay(f"tasks/{t}") for t in ("ceiling", "wall")]
     tasks.append(tasks[1].replace(task__signal="f_ext_y"))              # the wall on the right: body y
     hashes = {config_hash(p) for p in [P] + tasks}
