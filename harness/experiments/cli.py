@@ -1,4 +1,4 @@
-"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper,reconcile}`: the paper's
+"""`python -m harness experiments {train,evaluate,snr,episodes,grid,paper,reconcile,task}`: the paper's
 simulation study (van Dam & van Kampen 2020, section V.B) in batch mode (harness.batch), in paper
 mode (train, evaluate, snr and episodes also with `--chain full`: the full chain, issue 9, into
 results/fullchain/ by default); `python -m harness experiments flight`: its section VI in the
@@ -21,7 +21,7 @@ from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
 MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
-           "paper": "paper", "reconcile": "reconcile"}
+           "paper": "paper", "reconcile": "reconcile", "task": "task_study"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int, chain: bool = False) -> None:
@@ -99,6 +99,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="*", default=None,
                    choices=["train", "evaluate", "snr", "episodes", "flight", "grid", "variants", "reconciled"],
                    help="run only these parts")
+    p = sub.add_parser("task", help="a ceiling's or wall's study (train, snr, episodes) beside the ground's, "
+                                    "into results/tasks/<task>/REPORT.md (--task ceiling|wall)")
+    _common(p, 100, 500, 100)
+    p.add_argument("--levels", type=integer(1, 26), default=26, help="how many of the 26 noise levels (default 26)")
+    p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000], help="training lengths")
     p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")
     _common(p, 100, 500, 100)
     p.add_argument("--levels", type=integer(1, 26), default=26)
@@ -147,11 +152,13 @@ def _main(argv: list[str]) -> int:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
     mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
+    if args.cmd == "task" and args.seeds:
+        raise UsageError("experiments task: one --seed per run (run it again with another --seed)")
     if args.cmd not in ("paper", "reconcile") and args.seeds:
         from harness.experiments.paper import over_seeds_report
         where = over_seeds_report(args, mod)
     else:
         mod.run(args)
-        where = f"{args.out}/{args.cmd}/REPORT.md"
+        where = f"{args.out}/tasks/{args.task}/REPORT.md" if args.cmd == "task" else f"{args.out}/{args.cmd}/REPORT.md"
     print(f"{args.cmd}: done in {time.perf_counter() - t0:.1f} s; report in {where}")
     return 0

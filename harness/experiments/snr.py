@@ -14,7 +14,8 @@ from harness.experiments.tasks import params_of, runner_of, tasks_for
 from harness.experiments.published import BEAT_LEVEL, BEAT_LEVEL_VARIANT
 from harness.experiments.report import comparison_table, fmt, write_csv, write_json
 from harness.experiments.tasks import merge_agents
-from sim.noise import sigma_for_snr, snr_db
+from sim.noise import filtered_std_ratio, sigma_for_snr, snr_db
+from sim.task_snr import amplitude
 
 GID_STRIDE = 10000
 #: Fig 12's band where all agents do worse than always-save, and where Fig 13 has them all saving
@@ -24,11 +25,19 @@ ALMOST_EVERY = 90.0
 
 
 def levels(params, n: int = 26, step_db: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
-    """(sigma, SNR dB) of the sweep: sigma 0 first, then n-1 levels step_db apart from 10x the profile noise."""
-    lo = float(snr_db(10.0 * params.filters.noise_sigma, params))
+    """(sigma, SNR dB) of the sweep: sigma 0 first, then n-1 levels step_db apart from 10x the profile noise.
+    The SNR is Eq 22's with the task's A_signal (sim.task_snr: the ground's Eq 18 at 0.15 m, a ceiling's
+    or wall's signal in the middle of its correct-save band)."""
+    if params.task.obstacle == "ground":        # the paper's sweep (sim.noise, Eq 18), to the bit
+        lo = float(snr_db(10.0 * params.filters.noise_sigma, params))
+        db = lo + step_db * np.arange(n - 1)
+        return np.concatenate([[0.0], sigma_for_snr(db, params)]), np.concatenate([[np.inf], db])
+    a, ratio = amplitude(params), filtered_std_ratio(params.filters.noise_cutoff, params.episode.freq)
+    s = 10.0 * params.filters.noise_sigma * ratio
+    lo = float(10.0 * np.log10(a * a / (s * s)))
     db = lo + step_db * np.arange(n - 1)
-    sig = np.concatenate([[0.0], sigma_for_snr(db, params)])
-    return sig, np.concatenate([[np.inf], db])
+    sig = abs(a) / 10.0 ** (db / 20.0) / ratio
+    return np.concatenate([[0.0], sig]), np.concatenate([[np.inf], db])
 
 
 def pick(n_all: int, k: int) -> np.ndarray:
