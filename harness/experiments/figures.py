@@ -44,7 +44,7 @@ def fig9(s: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
-def fig10(greedy: np.ndarray, key_state: int, params, path: Path) -> Path:
+def fig10(greedy: np.ndarray, key_state: int, params, path: Path, signal: str = "F_ext,z/m") -> Path:
     """Fig 10: the top agent's policy, F bins x previous action, key intervention state marked."""
     st = params.state
     nb = st.n_bins
@@ -62,7 +62,7 @@ def fig10(greedy: np.ndarray, key_state: int, params, path: Path) -> Path:
         ax.add_patch(plt.Rectangle((b - 0.5, p - 0.5), 1, 1, fill=False, lw=2.5, color="k"))
     ax.set_xticks(range(nb), [f"{c:.1f}" for c in centres])
     ax.set_yticks(range(3), ["prev no-action", "prev save", "prev hover"])
-    ax.set_xlabel("F_ext,z/m bin centre [N/kg]")
+    ax.set_xlabel(f"{signal} bin centre [N/kg]")
     ax.set_title("Fig 10: top agent's greedy policy (box: key intervention state)")
     return _save(fig, path)
 

@@ -8,7 +8,8 @@ main job over seeds), bench/results/chain_ceiling.json (the best fixed policies)
 bench/results/authors_side_by_side*.json (the authors' code beside this project),
 bench/results/differences.json (each difference's effect), bench/results/mcu_size.json
 (`make mcu`: the core's size on Cortex-M and its bare-metal replays) and bench/results/obstacles.json
-(the obstacle laws' SNR and detection distances, `python -m sim obstacles`).
+(the obstacle laws' SNR and detection distances, `python -m sim obstacles`) and docs/task_<task>.json
+(`make tasks`: the ceiling's and wall's studies beside the ground's).
 
     python -m harness experiments readme            # rewrite the blocks
     python -m harness experiments readme --check    # exit 1 if a block is stale
@@ -66,6 +67,22 @@ def _main_job(es: dict, learner: str, part: str) -> str:
     return "not run" if not d or d.get("share_80") is None else f"{d['share_80']:.0f} % of {d['seeds']} seeds"
 
 
+def _tasks(root: Path) -> str:
+    """The task reports' headline (docs/task_<task>.json, written by `snapshot task_<task>`)."""
+    out, ground = [], None
+    for t in ("ceiling", "wall"):
+        f = root / "docs" / f"task_{t}.json"
+        if not f.is_file():
+            out.append(f"{t}: not run")
+            continue
+        d = json.loads(f.read_text())
+        out.append(f"{t} {d['task']['train']['share_80pct_saves']:.0f} % (from {_m(d['task']['signal']['detect_0db_m'])})")
+        ground = d["ground"]
+    if ground is not None:
+        out.append(f"ground {ground['train']['share_80pct_saves']:.0f} % (from {_m(ground['signal']['detect_0db_m'])})")
+    return ", ".join(out)
+
+
 def render(root: Path = ROOT) -> str:
     """README's block: one table, what each command reproduces and where its report is."""
     h = _load(root, str(HEADLINE))
@@ -93,6 +110,9 @@ def render(root: Path = ROOT) -> str:
          f"{a['share_80_pct']:.0f} % (theirs), {p['share_80_pct']:.0f} % (ours), "
          f"p = {auth['verdict']['two_proportion_p']:.2f}", "docs/authors_code.md"),
     ]
+    rows.append(("`make tasks`", "issue 21: the ceiling and the wall beside the ground (paper mode, 100 agents x "
+                 "500 episodes): share with >= 80 % correct saves; detected from (0 dB)", "-", _tasks(root),
+                 "docs/task_ceiling_report.md, docs/task_wall_report.md"))
     lines = [BEGIN, "", "| command | reproduces | paper | this project | report |", "|---|---|---|---|---|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines + ["", END])

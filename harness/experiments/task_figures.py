@@ -12,6 +12,8 @@ import numpy as np
 from harness.experiments import figures
 from harness.experiments.figures import _refs, _save, plt
 
+SIGNAL_LABEL = {"f_ext_z": "F_ext,z/m", "f_ext_x": "F_ext,x/m", "f_ext_y": "F_ext,y/m"}
+
 
 def _agents(path: Path) -> tuple[np.ndarray, np.ndarray]:
     rows = list(csv.DictReader(path.open()))
@@ -82,6 +84,7 @@ def draw(name: str, task: dict, ground: dict, folder: Path) -> list[Path]:
     f = f"task_{name}"
     tr = task["train"]
     return [hist(name, task, ground, folder / f"{f}_hist.png"),
-            figures.fig10(np.array(tr["top_policy"]), tr["key_state"], task["params"], folder / f"{f}_policy.png"),
+            figures.fig10(np.array(tr["top_policy"]), tr["key_state"], task["params"], folder / f"{f}_policy.png",
+                          signal=SIGNAL_LABEL.get(task["params"].task.signal, task["params"].task.signal)),
             noise(name, task, ground, folder / f"{f}_noise.png"),
             episodes(name, task, ground, folder / f"{f}_episodes.png")]
