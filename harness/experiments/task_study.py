@@ -146,7 +146,13 @@ def verdict(t: dict, g: dict) -> list[str]:
                    f"{fmt(tr['mean_reward'])}; always-save's is -500): the mean state {why}. The signal's change at "
                    f"the crash distance ({fmt(a_crash, 3)} N/kg) {cmp} the far state's distance to the bin edge "
                    f"({fmt(gap, 3)} N/kg), so in the correct-save band the state differs from far away only by "
-                   f"the noise, and a policy of the state cannot time a save.")
+                   f"the noise, and a policy of the state cannot time a save. The bins are the ground's (the "
+                   f"profile's [state]); bins fitted to the {name}'s signal are not part of this study.")
+    z0 = [next((lv for lv in x["snr"]["levels"] if lv["sigma"] == 0), None) for x in (t, g)]
+    if all(z0):
+        out.append(f"- Without noise (sigma = 0), {fmt(z0[0]['share_80pct_saves'])} % of the {name} agents reach "
+                   f"80 % correct saves (mean {fmt(z0[0]['mean_correct'])} % correct), the ground's "
+                   f"{fmt(z0[1]['share_80pct_saves'])} % ({fmt(z0[1]['mean_correct'])} %).")
     th, gth = t["snr"]["thresholds"], g["snr"]["thresholds"]
     out.append(f"- Noise sweep: >= 90 % of the agents beat always-save (with >= 70 % correct saves) from "
                f"{_sn(th['snr_most_beat'])} ({name}) and {_sn(gth['snr_most_beat'])} (ground), each in its own "
