@@ -62,10 +62,12 @@ def test_the_json_holds_the_parts_own_results(run):
         d = run / "tasks" / name
         part = json.loads((run / "tasks" / "ceiling" / "task_ceiling.json").read_text())[
             "task" if name == "ceiling" else "ground"]
-        rows = list(csv.DictReader((d / "train" / "agents.csv").open()))
-        share = 100.0 * np.mean([float(r["pct_correct"]) >= 80.0 for r in rows])   # recounted from the agents
-        assert part["train"]["share_80pct_saves"] == pytest.approx(share)
-        assert part["train"]["mean_reward"] == pytest.approx(np.mean([float(r["avg_reward"]) for r in rows]), abs=1e-3)
+        for study in ("train",) + (("train_climb",) if name == "ground" else ()):   # the ground's climb control
+            rows = list(csv.DictReader((d / study / "agents.csv").open()))
+            share = 100.0 * np.mean([float(r["pct_correct"]) >= 80.0 for r in rows])   # recounted from the agents
+            assert part[study]["share_80pct_saves"] == pytest.approx(share)
+            assert part[study]["mean_reward"] == pytest.approx(np.mean([float(r["avg_reward"]) for r in rows]),
+                                                               abs=1e-3)
         sn = json.loads((d / "snr" / "summary.json").read_text())
         for mine, theirs in zip(part["snr"]["levels"], sn["levels"]):
             assert mine["snr_db"] == theirs["snr_db"] and mine["mean_correct"] == theirs["mean_correct"]

@@ -43,10 +43,22 @@ def study_args(args, task: str):
     return a
 
 
+#: the ground's control: its training study with the tasks' save (away at the save climb speed), so the
+#: save form's share of a difference is seen apart from the obstacle's
+CLIMB = {"episode__save_form": "climb"}
+
+
 def jobs(a) -> list[Job]:
-    """Every task of one study (train, snr, episodes) for Runner.run_jobs."""
-    return [Job(train.train_tasks(a)[0], Path(a.out)), Job(snr.snr_tasks(a), Path(a.out)),
-            Job(training_length.episodes_tasks(a), Path(a.out))]
+    """Every task of one study (train, snr, episodes; the ground's climb-save control) for Runner.run_jobs."""
+    out = [Job(train.train_tasks(a)[0], Path(a.out)), Job(snr.snr_tasks(a), Path(a.out)),
+           Job(training_length.episodes_tasks(a), Path(a.out))]
+    if a.task == "ground":
+        out.append(Job(train.train_tasks(a, "train_climb", CLIMB)[0], Path(a.out)))
+    return out
+
+
+TRAIN_KEYS = ("n_agents", "share_80pct_saves", "mean_reward", "median_reward", "share_beat_always_save",
+              "share_optimal", "top_reward", "top_correct", "key_state", "key_state_label")
 
 
 def study(a) -> tuple[dict, dict]:
@@ -58,9 +70,7 @@ def study(a) -> tuple[dict, dict]:
     compact = {
         "task": a.task, "signal": signal_summary(params), "save_form": params.episode.save_form,
         "z_term": params.episode.z_term, "z_ge": params.episode.z_ge,
-        "train": {k: tr[k] for k in ("n_agents", "share_80pct_saves", "mean_reward", "median_reward",
-                                     "share_beat_always_save", "share_optimal", "top_reward", "top_correct",
-                                     "key_state", "key_state_label")},
+        "train": {k: tr[k] for k in TRAIN_KEYS},
         "snr": {"thresholds": sn["thresholds"],
                 "levels": [{k: lv[k] for k in ("level", "sigma", "snr_db", "mean_reward", "mean_correct",
                                                "beat_always_save", "almost_all_saved", "no_saves")}
@@ -70,6 +80,9 @@ def study(a) -> tuple[dict, dict]:
                      "per_n": {str(n): {k: v[k] for k in ("share_optimal", "median_reward", "mean_reward",
                                                           "mean_correct")} for n, v in ep["per_n"].items()}},
     }
+    if a.task == "ground":
+        tc = train.run(a, "train_climb", CLIMB, "Training study: the ground with the climb save (task control)")
+        compact["train_climb"] = {k: tc[k] for k in TRAIN_KEYS}
     return compact, {"train": tr, "snr": sn, "episodes": ep, "params": params,
                      "agents_csv": Path(a.out) / "train" / "agents.csv"}
 
@@ -159,7 +172,9 @@ def verdict(t: dict, g: dict) -> list[str]:
                f"signal's Eq 22 SNR.")
     if t["save_form"] != g["save_form"]:
         out.append(f"- The {name} saves by moving away at the save climb speed (`save_form = {t['save_form']}`); the "
-                   f"ground by the paper's `{g['save_form']}` save.")
+                   f"ground by the paper's `{g['save_form']}` save. With the {name}'s save the ground's agents reach "
+                   f"{fmt(g['train_climb']['share_80pct_saves'])} % (mean reward "
+                   f"{fmt(g['train_climb']['mean_reward'])}): the like-for-like comparison for the obstacle alone.")
     out.append(f"- The law: {LAW_NOTE[name]}.")
     return out
 
@@ -219,8 +234,17 @@ def report(data: dict) -> str:
         ep.append(f"| {n} | {fmt(a['share_optimal'])} | {fmt(a['median_reward'])} | {fmt(a['mean_correct'])} | "
                   f"{fmt(b['share_optimal'])} | {fmt(b['median_reward'])} | {fmt(b['mean_correct'])} |")
 
-    def table(head, rs):
-        return "\n".join([f"| {head} | {name} | ground |", "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in rs])
+    def table(head, rs, third=None):
+        if third is None:
+            return "\n".join([f"| {head} | {name} | ground |", "|---|---|---|"] +
+                             [f"| {a} | {b} | {c} |" for a, b, c in rs])
+        return "\n".join([f"| {head} | {name} | ground | ground, {t['save_form']} save |", "|---|---|---|---|"] +
+                         [f"| {a} | {b} | {c} | {d} |" for (a, b, c), d in zip(rs, third)])
+    gc = g["train_climb"]
+    climb = [fmt(gc["share_80pct_saves"]), f"{fmt(gc['mean_reward'])} / {fmt(gc['median_reward'])}",
+             fmt(gc["share_beat_always_save"]), fmt(gc["share_optimal"]),
+             f"{fmt(gc['top_reward'])}, {fmt(gc['top_correct'])}", f"{gc['key_state']}: {gc['key_state_label']}",
+             t["save_form"]]
     fig = f"task_{name}"
     return f"""# The {name} task against the ground (paper mode)
 
@@ -235,7 +259,9 @@ reference distance, the SNR and the detection distance in docs/task_study.md.
 
 ## Training and evaluation
 
-{table("measure", rows)}
+{table("measure", rows, climb)}
+
+The third column is the ground's training study with the {name}'s save form (train_climb, a control).
 
 ![evaluation]({fig}_hist.png)
 
