@@ -1,6 +1,9 @@
 # Issue 21: the ceiling's and the wall's study in paper mode beside the ground's (train, noise sweep,
 # training length; harness/experiments/task_study.py), then their reports into docs/.
 # TASKS_ARGS: e.g. --workers 2. The ground's study is computed once (results/tasks/ground/, cached).
+# Measured (seed 1, 2 workers, a shared 2-core machine at load 5-6): task CPU 591 s ground (with its
+# climb-save control), 533 s ceiling, 433 s wall (the noise sweep about 80 % of each); 35 min wall
+# clock from an empty results/tasks/.
 TASKS ?= ceiling wall
 TASK_SEED ?= 1
 .PHONY: tasks
