@@ -39,7 +39,13 @@ def sigma_f(p: Params) -> float:
 def reach(kind: str, p: Params, level: float, lo: float, hi: float = FAR) -> float | None:
     """Largest distance in [lo, hi] where |signal| >= level (|signal| falls with distance):
     bisection to 0.1 mm; None if not even at lo."""
-    f = lambda d: abs(float(obstacles.signal(kind, d, p)[0])) - level  # noqa: E731
+    return reach_of(lambda d: abs(float(obstacles.signal(kind, d, p)[0])), level, lo, hi)
+
+
+def reach_of(size, level: float, lo: float, hi: float = FAR) -> float | None:
+    """Largest distance in [lo, hi] where size(d) >= level, size falling with distance (bisection
+    to 0.1 mm); None if not even at lo."""
+    f = lambda d: size(d) - level  # noqa: E731
     if f(lo) < 0:
         return None
     a, b = lo, hi

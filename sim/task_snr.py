@@ -20,9 +20,9 @@ import math
 
 import numpy as np
 
-from sim.noise import SNR_HEIGHT, eq18, filtered_std_ratio, signal_amplitude
+from sim.noise import SNR_HEIGHT, eq18, signal_amplitude
+from sim.obstacle_snr import FAR, reach_of, sigma_f
 
-FAR = 5.0        # m: the far value's distance and the search's upper end (as sim.obstacle_snr)
 
 
 def reference_distance(params) -> float:
@@ -48,9 +48,6 @@ def amplitude(params) -> float:
     return float(signal(params, reference_distance(params))[0])
 
 
-def sigma_f(params) -> float:
-    """The profile's filtered state-noise std [N/kg]."""
-    return params.filters.noise_sigma * filtered_std_ratio(params.filters.noise_cutoff, params.episode.freq)
 
 
 def snr_db(a: float, sf: float) -> float:
@@ -60,15 +57,7 @@ def snr_db(a: float, sf: float) -> float:
 
 def reach(params, level: float) -> float | None:
     """Largest distance in [z_term, FAR] where |signal| >= level (bisection to 0.1 mm)."""
-    f = lambda d: abs(float(signal(params, d)[0])) - level  # noqa: E731
-    lo = params.episode.z_term
-    if f(lo) < 0:
-        return None
-    a, b = lo, FAR
-    while b - a > 1e-4:
-        m = 0.5 * (a + b)
-        a, b = (m, b) if f(m) >= 0 else (a, m)
-    return round(a, 4)
+    return reach_of(lambda d: abs(float(signal(params, d)[0])), level, params.episode.z_term, FAR)
 
 
 def far_state(params) -> float:
