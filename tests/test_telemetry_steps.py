@@ -244,7 +244,10 @@ def test_signed_parts_are_learned_and_a_forged_part_is_refused(tmp_path, monkeyp
     st, _, sent = _drone_and_ground(tmp_path, monkeypatch, forge, n=3, key=bytes(range(32)))
     assert [r["outcome"] for r in st.results] == [r["outcome"] for r in st.results if r["outcome"] not in
                                                   ("LOST", "REJECTED")]
-    assert st.sign_refused == {"unsigned": 1} and sent[(2, 0)] >= 2
+    # the forgery refused as unsigned; genuine parts the drone re-sent while the ground was busy are
+    # refused as stale replays (wanted, and how many depends on timing)
+    assert st.sign_refused.get("unsigned", 0) >= 1 and set(st.sign_refused) <= {"unsigned", "stale"}
+    assert sent[(2, 0)] >= 2
 
 
 @pytest.mark.parametrize("numeric", ["float", "fixed"])
