@@ -33,6 +33,15 @@ EP = P.episode
 DT = 1.0 / EP.freq
 TIMEOUT = int(round(EP.timeout * EP.freq))
 CLIMB, THROTTLE = 1, 3
+GE = GroundEffect.from_params(P)
+# the enum members as plain ints: the loop below reads them ~10^6 times (an Enum attribute is slow)
+WAIT_POLICY, RETURN = int(Phase.WAIT_POLICY), int(Phase.RETURN)
+CRASH, TIMEOUT_, CORRECT, FALSE = (int(Outcome.CRASH), int(Outcome.TIMEOUT), int(Outcome.CORRECT_SAVE),
+                                   int(Outcome.FALSE_SAVE))
+ABORTED, NONE = int(Action.ABORTED), int(Action.NONE)
+Z_TERM32 = float(np.float32(EP.z_term))   # the float32 thresholds, exactly, as Python floats
+Z_GE32 = float(np.float32(EP.z_ge))
+VZ_DESCENT32 = float(np.float32(-P.guidance.descent_speed))
 
 
 @pytest.mark.parametrize("eps_draw, faults, decision_ticks",
@@ -72,7 +81,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
         ticks += 1
         assert ticks < 400_000, "episodes do not finish"
         # the policy for the next episode, once the module waits for one
-        for i in np.flatnonzero((core.out["phase"] == Phase.WAIT_POLICY) & ~sent & (done < episodes_each)):
+        for i in np.flatnonzero((core.out["phase"] == WAIT_POLICY) & ~sent & (done < episodes_each)):
             seq[i] += 1
             evaluation[i] = seq[i] % 5 == 0
             greedy = rng.choice([1, 2, 3], size=(1, 27), p=[0.9, 0.04, 0.06])
@@ -89,7 +98,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
             pending[i] = (pol, exp, eps, bool(evaluation[i]))
         noise = 0.9 * noise + 0.05 * rng.standard_normal(n)
         zf = z.astype(np.float32)
-        f = (f_ext_eq18(np.maximum(z, 0.02), GroundEffect.from_params(P)) + noise).astype(np.float32)
+        f = (f_ext_eq18(np.maximum(z, 0.02), GE) + noise).astype(np.float32)
         if faults:
             bad = rng.random(n) < 0.03
             f[bad] = rng.choice(np.array([np.nan, np.inf, -np.inf, 3e38], dtype=np.float32), bad.sum())
@@ -98,15 +107,18 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
         core.sensors["f_ext_inject"] = f
         phase_before = core.out["phase"].copy()
         cmd = core.step().copy()
-        out = core.out
+        # this tick's outputs as Python lists: the per-vehicle checks below read them element by element
+        out = {k: core.out[k].tolist() for k in ("phase", "ep_tick", "z_expl", "action", "state", "explore", "rng")}
+        c_mode, c_thr, c_vz = cmd["mode"].tolist(), cmd["throttle"].tolist(), cmd["vz_sp"].tolist()
+        zfl, before = zf.tolist(), phase_before.tolist()
         for i in range(n):
-            starting = phase_before[i] == Phase.WAIT_POLICY and sent[i] and out["ep_tick"][i] >= 0 and \
-                out["phase"][i] != Phase.WAIT_POLICY
+            starting = before[i] == WAIT_POLICY and sent[i] and out["ep_tick"][i] >= 0 and \
+                out["phase"][i] != WAIT_POLICY
             if starting:  # the module started its episode on this tick: tick 0 of the reference
                 pol, exp, eps, ev = pending.pop(i)
                 zx = ref.begin_episode(np.array([i]), pol, exp, eps, ev)[0]
                 if not ev:
-                    assert out["z_expl"][i] == zx
+                    assert out["z_expl"][i] == zx, (i, out["z_expl"][i], zx)
                 live[i], t_ep[i], gate[i], next_dec[i] = True, 0, (np.inf if ev else zx), 0  # evaluation: tick 0
                 tally.next(np.array([i]))  # the z_expl draw
                 last_dec[i] = -1
@@ -115,21 +127,21 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
                 continue
             n_checked["ticks"] += 1
             t = t_ep[i]
-            ended = zf[i] <= np.float32(EP.z_term) or t >= end_tick[i]
+            ended = zfl[i] <= Z_TERM32 or t >= end_tick[i]
             if ended:
-                crash = zf[i] <= np.float32(EP.z_term)
-                want = (Outcome.CRASH if crash else Outcome.TIMEOUT if np.isnan(z_save[i]) else
-                        Outcome.CORRECT_SAVE if z_save[i] <= np.float32(EP.z_ge) else Outcome.FALSE_SAVE)
+                crash = zfl[i] <= Z_TERM32
+                want = (CRASH if crash else TIMEOUT_ if np.isnan(z_save[i]) else
+                        CORRECT if z_save[i] <= Z_GE32 else FALSE)
                 summ = core.episode(i)
                 assert summ is not None and summ["outcome"] == want and summ["ticks"] == t, (i, t, summ, want)
-                assert out["action"][i] == (Action.ABORTED if crash else Action.NONE)
-                assert out["phase"][i] == Phase.RETURN
-                outcomes.append(int(want))
+                assert out["action"][i] == (ABORTED if crash else NONE)
+                assert out["phase"][i] == RETURN
+                outcomes.append(want)
                 live[i] = False
                 done[i] += 1
                 z[i] = EP.start_height  # back at the start point (the return flight is not compared)
                 continue
-            if zf[i] <= gate[i] and t >= next_dec[i]:
+            if zfl[i] <= gate[i] and t >= next_dec[i]:
                 s, a, flag = ref.decide_index(np.array([i]), f[i:i + 1])
                 s, a, flag = int(s[0]), int(a[0]), int(flag[0])
                 assert (out["state"][i], out["action"][i], out["explore"][i]) == (s, INDEX_TO_CODE[a], flag), \
@@ -151,7 +163,7 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
                     n_checked["hover"] += 1
                 elif a == 1:
                     next_dec[i] = 1 << 40
-                    z_save[i] = zf[i]
+                    z_save[i] = zfl[i]
                     end_tick[i] = min(t + EP.save_ticks, TIMEOUT)
                     n_checked["save"] += 1
                 else:
@@ -160,10 +172,10 @@ def test_actor_tick_for_tick_over_120_episodes(eps_draw, faults, decision_ticks)
                 assert out["state"][i] == -1 and out["action"][i] == 0, (i, t, out["state"][i], out["action"][i])
             # the command that reaches guidance this tick
             if cur[i] == 1:
-                assert cmd["mode"][i] == THROTTLE and cmd["throttle"][i] == np.float32(1.0)
+                assert c_mode[i] == THROTTLE and c_thr[i] == 1.0
             else:
-                assert cmd["mode"][i] == CLIMB
-                assert cmd["vz_sp"][i] == np.float32(0.0 if cur[i] == 2 else -P.guidance.descent_speed)
+                assert c_mode[i] == CLIMB
+                assert c_vz[i] == (0.0 if cur[i] == 2 else VZ_DESCENT32)
             if eps_draw == "tick":
                 assert out["rng"][i] == tally.state[i], (i, t)
             t_ep[i] += 1

@@ -40,6 +40,13 @@ def _policy(rng, ns):
     return g[None, :]
 
 
+def _eq(a, b):
+    """np.testing.assert_array_equal behind np.array_equal's fast check (the loop below compares
+    ~10^5 times; the full assertion, and its message, only where the quick one says unequal)"""
+    if not np.array_equal(a, b):
+        np.testing.assert_array_equal(a, b)
+
+
 @pytest.mark.parametrize("delay, at", [(0, "delay"), (20, "delay"), (32, "period")])
 def test_core_and_env_agree_tick_for_tick(delay, at):
     p = P.replace(episode__exec_delay_ticks=delay, episode__exec_at=at)
@@ -97,10 +104,10 @@ def test_core_and_env_agree_tick_for_tick(delay, at):
         f = env.signal(dec)
         s, a, flag = env.agent.decide_index(dec, f)
         has = np.flatnonzero(out["state"] >= 0)
-        np.testing.assert_array_equal(has, dec)
-        np.testing.assert_array_equal(out["state"][dec], s)
-        np.testing.assert_array_equal(out["action"][dec], INDEX_TO_CODE[np.asarray(a)])
-        np.testing.assert_array_equal(out["explore"][dec], flag)
+        _eq(has, dec)
+        _eq(out["state"][dec], s)
+        _eq(out["action"][dec], INDEX_TO_CODE[np.asarray(a)])
+        _eq(out["explore"][dec], flag)
         env.apply(dec, f, s, a, flag)
         last_a[dec] = a
         seen["decisions"] += dec.size
@@ -109,14 +116,14 @@ def test_core_and_env_agree_tick_for_tick(delay, at):
         lv = np.flatnonzero(env.live)
         seen["ticks"] += lv.size
         # commands: the plant mode, the climb speed or the throttle of the env's command
-        np.testing.assert_array_equal(MODE_OF_COMMAND[cmd["mode"][lv]], env.mode[lv])
+        _eq(MODE_OF_COMMAND[cmd["mode"][lv]], env.mode[lv])
         climb = lv[env.mode[lv] == VerticalPlant.CLIMB]
-        np.testing.assert_array_equal(cmd["vz_sp"][climb], env.vz_sp[climb].astype(np.float32))
+        _eq(cmd["vz_sp"][climb], env.vz_sp[climb].astype(np.float32))
         thr = lv[env.mode[lv] != VerticalPlant.CLIMB]
-        np.testing.assert_array_equal(cmd["throttle"][thr], env.throttle[thr].astype(np.float32))
+        _eq(cmd["throttle"][thr], env.throttle[thr].astype(np.float32))
         # phases: the core's of the last decision (decided, also while not yet executed)
         want = np.array([PHASE_OF[int(x)] for x in last_a[lv]])
-        np.testing.assert_array_equal(out["phase"][lv], want)
+        _eq(out["phase"][lv], want)
         seen["delayed_ticks"] += int(np.count_nonzero(env.pending[lv]))
         env.advance()
     else:
