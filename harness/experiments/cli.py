@@ -80,6 +80,8 @@ def parser() -> argparse.ArgumentParser:
                    help="section VI in the full chain into results/flight/REPORT.md (own options: flight --help)")
     sub.add_parser("readme", add_help=False, help="the docs' numbers from the committed results (--check, --snapshot)")
     sub.add_parser("snapshot", add_help=False, help="a finished run's REPORT.md into docs/<name>_report.md")
+    sub.add_parser("task-bins", add_help=False,
+                   help="a task's state bins fitted to its signal (own options: task-bins --help)")
     p = sub.add_parser("paper", help="all of the above into results/paper/REPORT.md")
     _common(p, 100, 500, 100)
     p.add_argument("--levels", type=integer(1, 26), default=26)
@@ -132,6 +134,9 @@ def _main(argv: list[str]) -> int:
     if argv and argv[0] == "snapshot":   # a run's REPORT.md into docs/ (its own options, --help)
         from harness.experiments.snapshot import main as snapshot_main
         return snapshot_main(argv[1:])
+    if argv and argv[0] == "task-bins":   # a task's fitted [state] bins (its own options, --help)
+        from harness.experiments.task_bins import main as task_bins_main
+        return task_bins_main(argv[1:])
     args = parser().parse_args(argv)
     args.changes = parse_changes(args.set_)
     from sim.task_world import check_chain
