@@ -55,6 +55,12 @@ def test_the_report_is_complete_and_generated_from_its_json(run):
     for lv in t["snr"]["levels"]:
         assert f"| {lv['level']} | {lv['snr_db']:.1f} | {lv['mean_reward']:.1f} |" in text
     assert sorted(t["episodes"]["per_n"]) == ["20", "5"]
+    st = task_params("ceiling").state       # the bins it used, and which ones they are (docs/task_bins.md)
+    assert t["bins"]["used"] == {"bin_first_centre": st.bin_first_centre, "bin_width": st.bin_width,
+                                 "n_bins": st.n_bins}
+    assert (t["bins"]["kind"], g["bins"]["kind"]) == ("ground", "paper")
+    assert "The ceiling's state bins are the ground's" in text and "The ground's state bins are the paper's" in text
+    assert t["expl"] == g["expl"] == [0.45, 1.0]
 
 
 def test_the_json_holds_the_parts_own_results(run):
@@ -112,8 +118,11 @@ def test_the_noise_levels_use_the_tasks_own_signal():
 def test_detection_distances_agree_with_the_obstacle_table():
     truth = obstacle_snr.table(load_truth("bebop1"))["signals"]
     wall = task_snr.summary(task_params("wall"))
+    # the wall's own bins (tasks/wall.toml, docs/task_bins.md): the table at its bin width
+    wall_bin = obstacle_snr.table(load_truth("bebop1").replace(state__bin_width=wall["bin_width"]))["signals"]
+    assert wall["bin_width"] < 0.05
     assert wall["detect_0db_m"] == pytest.approx(truth["wall"]["detect_0db_m"], abs=2e-4)
-    assert wall["detect_bin_m"] == pytest.approx(truth["wall"]["detect_bin_m"], abs=2e-4)
+    assert wall["detect_bin_m"] == pytest.approx(wall_bin["wall"]["detect_bin_m"], abs=2e-4)
     ceil = task_snr.summary(task_params("ceiling"))
     assert ceil["detect_0db_m"] == pytest.approx(truth["ceiling"]["detect_0db_m"], abs=1e-3)
     for s, p in ((wall, task_params("wall")), (ceil, task_params("ceiling"))):

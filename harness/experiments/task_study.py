@@ -22,7 +22,8 @@ from codegen.schema import UsageError
 from harness.experiments import snr, task_figures, train, training_length
 from harness.experiments.report import fmt, write_json
 from harness.experiments.tasks import Job, params_of, runner_of
-from sim.task_snr import summary as signal_summary
+from sim.task_bins import fit_bins, rounded, within_paper_rounding
+from sim.task_snr import leaves_far_bin, summary as signal_summary
 
 TASKS = ("ceiling", "wall")
 #: what the report says of each task's law (docs/obstacles.md)
@@ -70,6 +71,7 @@ def study(a) -> tuple[dict, dict]:
     compact = {
         "task": a.task, "signal": signal_summary(params), "save_form": params.episode.save_form,
         "z_term": params.episode.z_term, "z_ge": params.episode.z_ge,
+        "expl": [params.episode.z_expl_min, params.episode.z_expl_max], "bins": bins_of(params),
         "train": {k: tr[k] for k in TRAIN_KEYS},
         "snr": {"thresholds": sn["thresholds"],
                 "levels": [{k: lv[k] for k in ("level", "sigma", "snr_db", "mean_reward", "mean_correct",
@@ -85,6 +87,18 @@ def study(a) -> tuple[dict, dict]:
         compact["train_climb"] = {k: tc[k] for k in TRAIN_KEYS}
     return compact, {"train": tr, "snr": sn, "episodes": ep, "params": params,
                      "agents_csv": Path(a.out) / "train" / "agents.csv"}
+
+
+def bins_of(params) -> dict:
+    """The study's [state] bins, the rule's for its signal (sim.task_bins) and which of them it used:
+    "rule" (the task overlay's fitted bins), "paper" (the ground's, the rule's to within their rounding)
+    or "ground" (the ground's bins on another task's signal)."""
+    st = params.state
+    used = {"bin_first_centre": st.bin_first_centre, "bin_width": st.bin_width, "n_bins": st.n_bins}
+    fit = rounded(fit_bins(params))
+    kind = ("rule" if used == fit else "paper" if params.task.obstacle == "ground" and within_paper_rounding(used, fit)
+            else "ground")
+    return {"used": used, "rule": fit, "kind": kind}
 
 
 def scale_of(args) -> dict:
@@ -103,6 +117,9 @@ def run(args) -> dict:
     got = {t: study(a) for t, a in per.items()}
     data = {"scale": scale_of(args), "command": command_of(args), "task": got[args.task][0],
             "ground": got["ground"][0]}
+    gb = data["ground"]["bins"]["used"]      # where the task's mean state would leave the far bin with the ground's bins
+    data["task"]["bins"]["ground_bins_leave_m"] = leaves_far_bin(
+        got[args.task][1]["params"].replace(**{f"state__{k}": v for k, v in gb.items()}))
     d = Path(per[args.task].out)
     write_json(d / f"task_{args.task}.json", data)
     task_figures.draw(args.task, got[args.task][1], got["ground"][1], d)
@@ -148,20 +165,34 @@ def verdict(t: dict, g: dict) -> list[str]:
                f"{g['z_term']} m {fmt(g['signal']['at']['z_term']['amplitude'], 3)} N/kg "
                f"({_db(g['signal']['at']['z_term']['snr_db'])}).")
     out.append(f"- The state: far away the mean state is {fmt(sig['far_state'], 3)} N/kg, in the last bin "
-               f"(F >= {fmt(sig['far_bin_edge'], 2)} N/kg); the mean state leaves it at {_leave(sig, t['z_term'])} "
+               f"(F >= {fmt(sig['far_bin_edge'], 3)} N/kg); the mean state leaves it at {_leave(sig, t['z_term'])} "
                f"(ground: {_leave(gsig, g['z_term'])}). Before that the state does not change as the {name} nears.")
-    if tr["share_80pct_saves"] == 0:
-        why = ("never leaves it before the crash" if sig["leaves_far_bin_m"] is None else
-               f"leaves it only {1000 * (sig['leaves_far_bin_m'] - t['z_term']):.1f} mm before the crash distance")
-        a_crash, gap = abs(sig["at"]["z_term"]["amplitude"]), sig["far_state"] - sig["far_bin_edge"]
-        cmp = ("is smaller than" if a_crash < gap else f"exceeds by only {fmt(a_crash - gap, 3)} N/kg")
-        out.append(f"- No {name} agent learns to save correctly in 80 % of its episodes (mean reward "
-                   f"{fmt(tr['mean_reward'])}; always-save's is -500): the mean state {why}. The signal's change at "
-                   f"the crash distance ({fmt(a_crash, 3)} N/kg) {cmp} the far state's distance to the bin edge "
-                   f"({fmt(gap, 3)} N/kg), so in the correct-save band the state differs from far away only by "
-                   f"the noise, and a policy of the state cannot time a save. The bins are the ground's (the "
-                   f"profile's [state]); bins fitted to the {name}'s signal are not part of this study.")
+    out.append(f"- {_bins_said(t)} The filtered noise's std is {sig['sigma_f'] / sig['bin_width']:.1f} of its bins "
+               f"(ground: {gsig['sigma_f'] / gsig['bin_width']:.1f}).")
     z0 = [next((lv for lv in x["snr"]["levels"] if lv["sigma"] == 0), None) for x in (t, g)]
+    if tr["share_80pct_saves"] < 10:
+        who = (f"No {name} agent learns" if tr["share_80pct_saves"] == 0 else
+               f"Only {fmt(tr['share_80pct_saves'])} % of the {name} agents learn")
+        head = f"- {who} to save correctly in 80 % of its episodes (mean reward {fmt(tr['mean_reward'])}; always-save's is -500)"
+        leave = sig["leaves_far_bin_m"]
+        if leave is None or leave - t["z_term"] < 0.25 * (t["z_ge"] - t["z_term"]):   # the state tells too late
+            why = ("never leaves it before the crash" if leave is None else
+                   f"leaves it only {1000 * (leave - t['z_term']):.1f} mm before the crash distance")
+            a_crash, gap = abs(sig["at"]["z_term"]["amplitude"]), sig["far_state"] - sig["far_bin_edge"]
+            cmp = ("is smaller than" if a_crash < gap else f"exceeds by only {fmt(a_crash - gap, 3)} N/kg")
+            out.append(f"{head}: the mean state {why}. The signal's change at the crash distance ({fmt(a_crash, 3)} "
+                       f"N/kg) {cmp} the far state's distance to the bin edge ({fmt(gap, 3)} N/kg), so in the "
+                       f"correct-save band the state differs from far away only by the noise, and a policy of the "
+                       f"state cannot time a save.")
+        else:                                                  # the state tells in time: the noise hides it
+            quiet = ("" if not z0[0] else f", and without noise {fmt(z0[0]['share_80pct_saves'])} % of the agents "
+                     f"reach 80 % correct saves")
+            out.append(f"{head}. The state tells in time: its mean leaves the far bin {1000 * (leave - t['z_term']):.0f} "
+                       f"mm before the crash distance{quiet}. The noise hides it: the filtered noise's std "
+                       f"({fmt(sig['sigma_f'], 3)} N/kg) is {sig['sigma_f'] / sig['bin_width']:.1f} of the {name}'s "
+                       f"bins, and the signal reaches it only from {_m(sig['detect_0db_m'])} "
+                       f"({_db(sig['at']['reference']['snr_db'])} at the reference distance, the ground "
+                       f"{_db(gsig['at']['reference']['snr_db'])}).")
     if all(z0):
         out.append(f"- Without noise (sigma = 0), {fmt(z0[0]['share_80pct_saves'])} % of the {name} agents reach "
                    f"80 % correct saves (mean {fmt(z0[0]['mean_correct'])} % correct), the ground's "
@@ -179,12 +210,42 @@ def verdict(t: dict, g: dict) -> list[str]:
     return out
 
 
+def _bins(b: dict) -> str:
+    return f"{b['n_bins']} bins from {b['bin_first_centre']} N/kg, {b['bin_width']} N/kg wide"
+
+
+def _bins_said(t: dict) -> str:
+    """Which state bins the task's study used, and why (docs/task_bins.md)."""
+    b = t.get("bins")
+    if b is None:
+        return "The bins are the profile's [state]."
+    name, used, rule = t["task"], b["used"], b["rule"]
+    if b["kind"] == "rule":
+        return (f"The {name}'s state bins are fitted to its signal ({_bins(used)}: the first bin centred on the mean "
+                f"state at the crash distance, {used['n_bins']} equal steps up to the far state; docs/task_bins.md). "
+                f"With the ground's bins its mean state would leave the far bin at {_m(b.get('ground_bins_leave_m'), 4)}.")
+    if b["kind"] == "paper":
+        return (f"The ground's state bins are the paper's ({_bins(used)}); the rule of docs/task_bins.md gives "
+                f"{_bins(rule)} on Eq 18, the same to within the paper's rounding.")
+    return (f"The {name}'s state bins are the ground's ({_bins(used)}), not fitted to the {name}'s signal; the rule of "
+            f"docs/task_bins.md would give {_bins(rule)}.")
+
+
 def _leave(sig: dict, z_term: float) -> str:
     """Where the mean state leaves the far bin, and how long before the crash that is at the approach speed."""
     d = sig["leaves_far_bin_m"]
     if d is None:
         return "never before the crash distance"
     return f"{d:.4f} m ({1000 * (d - z_term) / sig['approach_speed']:.0f} ms before the crash at {sig['approach_speed']} m/s)"
+
+
+def _expl(t: dict, g: dict) -> str:
+    """The exploring starts of the two studies."""
+    if "expl" not in t:
+        return ""
+    a, b = t["expl"], g["expl"]
+    return (f"Exploring start U({a[0]}, {a[1]}) m ({t['task']}: outside its crash distance {t['z_term']} m), "
+            f"U({b[0]}, {b[1]}) m (ground).")
 
 
 def _sn(v) -> str:
@@ -218,7 +279,7 @@ def report(data: dict) -> str:
                  ("detected from (one state bin)", _m(ts["detect_bin_m"]), _m(gs["detect_bin_m"])),
                  ("mean state far away (signal's far value + noise mean) [N/kg]", fmt(ts["far_state"], 3),
                   fmt(gs["far_state"], 3)),
-                 (f"mean state leaves the far bin (F >= {fmt(ts['far_bin_edge'], 2)} N/kg) at",
+                 (f"mean state leaves the far bin (F >= {fmt(ts['far_bin_edge'], 3)} / {fmt(gs['far_bin_edge'], 3)} N/kg) at",
                   _leave(ts, t["z_term"]), _leave(gs, g["z_term"]))]
     lv = ["| level | {0} SNR [dB] | {0} mean reward | {0} mean % correct | {0} % agents >= 80 % | ground SNR [dB] | "
           "ground mean reward | ground mean % correct | ground % agents >= 80 % |".format(name),
@@ -269,7 +330,8 @@ The third column is the ground's training study with the {name}'s save form (tra
 
 ## Signal, SNR and detection distance
 
-Filtered state noise sigma_f = {fmt(ts['sigma_f'], 3)} N/kg, state bin {ts['bin_width']} N/kg.
+Filtered state noise sigma_f = {fmt(ts['sigma_f'], 3)} N/kg, state bin {ts['bin_width']} N/kg ({name}) and
+{gs['bin_width']} N/kg (ground). {_bins_said(g)} {_expl(t, g)}
 
 {table("quantity", sig_rows)}
 
