@@ -134,3 +134,18 @@ def test_the_verdict_says_which_bins_and_why():
     rest = json.loads((ROOT / "docs" / "task_wall.json").read_text())
     report = task_study.report({**rest, "task": t, "ground": g})
     assert "The ground's state bins are the paper's" in report and "the same to within the paper's rounding" in report
+
+
+def test_the_doc_states_the_rules_numbers():
+    doc = " ".join((ROOT / "docs" / "task_bins.md").read_text().split())
+    for task in ("ground", "wall", "ceiling"):
+        p = load_params("bebop1") if task == "ground" else task_params(task)
+        fit, crash = rounded(fit_bins(p)), fit_bins(p)["bin_first_centre"]
+        far = task_snr.far_state(p)
+        assert f"| {far:.3f} / {crash:.3f} | {fit['bin_first_centre']}, {fit['bin_width']} |" in doc, task
+    wall = task_params("wall")
+    assert f"leaves the far bin at {task_snr.leaves_far_bin(wall):.3f} m" in doc
+    assert f"{task_snr.sigma_f(wall) / wall.state.bin_width:.1f} of the wall's bins" in doc
+    ceil = task_params("ceiling")
+    assert f"{fit_bins(ceil)['bin_width'] / 0.1:.1f} times as wide" in doc
+    assert f"{1000 * (task_snr.leaves_far_bin(ceil) - ceil.episode.z_term):.0f} mm before the crash" in doc
