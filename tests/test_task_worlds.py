@@ -152,7 +152,9 @@ def test_the_core_reads_the_law_at_the_true_distance(task):
     np.testing.assert_allclose(f, np.float32(signal_law(p, z)), rtol=1e-6, atol=1e-7)
 
 
-@pytest.mark.parametrize("task,b", [("ground", 7), ("ceiling", 7), ("wall", 7), ("ceiling", 6)])
+# the wall's bins are fitted to its signal (docs/task_bins.md): its bin 4's edge, -0.104 N/kg, lies inside
+# the law's range with the noise (and its mean) off; bin 7's (0.002 N/kg) lies above the law's far value 0
+@pytest.mark.parametrize("task,b", [("ground", 7), ("ceiling", 7), ("wall", 4), ("wall", 1), ("ceiling", 6)])
 def test_a_threshold_policy_saves_where_the_law_crosses_the_bin(task, b):
     p = TASKS[task]
     st = p.state
@@ -216,8 +218,10 @@ def test_the_full_chain_flies_a_ceiling_or_wall_task_only_on_the_python_loop(cap
 
 def test_a_task_the_profile_cannot_carry_exits_2_naming_the_key(capsys, tmp_path):
     from harness.experiments.cli import main as experiments
-    # the reconciled exploring start U(0.1, 0.45) m is inside the wall's crash distance 0.17 m
-    rc, err = _cli(experiments, ["train", "--task", "wall", "--overlay", "reconciled", "--out", str(tmp_path)], capsys)
+    # the reconciled exploring start U(0.1, 0.45) m is inside the wall's crash distance 0.17 m (the wall's overlay
+    # starts it at 0.22 m, docs/task_bins.md; --set comes after it)
+    rc, err = _cli(experiments, ["train", "--task", "wall", "--overlay", "reconciled",
+                                 "--set", "episode__z_expl_min=0.1", "--out", str(tmp_path)], capsys)
     assert rc == 2 and "episode.z_expl_min" in err and err.count("\n") == 1
     lonely = tmp_path / "lonely.toml"                                   # no true world: no [ceiling] law
     lonely.write_text(open(P.source).read())

@@ -11,7 +11,8 @@ import argparse
 import re
 import sys
 
-from codegen.schema import OVERLAYS_DIR, CommandParser, UsageError, add_profile_arguments, profile_from_args, run_command
+from codegen.schema import (OVERLAYS_DIR, CommandParser, UsageError, add_profile_arguments, profile_from_args,
+                            run_command)
 from sim.task_bins import fit_bins, rounded, state_toml, within_paper_rounding
 from sim.task_snr import far_state
 

@@ -117,7 +117,7 @@ def run(args) -> dict:
     got = {t: study(a) for t, a in per.items()}
     data = {"scale": scale_of(args), "command": command_of(args), "task": got[args.task][0],
             "ground": got["ground"][0]}
-    gb = data["ground"]["bins"]["used"]      # where the task's mean state would leave the far bin with the ground's bins
+    gb = data["ground"]["bins"]["used"]      # where the task's mean state leaves the far bin with the ground's bins
     data["task"]["bins"]["ground_bins_leave_m"] = leaves_far_bin(
         got[args.task][1]["params"].replace(**{f"state__{k}": v for k, v in gb.items()}))
     d = Path(per[args.task].out)
@@ -173,7 +173,8 @@ def verdict(t: dict, g: dict) -> list[str]:
     if tr["share_80pct_saves"] < 10:
         who = (f"No {name} agent learns" if tr["share_80pct_saves"] == 0 else
                f"Only {fmt(tr['share_80pct_saves'])} % of the {name} agents learn")
-        head = f"- {who} to save correctly in 80 % of its episodes (mean reward {fmt(tr['mean_reward'])}; always-save's is -500)"
+        head = (f"- {who} to save correctly in 80 % of its episodes (mean reward {fmt(tr['mean_reward'])}; "
+                f"always-save's is -500)")
         leave = sig["leaves_far_bin_m"]
         if leave is None or leave - t["z_term"] < 0.25 * (t["z_ge"] - t["z_term"]):   # the state tells too late
             why = ("never leaves it before the crash" if leave is None else
@@ -187,8 +188,8 @@ def verdict(t: dict, g: dict) -> list[str]:
         else:                                                  # the state tells in time: the noise hides it
             quiet = ("" if not z0[0] else f", and without noise {fmt(z0[0]['share_80pct_saves'])} % of the agents "
                      f"reach 80 % correct saves")
-            out.append(f"{head}. The state tells in time: its mean leaves the far bin {1000 * (leave - t['z_term']):.0f} "
-                       f"mm before the crash distance{quiet}. The noise hides it: the filtered noise's std "
+            out.append(f"{head}. The state tells in time: its mean leaves the far bin "
+                       f"{1000 * (leave - t['z_term']):.0f} mm before the crash distance{quiet}. The noise hides it: the filtered noise's std "
                        f"({fmt(sig['sigma_f'], 3)} N/kg) is {sig['sigma_f'] / sig['bin_width']:.1f} of the {name}'s "
                        f"bins, and the signal reaches it only from {_m(sig['detect_0db_m'])} "
                        f"({_db(sig['at']['reference']['snr_db'])} at the reference distance, the ground "
@@ -223,7 +224,8 @@ def _bins_said(t: dict) -> str:
     if b["kind"] == "rule":
         return (f"The {name}'s state bins are fitted to its signal ({_bins(used)}: the first bin centred on the mean "
                 f"state at the crash distance, {used['n_bins']} equal steps up to the far state; docs/task_bins.md). "
-                f"With the ground's bins its mean state would leave the far bin at {_m(b.get('ground_bins_leave_m'), 4)}.")
+                f"With the ground's bins its mean state would leave the far bin at "
+                f"{_m(b.get('ground_bins_leave_m'), 4)}.")
     if b["kind"] == "paper":
         return (f"The ground's state bins are the paper's ({_bins(used)}); the rule of docs/task_bins.md gives "
                 f"{_bins(rule)} on Eq 18, the same to within the paper's rounding.")
