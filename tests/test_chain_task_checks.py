@@ -20,10 +20,13 @@ TRUTH = load_params("bebop1_truth")
 #: (ceiling, -0.25 N/kg) and ~0.19 m (wall, -0.25 N/kg): sim.task_world.law
 SAVE_BIN = {"ceiling": 7, "wall": 7}
 GROUND_CHECKS = {"AIRFLOW_OA_DIST_AXIS": 0, "AIRFLOW_OA_DIST_SIGN": 1}
+#: the paper's bins: the threshold above. The wall's own bins (docs/task_bins.md) have no edge this low (their
+#: lowest, -0.244 N/kg, the estimate's excursion far from the wall reaches: measured -0.245 N/kg at 0.54 m, seed 3)
+PAPER_BINS = {"state__bin_first_centre": -1.0, "state__bin_width": 0.1, "state__n_bins": 9}
 
 
 def _params(task):
-    return load_params("bebop1", overlays=[f"tasks/{task}"])
+    return load_params("bebop1", overlays=[f"tasks/{task}"]).replace(**PAPER_BINS)
 
 
 def _fly(task, episodes=3, defines=None, seed=3, P=None, truth=TRUTH):
