@@ -91,6 +91,9 @@ def scale_note(args) -> str:
 
 
 def out_dir(args, name: str) -> Path:
-    d = Path(args.out) / name
+    """A part's folder: <parts_out or out>/<name>. ``parts_out`` (a task study over seeds) moves a seed's
+    files apart while its task cache stays in ``out`` (the runner's), shared by the seeds: a task's
+    cache key holds its seed."""
+    d = Path(getattr(args, "parts_out", None) or args.out) / name
     d.mkdir(parents=True, exist_ok=True)
     return d

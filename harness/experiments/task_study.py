@@ -1,6 +1,6 @@
 """`task`: one task's study in paper mode against the ground's (issue 21; docs/task_study.md).
 
-    python -m harness experiments task --task ceiling|wall [--seed N] [--agents 100 --episodes 500]
+    python -m harness experiments task --task ceiling|wall [--seed N | --seeds S1 S2 ...] [--agents 100 --episodes 500]
 
 For the task and for the ground (``--task ground``, the paper's task), at the same seed and
 scale: the training study (train: agents x episodes, greedy evaluation episodes each), the noise
@@ -11,11 +11,15 @@ runs first on one pool (Runner.run_jobs); the parts then read them from the cach
 
 Written: <out>/tasks/<task>/task_<task>.json (the compact numbers the report is made of),
 REPORT.md (generated from that JSON alone, ``report``) and the figures task_<task>_*.png.
-``python -m harness experiments snapshot task_<task>`` copies them into docs/.
+``python -m harness experiments snapshot task_<task>`` copies them into docs/. With several
+``--seeds`` (harness.experiments.task_seeds) each seed's parts and report go into
+<out>/tasks/<name>/seed<s>/, the task cache stays in <out>/tasks/<name>/ (so a seed run alone before is
+read, not recomputed), and the REPORT.md of <out>/tasks/<task>/ gives the headlines over the seeds.
 """
 from __future__ import annotations
 
 import copy
+import sys
 from pathlib import Path
 
 from codegen.schema import UsageError
@@ -35,12 +39,23 @@ LAW_NOTE = {
 }
 
 
-def study_args(args, task: str):
-    """The arguments of one task's study: --task, and its folder <out>/tasks/<task>."""
+def study_args(args, task: str, seed: int | None = None):
+    """The arguments of one task's study: --task, and its folder <out>/tasks/<task>. With ``seed`` (a
+    study over seeds): that seed, and its parts' files in <out>/tasks/<task>/seed<s>/ (``parts_out``,
+    report.out_dir); the task cache stays in <out>/tasks/<task>/ for every seed."""
     a = copy.copy(args)
     a.task = task
     a.out = str(Path(args.out) / "tasks" / task)
+    a.seeds = None
+    if seed is not None:
+        a.seed = seed
+        a.parts_out = str(Path(a.out) / f"seed{seed}")
     return a
+
+
+def parts_dir(a) -> Path:
+    """Where a study's parts write their files (report.out_dir)."""
+    return Path(getattr(a, "parts_out", None) or a.out)
 
 
 #: the ground's control: its training study with the tasks' save (away at the save climb speed), so the
@@ -84,7 +99,7 @@ def study(a) -> tuple[dict, dict]:
         tc = train.run(a, "train_climb", CLIMB, "Training study: the ground with the climb save (task control)")
         compact["train_climb"] = {k: tc[k] for k in TRAIN_KEYS}
     return compact, {"train": tr, "snr": sn, "episodes": ep, "params": params,
-                     "agents_csv": Path(a.out) / "train" / "agents.csv"}
+                     "agents_csv": parts_dir(a) / "train" / "agents.csv"}
 
 
 def scale_of(args) -> dict:
@@ -97,17 +112,40 @@ def run(args) -> dict:
     if args.task not in TASKS:
         raise UsageError(f"experiments task: give --task {' or --task '.join(TASKS)} (the ground is the "
                          f"study it is compared with; its own study is `make paper`)")
+    from harness.experiments.paper import seeds_of
+
+    seeds = seeds_of(args)
+    if len(seeds) > 1:
+        from harness.experiments import task_seeds
+        return task_seeds.run(args, seeds)
+    args.seed = seeds[0]
     names = (args.task, "ground")
     per = {t: study_args(args, t) for t in names}
-    runner_of(args).run_jobs([j for a in per.values() for j in jobs(a)], desc=f"task {args.task}")
+    runner = runner_of(args)
+    runner.run_jobs([j for a in per.values() for j in jobs(a)], desc=f"task {args.task}")
+    print(cache_note(args.task, runner), file=sys.stderr)
     got = {t: study(a) for t, a in per.items()}
-    data = {"scale": scale_of(args), "command": command_of(args), "task": got[args.task][0],
-            "ground": got["ground"][0]}
-    d = Path(per[args.task].out)
-    write_json(d / f"task_{args.task}.json", data)
-    task_figures.draw(args.task, got[args.task][1], got["ground"][1], d)
-    (d / "REPORT.md").write_text(report(data))
+    data = one_seed(per[args.task], got)
+    write(data, got, Path(per[args.task].out))
     return data
+
+
+def cache_note(task: str, runner) -> str:
+    st = runner.stats
+    return f"task {task}: {st['tasks_run']} tasks run, {st['tasks_cached']} read from the cache"
+
+
+def one_seed(a, got: dict) -> dict:
+    """One seed's compact numbers (the JSON of its report) from its studies' parts."""
+    return {"scale": scale_of(a), "command": command_of(a), "task": got[a.task][0], "ground": got["ground"][0]}
+
+
+def write(data: dict, got: dict, d: Path) -> None:
+    """One seed's task_<task>.json, figures and REPORT.md into d."""
+    name = data["task"]["task"]
+    write_json(d / f"task_{name}.json", data)
+    task_figures.draw(name, got[name][1], got["ground"][1], d)
+    (d / "REPORT.md").write_text(report(data))
 
 
 def command_of(args) -> str:
@@ -132,35 +170,12 @@ def _db(v) -> str:
 def verdict(t: dict, g: dict) -> list[str]:
     """The report's conclusions, from the numbers (no hand-written result)."""
     name, tr, gt = t["task"], t["train"], g["train"]
-    sig, gsig = t["signal"], g["signal"]
     out = [f"- {fmt(tr['share_80pct_saves'])} % of the {name} agents save correctly in at least 80 % of their "
            f"evaluation episodes, against {fmt(gt['share_80pct_saves'])} % on the ground; mean average reward "
            f"{fmt(tr['mean_reward'])} against {fmt(gt['mean_reward'])}."]
-    crash = sig["at"]["z_term"]
-    d0 = sig["detect_0db_m"]
-    band = f"[{t['z_term']}, {t['z_ge']}] m"
-    where = ("never, not even at the crash distance" if d0 is None else
-             f"from {d0:.3f} m, " + ("beyond the reward edge z_ge" if d0 > t["z_ge"] else "inside the correct-save band "
-                                     + band))
-    out.append(f"- The {name}'s signal reaches the filtered state noise (0 dB) {where}; the ground's from "
-               f"{_m(gsig['detect_0db_m'])}. At the crash distance {t['z_term']} m it is "
-               f"{fmt(crash['amplitude'], 3)} N/kg ({_db(crash['snr_db'])}); the ground's at its "
-               f"{g['z_term']} m {fmt(g['signal']['at']['z_term']['amplitude'], 3)} N/kg "
-               f"({_db(g['signal']['at']['z_term']['snr_db'])}).")
-    out.append(f"- The state: far away the mean state is {fmt(sig['far_state'], 3)} N/kg, in the last bin "
-               f"(F >= {fmt(sig['far_bin_edge'], 2)} N/kg); the mean state leaves it at {_leave(sig, t['z_term'])} "
-               f"(ground: {_leave(gsig, g['z_term'])}). Before that the state does not change as the {name} nears.")
+    out += signal_lines(t, g)
     if tr["share_80pct_saves"] == 0:
-        why = ("never leaves it before the crash" if sig["leaves_far_bin_m"] is None else
-               f"leaves it only {1000 * (sig['leaves_far_bin_m'] - t['z_term']):.1f} mm before the crash distance")
-        a_crash, gap = abs(sig["at"]["z_term"]["amplitude"]), sig["far_state"] - sig["far_bin_edge"]
-        cmp = ("is smaller than" if a_crash < gap else f"exceeds by only {fmt(a_crash - gap, 3)} N/kg")
-        out.append(f"- No {name} agent learns to save correctly in 80 % of its episodes (mean reward "
-                   f"{fmt(tr['mean_reward'])}; always-save's is -500): the mean state {why}. The signal's change at "
-                   f"the crash distance ({fmt(a_crash, 3)} N/kg) {cmp} the far state's distance to the bin edge "
-                   f"({fmt(gap, 3)} N/kg), so in the correct-save band the state differs from far away only by "
-                   f"the noise, and a policy of the state cannot time a save. The bins are the ground's (the "
-                   f"profile's [state]); bins fitted to the {name}'s signal are not part of this study.")
+        out.append(none_line(t, tr["mean_reward"]))
     z0 = [next((lv for lv in x["snr"]["levels"] if lv["sigma"] == 0), None) for x in (t, g)]
     if all(z0):
         out.append(f"- Without noise (sigma = 0), {fmt(z0[0]['share_80pct_saves'])} % of the {name} agents reach "
@@ -179,6 +194,42 @@ def verdict(t: dict, g: dict) -> list[str]:
     return out
 
 
+def signal_lines(t: dict, g: dict) -> list[str]:
+    """The verdict's lines on the signal and the state (no random draw: the same in every seed)."""
+    name, sig, gsig = t["task"], t["signal"], g["signal"]
+    out = []
+    crash = sig["at"]["z_term"]
+    d0 = sig["detect_0db_m"]
+    band = f"[{t['z_term']}, {t['z_ge']}] m"
+    where = ("never, not even at the crash distance" if d0 is None else
+             f"from {d0:.3f} m, " + ("beyond the reward edge z_ge" if d0 > t["z_ge"] else "inside the correct-save band "
+                                     + band))
+    out.append(f"- The {name}'s signal reaches the filtered state noise (0 dB) {where}; the ground's from "
+               f"{_m(gsig['detect_0db_m'])}. At the crash distance {t['z_term']} m it is "
+               f"{fmt(crash['amplitude'], 3)} N/kg ({_db(crash['snr_db'])}); the ground's at its "
+               f"{g['z_term']} m {fmt(g['signal']['at']['z_term']['amplitude'], 3)} N/kg "
+               f"({_db(g['signal']['at']['z_term']['snr_db'])}).")
+    out.append(f"- The state: far away the mean state is {fmt(sig['far_state'], 3)} N/kg, in the last bin "
+               f"(F >= {fmt(sig['far_bin_edge'], 2)} N/kg); the mean state leaves it at {_leave(sig, t['z_term'])} "
+               f"(ground: {_leave(gsig, g['z_term'])}). Before that the state does not change as the {name} nears.")
+    return out
+
+
+def none_line(t: dict, mean_reward: float, where: str = "") -> str:
+    """Why no agent of the task reaches 80 % correct saves (the state's reach, from the signal)."""
+    name, sig = t["task"], t["signal"]
+    why = ("never leaves it before the crash" if sig["leaves_far_bin_m"] is None else
+           f"leaves it only {1000 * (sig['leaves_far_bin_m'] - t['z_term']):.1f} mm before the crash distance")
+    a_crash, gap = abs(sig["at"]["z_term"]["amplitude"]), sig["far_state"] - sig["far_bin_edge"]
+    cmp = ("is smaller than" if a_crash < gap else f"exceeds by only {fmt(a_crash - gap, 3)} N/kg")
+    return (f"- No {name} agent learns to save correctly in 80 % of its episodes{where} (mean reward "
+            f"{fmt(mean_reward)}; always-save's is -500): the mean state {why}. The signal's change at "
+            f"the crash distance ({fmt(a_crash, 3)} N/kg) {cmp} the far state's distance to the bin edge "
+            f"({fmt(gap, 3)} N/kg), so in the correct-save band the state differs from far away only by "
+            f"the noise, and a policy of the state cannot time a save. The bins are the ground's (the "
+            f"profile's [state]); bins fitted to the {name}'s signal are not part of this study.")
+
+
 def _leave(sig: dict, z_term: float) -> str:
     """Where the mean state leaves the far bin, and how long before the crash that is at the approach speed."""
     d = sig["leaves_far_bin_m"]
@@ -191,21 +242,9 @@ def _sn(v) -> str:
     return "no level" if v is None else f"{v:.1f} dB"
 
 
-def report(data: dict) -> str:
-    t, g, sc = data["task"], data["ground"], data["scale"]
-    name, tr, gt = t["task"], t["train"], g["train"]
+def signal_rows(t: dict, g: dict) -> list[tuple[str, str, str]]:
+    """The rows of the signal's table (seed-independent: the noiseless law and the profile's noise)."""
     ts, gs = t["signal"], g["signal"]
-    rows = [("agents with >= 80 % correct saves [%]", fmt(tr["share_80pct_saves"]), fmt(gt["share_80pct_saves"])),
-            ("mean / median average reward", f"{fmt(tr['mean_reward'])} / {fmt(tr['median_reward'])}",
-             f"{fmt(gt['mean_reward'])} / {fmt(gt['median_reward'])}"),
-            ("agents beating always-save (> -500) [%]", fmt(tr["share_beat_always_save"]),
-             fmt(gt["share_beat_always_save"])),
-            ("agents with the top agent's policy [%]", fmt(tr["share_optimal"]), fmt(gt["share_optimal"])),
-            ("top agent: reward, % correct saves", f"{fmt(tr['top_reward'])}, {fmt(tr['top_correct'])}",
-             f"{fmt(gt['top_reward'])}, {fmt(gt['top_correct'])}"),
-            ("top agent's key intervention state", f"{tr['key_state']}: {tr['key_state_label']}",
-             f"{gt['key_state']}: {gt['key_state_label']}"),
-            ("save", t["save_form"], g["save_form"])]
     sig_rows = [("signal", ts["signal"], gs["signal"]),
                 ("crash distance z_term / reward edge z_ge", f"{t['z_term']} / {t['z_ge']} m",
                  f"{g['z_term']} / {g['z_ge']} m")]
@@ -220,6 +259,25 @@ def report(data: dict) -> str:
                   fmt(gs["far_state"], 3)),
                  (f"mean state leaves the far bin (F >= {fmt(ts['far_bin_edge'], 2)} N/kg) at",
                   _leave(ts, t["z_term"]), _leave(gs, g["z_term"]))]
+    return sig_rows
+
+
+def report(data: dict) -> str:
+    t, g, sc = data["task"], data["ground"], data["scale"]
+    name, tr, gt = t["task"], t["train"], g["train"]
+    ts = t["signal"]
+    rows = [("agents with >= 80 % correct saves [%]", fmt(tr["share_80pct_saves"]), fmt(gt["share_80pct_saves"])),
+            ("mean / median average reward", f"{fmt(tr['mean_reward'])} / {fmt(tr['median_reward'])}",
+             f"{fmt(gt['mean_reward'])} / {fmt(gt['median_reward'])}"),
+            ("agents beating always-save (> -500) [%]", fmt(tr["share_beat_always_save"]),
+             fmt(gt["share_beat_always_save"])),
+            ("agents with the top agent's policy [%]", fmt(tr["share_optimal"]), fmt(gt["share_optimal"])),
+            ("top agent: reward, % correct saves", f"{fmt(tr['top_reward'])}, {fmt(tr['top_correct'])}",
+             f"{fmt(gt['top_reward'])}, {fmt(gt['top_correct'])}"),
+            ("top agent's key intervention state", f"{tr['key_state']}: {tr['key_state_label']}",
+             f"{gt['key_state']}: {gt['key_state_label']}"),
+            ("save", t["save_form"], g["save_form"])]
+    sig_rows = signal_rows(t, g)
     lv = ["| level | {0} SNR [dB] | {0} mean reward | {0} mean % correct | {0} % agents >= 80 % | ground SNR [dB] | "
           "ground mean reward | ground mean % correct | ground % agents >= 80 % |".format(name),
           "|---|---|---|---|---|---|---|---|---|"]
