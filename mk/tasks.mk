@@ -4,10 +4,13 @@
 # Measured (seed 1, 2 workers, a shared 2-core machine at load 5-6): task CPU 591 s ground (with its
 # climb-save control), 533 s ceiling, 433 s wall (the noise sweep about 80 % of each); 35 min wall
 # clock from an empty results/tasks/.
+# TASK_SEEDS: the seeds (each seed's parts in results/tasks/<name>/seed<s>/, the task cache shared, so a seed
+# run before is read). One number N means seeds 1..N (as --seeds N; N = 1: the single-seed report). A seed
+# costs about the CPU above.
 TASKS ?= ceiling wall
-TASK_SEED ?= 1
+TASK_SEEDS ?= 1 2 3
 .PHONY: tasks
-tasks: setup  ## the ceiling and wall studies beside the ground's (100 x 500, 26 noise levels, training lengths; seed TASK_SEED) and docs/task_<task>_report.md
+tasks: setup  ## the ceiling and wall studies beside the ground's (100 x 500, 26 noise levels, training lengths; seeds TASK_SEEDS) and docs/task_<task>_report.md
 	@set -e; for t in $(TASKS); do \
-	  $(PY) -m harness experiments task --task $$t --seed $(TASK_SEED) $(TASKS_ARGS); \
-	  $(PY) -m harness experiments snapshot task_$$t --command "python -m harness experiments task --task $$t --seed $(TASK_SEED)$(if $(TASKS_ARGS), $(TASKS_ARGS))"; done
+	  $(PY) -m harness experiments task --task $$t --seeds $(TASK_SEEDS) $(TASKS_ARGS); \
+	  $(PY) -m harness experiments snapshot task_$$t --command "python -m harness experiments task --task $$t --seeds $(TASK_SEEDS)$(if $(TASKS_ARGS), $(TASKS_ARGS))"; done

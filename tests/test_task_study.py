@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from codegen.schema import load_params, load_truth
-from harness.experiments import cli, snapshot, snr, task_study
+from harness.experiments import cli, snapshot, snr, task_seeds, task_study
 from sim import obstacle_snr, obstacles, task_snr
 from sim.noise import filtered_std_ratio
 from sim.task_world import with_law
@@ -38,10 +38,10 @@ def test_the_report_is_complete_and_generated_from_its_json(run):
     data = json.loads((d / "task_ceiling.json").read_text())
     text = (d / "REPORT.md").read_text()
     assert text == task_study.report(data)                      # the generator's round trip
-    for f in snapshot.ASSETS["task_ceiling"]:
+    files = snapshot.assets("task_ceiling", text)                 # the JSON and every figure the report links
+    assert files == ["task_ceiling.json"] + [f"task_ceiling_{f}.png" for f in ("hist", "policy", "noise", "episodes")]
+    for f in files:
         assert (d / f).is_file() and (d / f).stat().st_size > 0, f
-        if f.endswith(".png"):
-            assert f"]({f})" in text                             # every figure linked
     for part in ("Verdict", "Training and evaluation", "Signal, SNR and detection distance", "Noise sweep",
                  "Training length"):
         assert f"## {part}" in text
@@ -83,7 +83,7 @@ def test_the_snapshot_copies_the_report_its_json_and_figures(run, tmp_path):
     assert snapshot.main(["task_ceiling", "--root", str(tmp_path), "--from", str(src)]) == 0
     doc = snapshot.path("task_ceiling", tmp_path).read_text()
     assert snapshot.report_of(doc) == (src / "REPORT.md").read_text()
-    for f in snapshot.ASSETS["task_ceiling"]:
+    for f in snapshot.assets("task_ceiling", doc):
         assert (tmp_path / "docs" / f).read_bytes() == (src / f).read_bytes()
     (src / "task_ceiling_noise.png").rename(src / "moved.png")   # an unfinished run is refused
     try:
@@ -125,3 +125,104 @@ def test_detection_distances_agree_with_the_obstacle_table():
 def test_the_ground_alone_is_refused(tmp_path, capsys):
     assert cli.main(["task", "--task", "ground", "--out", str(tmp_path)] + TINY) == 2
     assert "--task ceiling or --task wall" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ over seeds (harness.experiments.task_seeds)
+
+@pytest.fixture(scope="module")
+def seeds_run(run, tmp_path_factory):
+    """The tiny study over seeds 3 and 4, in a copy of the seed-3 run's folder (its cache)."""
+    import shutil
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("seeds") / "out"
+    shutil.copytree(run, out)
+    argv = ["task", "--task", "ceiling", "--out", str(out)] + TINY[:-2] + ["--seeds", "3", "4"]
+    p = subprocess.run([sys.executable, "-m", "harness", "experiments"] + argv, capture_output=True, text=True,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert p.returncode == 0, p.stderr
+    return out, p.stderr
+
+
+def test_a_seed_run_alone_before_is_read_from_the_cache(run, seeds_run):
+    out, err = seeds_run
+    per_seed_tasks = len(list((run / "tasks").glob("*/*/tasks/*.json")))     # the seed-3 run's tasks
+    assert f"{per_seed_tasks} tasks run, {per_seed_tasks} read from the cache" in err
+    single = json.loads((run / "tasks" / "ceiling" / "task_ceiling.json").read_text())
+    again = json.loads((out / "tasks" / "ceiling" / "seed3" / "task_ceiling.json").read_text())
+    assert again == single                       # seed 3's numbers, recomputed from the cache, unchanged
+    assert (out / "tasks" / "ceiling" / "seed3" / "REPORT.md").read_text() == task_study.report(single)
+
+
+def test_the_report_over_seeds_is_generated_from_its_json(seeds_run, tmp_path):
+    out, _ = seeds_run
+    d = out / "tasks" / "ceiling"
+    data = json.loads((d / "task_ceiling.json").read_text())
+    text = (d / "REPORT.md").read_text()
+    assert text == task_seeds.report(data)
+    assert data["seeds"] == [3, 4] and "--seeds 3 4" in data["command"]
+    for part in ("Verdict", "Headline per seed", "Signal, SNR and detection distance (the same in every seed)",
+                 "Noise sweep over the seeds", "Training length over the seeds"):
+        assert f"## {part}" in text
+    files = snapshot.assets("task_ceiling", text)
+    assert files[0] == "task_ceiling.json" and {"task_ceiling_seeds.png", "task_ceiling_noise.png"} <= set(files)
+    (tmp_path / "docs").mkdir()
+    assert snapshot.main(["task_ceiling", "--root", str(tmp_path), "--from", str(d)]) == 0
+    assert snapshot.report_of(snapshot.path("task_ceiling", tmp_path).read_text()) == text
+    for f in files:
+        assert (tmp_path / "docs" / f).read_bytes() == (d / f).read_bytes()
+
+
+def test_each_seeds_numbers_are_its_parts_results(seeds_run):
+    out, _ = seeds_run
+    data = json.loads((out / "tasks" / "ceiling" / "task_ceiling.json").read_text())
+    for s in ("3", "4"):
+        own = json.loads((out / "tasks" / "ceiling" / f"seed{s}" / "task_ceiling.json").read_text())
+        for side, name in (("task", "ceiling"), ("ground", "ground")):
+            assert data["per_seed"][s][side] == {k: v for k, v in own[side].items() if k != "signal"}
+            assert data["signal"][side] == own[side]["signal"]              # one signal for every seed
+            for study in ("train",) + (("train_climb",) if side == "ground" else ()):
+                rows = list(csv.DictReader((out / "tasks" / name / f"seed{s}" / study / "agents.csv").open()))
+                share = 100.0 * np.mean([float(r["pct_correct"]) >= 80.0 for r in rows])
+                assert data["per_seed"][s][side][study]["share_80pct_saves"] == pytest.approx(share)
+                assert data["per_seed"][s][side][study]["mean_reward"] == pytest.approx(
+                    np.mean([float(r["avg_reward"]) for r in rows]), abs=1e-3)
+            sn = json.loads((out / "tasks" / name / f"seed{s}" / "snr" / "summary.json").read_text())
+            assert [lv["mean_reward"] for lv in data["per_seed"][s][side]["snr"]["levels"]] == \
+                [lv["mean_reward"] for lv in sn["levels"]]
+
+
+def test_the_spread_over_seeds(seeds_run):
+    out, _ = seeds_run
+    data = json.loads((out / "tasks" / "ceiling" / "task_ceiling.json").read_text())
+    text = (out / "tasks" / "ceiling" / "REPORT.md").read_text()
+    per = [data["per_seed"][s] for s in ("3", "4")]
+    for side, study in (("task", "train"), ("ground", "train"), ("ground", "train_climb")):
+        for k in task_seeds.HEAD_KEYS:
+            v = [p[side][study][k] for p in per]
+            st = data["over_seeds"][side][study][k]
+            assert st["values"] == v
+            assert (st["mean"], st["min"], st["max"]) == pytest.approx((np.mean(v), min(v), max(v)))
+            assert st["sd"] == pytest.approx(np.std(v, ddof=1))
+    for i, lv in enumerate(data["over_seeds"]["task"]["snr"]):
+        v = [p["task"]["snr"]["levels"][i]["share_80pct_saves"] for p in per]
+        assert (lv["share_80pct_saves"]["mean"], lv["share_80pct_saves"]["min"]) == pytest.approx((np.mean(v), min(v)))
+    for n, e in data["over_seeds"]["ground"]["episodes"].items():
+        assert e["share_optimal"]["max"] == max(p["ground"]["episodes"]["per_n"][n]["share_optimal"] for p in per)
+    s80 = [data["over_seeds"][side][study]["share_80pct_saves"]
+           for side, study in (("task", "train"), ("ground", "train"), ("ground", "train_climb"))]
+    row = "| 3 | " + " | ".join(f"{st['values'][0]:.1f}" for st in s80)
+    assert row in text
+    assert "| spread (min..max) | " + " | ".join(f"{st['min']:.1f}..{st['max']:.1f}" for st in s80) in text
+
+
+def test_a_signal_that_differs_between_seeds_is_refused(seeds_run):
+    out, _ = seeds_run
+    one = json.loads((out / "tasks" / "ceiling" / "seed3" / "task_ceiling.json").read_text())
+    other = json.loads(json.dumps(one))
+    other["task"]["signal"]["detect_0db_m"] = 0.3
+    args = cli.parser().parse_args(["task", "--task", "ceiling"] + TINY[:-2])
+    args.changes = {}
+    with pytest.raises(RuntimeError, match="signal differs between seeds 3 and 4"):
+        task_seeds.combine(args, [3, 4], {3: one, 4: other})

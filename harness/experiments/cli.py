@@ -152,9 +152,7 @@ def _main(argv: list[str]) -> int:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
     mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
-    if args.cmd == "task" and args.seeds:
-        raise UsageError("experiments task: one --seed per run (run it again with another --seed)")
-    if args.cmd not in ("paper", "reconcile") and args.seeds:
+    if args.cmd not in ("paper", "reconcile", "task") and args.seeds:
         from harness.experiments.paper import over_seeds_report
         where = over_seeds_report(args, mod)
     else:

@@ -77,11 +77,22 @@ def _tasks(root: Path) -> str:
             out.append(f"{t}: not run")
             continue
         d = json.loads(f.read_text())
-        out.append(f"{t} {d['task']['train']['share_80pct_saves']:.0f} % (from {_m(d['task']['signal']['detect_0db_m'])})")
-        ground = d["ground"]
+        share = {k: _task_share(d, k) for k in ("task", "ground")}
+        sig = d["signal"] if "signal" in d else {k: d[k]["signal"] for k in ("task", "ground")}
+        out.append(f"{t} {share['task']} (from {_m(sig['task']['detect_0db_m'])})")
+        if ground is None or len(d.get("seeds", [0])) > ground[0]:     # the ground of the most seeds
+            ground = (len(d.get("seeds", [0])), f"ground {share['ground']} (from {_m(sig['ground']['detect_0db_m'])})")
     if ground is not None:
-        out.append(f"ground {ground['train']['share_80pct_saves']:.0f} % (from {_m(ground['signal']['detect_0db_m'])})")
+        out.append(ground[1])
     return ", ".join(out)
+
+
+def _task_share(d: dict, side: str) -> str:
+    """A task report's share with >= 80 % correct saves: one seed's, or the mean (min..max) over its seeds."""
+    if "over_seeds" not in d:
+        return f"{d[side]['train']['share_80pct_saves']:.0f} %"
+    st = d["over_seeds"][side]["train"]["share_80pct_saves"]
+    return f"{st['mean']:.0f} % ({st['min']:.0f}..{st['max']:.0f} over seeds {', '.join(map(str, d['seeds']))})"
 
 
 def render(root: Path = ROOT) -> str:
