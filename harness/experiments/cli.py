@@ -21,7 +21,7 @@ from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
 MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
-           "paper": "paper", "reconcile": "reconcile", "task": "task_study"}
+           "paper": "paper", "reconcile": "reconcile", "task": "task_seeds"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int, chain: bool = False) -> None:

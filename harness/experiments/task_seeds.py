@@ -13,10 +13,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from harness.experiments import task_seed_figures
+from harness.experiments import task_seed_figures, task_study
+from harness.experiments.paper import seeds_of
 from harness.experiments.report import fmt, over_seeds, write_json
-from harness.experiments.task_study import (LAW_NOTE, cache_note, jobs, none_line, one_seed, scale_of, signal_lines,
-                                            signal_rows, study, study_args, write)
+from harness.experiments.task_study import (LAW_NOTE, cache_note, check_task, jobs, none_line, one_seed, scale_of,
+                                            signal_lines, signal_rows, study, study_args, write)
 from harness.experiments.tasks import runner_of
 
 #: the training study's numbers given over the seeds
@@ -25,7 +26,17 @@ HEAD_KEYS = ("share_80pct_saves", "mean_reward", "median_reward", "share_beat_al
 SIDES = ("task", "ground")
 
 
-def run(args, seeds: list[int]) -> dict:
+def run(args) -> dict:
+    """`experiments task`: one seed's study (task_study.run), or the study over several --seeds."""
+    check_task(args)
+    seeds = seeds_of(args)
+    if len(seeds) == 1:
+        args.seed = seeds[0]
+        return task_study.run(args)
+    return run_seeds(args, seeds)
+
+
+def run_seeds(args, seeds: list[int]) -> dict:
     names = (args.task, "ground")
     per = {s: {t: study_args(args, t, s) for t in names} for s in seeds}
     runner = runner_of(args)
@@ -121,7 +132,8 @@ def verdict(data: dict) -> list[str]:
     s80, r = "share_80pct_saves", "mean_reward"
     out = [f"- Over seeds {', '.join(map(str, seeds))}, {spread(tr[s80])} % of the {name} agents save correctly in at "
            f"least 80 % of their evaluation episodes (mean (min..max) over the seeds; per seed {_vals(tr[s80])}), "
-           f"against {spread(gt[s80])} % on the ground ({_vals(gt[s80])}): {_compare(name, tr[s80], gt[s80], 'the ground')}.",
+           f"against {spread(gt[s80])} % on the ground ({_vals(gt[s80])}): "
+           f"{_compare(name, tr[s80], gt[s80], 'the ground')}.",
            f"- Mean average reward {spread(tr[r])} ({name}) against {spread(gt[r])} (ground): "
            f"{_compare(name, tr[r], gt[r], 'the ground')}."]
     if t0["save_form"] != g0["save_form"]:
@@ -160,7 +172,8 @@ def report(data: dict) -> str:
               "median_reward": "median average reward", "share_beat_always_save": "agents beating always-save "
               "(> -500) [%]", "share_optimal": "agents with the top agent's policy [%]",
               "top_reward": "top agent's reward", "top_correct": "top agent's % correct saves"}
-    train = [f"| measure, mean (min..max) over the seeds | {name} | ground | ground, {form} save |", "|---|---|---|---|"]
+    train = [f"| measure, mean (min..max) over the seeds | {name} | ground | ground, {form} save |",
+             "|---|---|---|---|"]
     train += [f"| {labels[k]} | " + " | ".join(spread(c[k]) for c in cols) + " |" for k in HEAD_KEYS]
     keys = [", ".join(f"{s}: {data['per_seed'][str(s)][side][st]['key_state']}" for s in seeds)
             for side, st in (("task", "train"), ("ground", "train"), ("ground", "train_climb"))]

@@ -108,17 +108,15 @@ def scale_of(args) -> dict:
             "changes": args.changes}
 
 
-def run(args) -> dict:
+def check_task(args) -> None:
     if args.task not in TASKS:
         raise UsageError(f"experiments task: give --task {' or --task '.join(TASKS)} (the ground is the "
                          f"study it is compared with; its own study is `make paper`)")
-    from harness.experiments.paper import seeds_of
 
-    seeds = seeds_of(args)
-    if len(seeds) > 1:
-        from harness.experiments import task_seeds
-        return task_seeds.run(args, seeds)
-    args.seed = seeds[0]
+
+def run(args) -> dict:
+    """One seed's study (--seed); several --seeds: harness.experiments.task_seeds.run."""
+    check_task(args)
     names = (args.task, "ground")
     per = {t: study_args(args, t) for t in names}
     runner = runner_of(args)
