@@ -226,3 +226,17 @@ def test_a_signal_that_differs_between_seeds_is_refused(seeds_run):
     args.changes = {}
     with pytest.raises(RuntimeError, match="signal differs between seeds 3 and 4"):
         task_seeds.combine(args, [3, 4], {3: one, 4: other})
+
+
+def test_the_readme_gives_the_share_over_seeds(seeds_run, tmp_path):
+    from harness.experiments import readme
+
+    out, _ = seeds_run
+    (tmp_path / "docs").mkdir()
+    text = (out / "tasks" / "ceiling" / "task_ceiling.json").read_text()
+    (tmp_path / "docs" / "task_ceiling.json").write_text(text)
+    data = json.loads(text)
+    v = [data["per_seed"][s]["task"]["train"]["share_80pct_saves"] for s in ("3", "4")]
+    line = readme._tasks(tmp_path)
+    assert line.startswith(f"ceiling {np.mean(v):.0f} % ({min(v):.0f}..{max(v):.0f} over seeds 3, 4) (from ")
+    assert "wall: not run" in line
