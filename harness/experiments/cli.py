@@ -21,7 +21,7 @@ from harness.experiments.variants import VARIANTS
 
 #: command -> module of harness.experiments that runs it (``run(args)``)
 MODULES = {"train": "train", "evaluate": "evaluate", "snr": "snr", "episodes": "training_length", "grid": "grid",
-           "paper": "paper", "reconcile": "reconcile", "task": "task_study"}
+           "paper": "paper", "reconcile": "reconcile", "task": "task_seeds"}
 
 
 def _common(p: argparse.ArgumentParser, agents: int, episodes: int, eval_episodes: int, chain: bool = False) -> None:
@@ -157,9 +157,7 @@ def _main(argv: list[str]) -> int:
         args.workers = os.cpu_count() or 1
     t0 = time.perf_counter()
     mod = importlib.import_module(f"harness.experiments.{MODULES[args.cmd]}")
-    if args.cmd == "task" and args.seeds:
-        raise UsageError("experiments task: one --seed per run (run it again with another --seed)")
-    if args.cmd not in ("paper", "reconcile") and args.seeds:
+    if args.cmd not in ("paper", "reconcile", "task") and args.seeds:
         from harness.experiments.paper import over_seeds_report
         where = over_seeds_report(args, mod)
     else:
