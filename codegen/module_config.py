@@ -29,6 +29,7 @@ import numpy as np
 
 from codegen.butterworth import Q_BUTTER2, Q_BUTTER4, butter_section
 from codegen.derived import derived, flit
+from codegen.obstacle_law import ceiling_height, world_constants
 
 PREFIX = "AIRFLOW_OA_"
 #: AOA_STATE_SIGNAL codes: the estimate the actor bins (aoa_estimator.c; [task] signal names it)
@@ -283,9 +284,9 @@ def task_defines(params) -> tuple[Define, ...]:
     the ground (its AIRFLOW_OA_OBSTACLE_HEIGHT is a glue define)."""
     tk = params.task
     if tk.obstacle == "ceiling":
-        return (Define(PREFIX + "CEILING_HEIGHT", f"{float(params.flight.land_height)!r}f",
+        return (Define(PREFIX + "CEILING_HEIGHT", f"{ceiling_height(params)!r}f",
                        "ENU height of the ceiling above the local origin; distance = this - ENU z (GCS setting)", "m",
-                       "flight.land_height"),)
+                       "ceiling.height"),)
     if tk.obstacle == "wall":
         return (Define(PREFIX + "WALL_HEADING", f"{float(tk.heading)!r}f",
                        "approach direction to the wall, from local east toward north (GCS setting)", "deg",
@@ -320,6 +321,34 @@ def nps_defines(params) -> tuple[Define, ...]:
     for c in ("a0", "a1", "b0", "b1"):
         out.append(Define(f"{PREFIX}NPS_LP2_{c.upper()}", repr(lp2[c]), f"NPS: noise Butterworth2 {c} at "
                           f"{fl.noise_cutoff:g} Hz, {freq} Hz", "", "filters.noise_cutoff"))
+    return tuple(out) + nps_law_defines(params)
+
+
+#: the NPS signal's law per task (airflow_oa_nps.c AIRFLOW_OA_NPS_LAW): 0 the ground's Eq 18 (the
+#: default: a ground rendering has none of these defines), 1 the ceiling's, 2 the wall's
+#: (aoa_obstacle_law.h), with codegen.obstacle_law's constants: (define suffix, constant, doc, unit)
+NPS_LAW = {
+    "ceiling": (("CL_R2_K1", "cl_r2_k1", "R^2 / K1", "m^2"), ("CL_K2", "cl_k2", "K2", "m"),
+                ("CL_NEG_G_GAIN", "cl_neg_g_gain", "-g quad_gain", "N/kg"),
+                ("CL_C_MIN", "cl_cmin", "distance clamp", "m")),
+    "wall": (("WL_D_REF", "wl_dref", "d_ref", "m"), ("WL_NEG_INV_LAM", "wl_neg_inv_lam", "-1 / lam", "1/m"),
+             ("WL_D_MIN", "wl_dmin", "distance clamp", "m"),
+             ("WL_AMP", "wl_amp", "the signal's component at d_ref (task.signal)", "")),
+}
+
+
+def nps_law_defines(params) -> tuple[Define, ...]:
+    """The NPS signal's law for a ceiling or wall task: its constants as the paper-mode plant has
+    them (codegen.obstacle_law.world_constants); none for the ground (Eq 18 above)."""
+    ob = params.task.obstacle
+    if ob not in NPS_LAW:
+        return ()
+    w = world_constants(params)
+    out = [Define(PREFIX + "NPS_LAW", str(w["kind"]), f"NPS: the state signal's law, 1 ceiling, 2 wall "
+                  f"(aoa_obstacle_law.h; 0 Eq 18)", "", "task.obstacle")]
+    for suffix, key, doc, unit in NPS_LAW[ob]:
+        out.append(Define(f"{PREFIX}NPS_{suffix}", repr(float(w[key])), f"NPS: the {ob}'s law, {doc}", unit,
+                          f"{ob}.*" if ob == "ceiling" else f"{ob}.*, task.signal"))
     return tuple(out)
 
 

@@ -29,6 +29,7 @@ from codegen.columns import NAMES as COLUMN_NAMES
 from codegen.derived import LOG_RING, derived
 from codegen.messages import DOWNLINK_SIGN_LINK, MESSAGES, PPRZ_TYPES, SIGNATURE_FIELDS, STEPS_PER_PART, Message
 from codegen.module_config import defines, wall_edge_distance
+from codegen.obstacle_law import ceiling_height
 
 MODULE = "airflow_oa"
 #: module directory under sw/airborne/modules/
@@ -55,6 +56,7 @@ TARGETS: dict[str, dict[str, str]] = {
         "autopilot_h": "autopilot.h", "ap_mode": "autopilot_get_mode()",
         "electrical_h": "modules/energy/electrical.h",
         "flight_plan_h": "modules/nav/common_flight_plan.h",
+        "waypoints_h": "modules/nav/waypoints.h",  # waypoint_set_alt / _set_enu / _get_alt (a task's plan)
         "nav_guided": "1",  # the Episodes block's navigation runs NAV_VERTICAL_MODE_GUIDED
         "ext_pose": "1",    # ins_ext_pose (EXTERNAL_POSE) as a height source besides gps_datalink
         # @: any module providing it; @ins: gps_datalink + an INS, or ins_ext_pose (no GPS module)
@@ -71,6 +73,7 @@ TARGETS: dict[str, dict[str, str]] = {
         "autopilot_h": "firmwares/rotorcraft/autopilot.h", "ap_mode": "autopilot_mode",
         "electrical_h": "subsystems/electrical.h",
         "flight_plan_h": "subsystems/navigation/common_flight_plan.h",
+        "waypoints_h": "subsystems/navigation/waypoints.h",  # the same names as master's (5.8 and later)
         "nav_guided": "",  # 5.x: the module switches guidance_v to GUIDED, under the same rule
         "ext_pose": "",    # 5.x has no ins_ext_pose: gps_datalink only
         "depends": "",  # imu and gps are subsystems in 5.x, not modules a module can depend on
@@ -92,12 +95,14 @@ def task_context(params) -> dict[str, Any]:
     out: dict[str, Any] = {"obstacle": tk.obstacle, "heading": float(tk.heading), "z_ge": float(ep.z_ge),
                            "z_term": float(ep.z_term)}
     if tk.obstacle == "ceiling":
-        ceiling = float(fl.land_height)
+        ceiling = ceiling_height(params)
         start = round(ceiling - ep.start_height, 3)
-        if not start > ep.z_ge:
-            raise ValueError(f"ceiling task: the start point would be {start} m high (flight.land_height "
-                             f"{ceiling} m - episode.start_height {ep.start_height} m), inside the ground's "
-                             f"effect (episode.z_ge {ep.z_ge} m); raise flight.land_height or lower the start height")
+        low = round(ceiling - fl.climb_height_max, 3)   # a save descends until this far below the ceiling
+        if not min(start, low) > ep.z_ge:
+            raise ValueError(f"ceiling task: the start point would be {start} m high and a save would descend to "
+                             f"{low} m (ceiling.height {ceiling} m - episode.start_height {ep.start_height} m, - "
+                             f"flight.climb_height_max {fl.climb_height_max} m), inside the ground's effect "
+                             f"(episode.z_ge {ep.z_ge} m); raise ceiling.height or lower those distances")
         out.update(ceiling_height=ceiling, start_height=start)
     elif tk.obstacle == "wall":
         h = math.radians(tk.heading)

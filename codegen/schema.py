@@ -260,7 +260,8 @@ FIELDS: tuple[Field, ...] = (
     _f("ceiling", "c_min", "m", 0.001, 0.5,
        "rotor-to-ceiling distances below this are clamped (Eq 2's pole is at about 0.063 R)"),
     _f("ceiling", "height", "m", 0.2, 50.0,
-       "the full chain's ceiling world: the ceiling's height above the floor (sim.chain_world)"),
+       "where the ceiling is: its height above the floor, the one key of the paper-mode world (sim.task_world), "
+       "the full chain's (sim.chain_world), the module's default and the ceiling flight plan (codegen.obstacle_law)"),
     _f("wall", "onset", "m", 0.05, 5.0,
        "distance from the wall where its effects rise clearly (McKinnon via the paper II.A.3: 0.35 m)"),
     _f("wall", "onset_fraction", "", 0.001, 0.9, "the wall's effects at onset, as a fraction of those at d_ref"),

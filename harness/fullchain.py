@@ -18,7 +18,8 @@ Noise: vehicle i of a flight with seed s draws its sensor normals from
 SeedSequence([s, i]) (N_NOISE per tick, always), so a vehicle's flight depends only on the
 seeds, never on the other vehicles. The flight starts with the vehicle hovering at the
 take-off height `sim.fullchain.init_height(truth)` (docs/fullchain.md: where the Eq 10 initialisation
-happens sets the mean of the estimate).
+happens sets the mean of the estimate); a ceiling task's at the start point, start_height below
+the ceiling, where its flight plan hovers for Eq 10 (block "Rotor gain hover" at CLIMB).
 """
 from __future__ import annotations
 
@@ -63,6 +64,8 @@ class ChainFlight:
         self.engine = cls(self.core, "chain", chain=self.chain)
         for i, g in enumerate(self.gens):
             self.engine.set_stream(i, g)
+        if z_init is None and task == "ceiling":   # the ceiling's flight plan: the Eq 10 hover at CLIMB, START's height
+            z_init = truth.ceiling.height - params.episode.start_height   # the glue's ceiling (sim.chain_task)
         self.z_init = init_height(truth) if z_init is None else float(z_init)
         self.chain.reset(None, self.z_init)
         if task != "ground":  # the glue flying the task's axis (sim.chain_task), on the engine's Python loop

@@ -6,7 +6,7 @@ rate (``vz``: away from the obstacle positive), and takes the core's commands in
 coordinates: a climb at vz_sp moves away from the obstacle, a hover holds a distance. Only the
 plant knows the task's axis and sign:
   ground (0): the vertical plant, z the height above the ground, Eq 18 (the paper; unchanged);
-  ceiling (1): the vertical plant, the ceiling at ceil_z (flight.land_height, the arena's top)
+  ceiling (1): the vertical plant, the ceiling at ceil_z (ceiling.height, codegen.obstacle_law)
     above the ground: distance = ceil_z - height, an approach climbs, a save descends; the force
     sim.obstacles' ceiling law for a level hover, F_ext,z/m = -g quad_gain (Eq 2 - 1), on the
     body as Eq 18 is (no ground effect up there; a contact stops at the ceiling);
@@ -14,18 +14,18 @@ plant knows the task's axis and sign:
     guidance.ref_tau, a hover a P loop on the distance with gain 1/(4 tau): critically damped),
     the state signal sim.obstacles' wall law (the component named by task.signal), the push away
     from the wall force_away w(d) on the speed; no vertical motion.
-The laws' constants come from the [ceiling] / [wall] sections of the profile, or, when it has
-none (a vehicle's profile), of its true world's profile (params/<name>_truth.toml).
+The laws' constants and the ceiling's height come from the [ceiling] / [wall] sections of the
+profile, or, when it has none (a vehicle's profile), of its true world's profile
+(params/<name>_truth.toml): codegen.obstacle_law, shared with the NPS glue.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from codegen.schema import ParamError, load_truth
+from codegen.obstacle_law import law_params, world_constants
 
 G = 9.81
 GROUND, CEILING, WALL = 0, 1, 2
@@ -71,23 +71,6 @@ class TaskWorld:
         return d - self.ceil_z if self.kind == CEILING else -d
 
 
-def law_params(params, section: str):
-    """The profile holding the obstacle's law: ``params`` if it has [section], else its true world's
-    profile (codegen.schema.load_truth); a ParamError naming the missing section otherwise."""
-    if section in params.to_dict():
-        return params
-    stem = Path(params.source.split(" + ")[0].split(" (modified)")[0]).stem
-    try:
-        truth = load_truth(stem)
-    except ParamError as exc:
-        raise ParamError(f"task.obstacle = {section!r} needs the [{section}] law ({section}.*, docs/obstacles.md) "
-                         f"in the profile or its true world's profile: {exc}") from None
-    if section not in truth.to_dict():
-        raise ParamError(f"task.obstacle = {section!r}: {truth.source} has no [{section}] section; add its keys "
-                         f"(codegen/schema.py, e.g. params/bebop1_truth.toml)")
-    return truth
-
-
 def with_law(params):
     """The profile with its task's law section copied in from its true world's profile when it has
     none (a study's cache key then holds the law it was computed with); the profile itself else."""
@@ -101,24 +84,9 @@ def with_law(params):
 
 
 def task_world(params) -> TaskWorld:
-    """The world of the profile's [task] (ground: the paper's, the plant as it was)."""
-    tk = params.task
-    if tk.obstacle == "ground":
-        return TaskWorld()
-    src = law_params(params, tk.obstacle)
-    R = src.vehicle.rotor_radius if tk.obstacle == "ceiling" else 0.0
-    if tk.obstacle == "ceiling":
-        ce = src.ceiling
-        return TaskWorld(CEILING, ceil_z=float(params.flight.land_height), cl_r2_k1=R * R / ce.K1,
-                         cl_k2=ce.K2_over_R * R, cl_neg_g_gain=-G * ce.quad_gain, cl_cmin=ce.c_min)
-    w, v = src.wall, src.vehicle
-    lam = (w.onset - w.d_ref) / math.log(1.0 / w.onset_fraction)
-    # sim.obstacles.wall_wrench at bearing 0 (ahead: f_ext_x, tau_y) or pi/2 (right: f_ext_y, tau_x)
-    amp = {"f_ext_x": -w.force_away, "f_ext_y": -w.force_away,
-           "tau_x": w.force_down * v.arm_x / v.ixx_over_m, "tau_y": -w.force_down * v.arm_y / v.iyy_over_m}[tk.signal]
-    tau = params.guidance.ref_tau
-    return TaskWorld(WALL, wl_dref=w.d_ref, wl_neg_inv_lam=-1.0 / lam, wl_dmin=w.d_min, wl_amp=amp,
-                     wl_push=w.force_away / amp if amp else 0.0, wl_inv_tau=1.0 / tau, wl_kp=1.0 / (4.0 * tau))
+    """The world of the profile's [task] (ground: the paper's, the plant as it was); its constants
+    are codegen.obstacle_law's, the ones the NPS glue is built with."""
+    return TaskWorld(**world_constants(params))
 
 
 def law(params, d) -> np.ndarray:

@@ -73,6 +73,7 @@ FAKE_PAPARAZZI_C = r'''/*
 #include "modules/nav/common_flight_plan.h"
 #include "firmwares/rotorcraft/navigation.h"
 #include "firmwares/rotorcraft/guidance/guidance_h.h"
+#include "modules/nav/waypoints.h"
 #include "modules/airflow_oa/airflow_oa.h"
 
 #define DT (1.0f / 512.0f)
@@ -126,6 +127,28 @@ static unsigned long fix_stop = (unsigned long)-1;  /* AOA_FIX_STOP: the fix is 
 static abi_callbackIMU_ACCEL accel_cb = NULL;
 static telemetry_cb status_cb = NULL;
 
+/* ---- waypoints (modules/nav/waypoints.h): START and the task's second one (CLIMB, WALL) at the
+ * flight plan's rendered positions; the plan's call_once airflow_oa_place_waypoints moves them
+ * ("WP tick id x y z" per move), and the plan's stays hold START ---- */
+enum { WP_DUMMY, WP_START, WP_AUX, FAKE_NB_WP };
+#if FAKE_TASK == 2
+static struct EnuCoor_f fake_wp[FAKE_NB_WP] = {{0, 0, 0}, {FAKE_START_X, 0, FAKE_START_Z}, {3.5f, 0, FAKE_START_Z}};
+#else
+static struct EnuCoor_f fake_wp[FAKE_NB_WP] = {{0, 0, 0}, {0, 0, FAKE_START_Z}, {0, 0, FAKE_START_Z}};
+#endif
+float waypoint_get_alt(uint8_t wp_id) { return fake_wp[wp_id].z; }
+void waypoint_set_enu(uint8_t wp_id, struct EnuCoor_f *enu)
+{
+  fake_wp[wp_id] = *enu;
+  printf("WP %lu %u %.4f %.4f %.4f\n", tick, (unsigned)wp_id, (double)enu->x, (double)enu->y, (double)enu->z);
+}
+void waypoint_set_alt(uint8_t wp_id, float alt)
+{
+  struct EnuCoor_f enu = fake_wp[wp_id];
+  enu.z = alt;
+  waypoint_set_enu(wp_id, &enu);
+}
+
 bool stateIsLocalCoordinateValid(void) { return true; }
 struct GpsState gps = {GPS_FIX_3D, 0, 0};
 struct EnuCoor_f *stateGetPositionEnu_f(void) { return &pos; }
@@ -177,9 +200,13 @@ static void set_ap_mode(uint8_t m)
 static void goto_block(uint8_t b)
 {
   nav_block = b;
-  printf("BLOCK %lu %u\n", tick, (unsigned)b);
+  printf("BLOCK %lu %u %.4f %.4f\n", tick, (unsigned)b, (double)pos.x, (double)pos.z);  /* where it is entered */
   if (b == BLK_GAIN) {
     airflow_oa_gain_init_start();
+  } else if (b == BLK_GO) {
+#if FAKE_TASK != 0
+    airflow_oa_place_waypoints(WP_START, WP_AUX);  /* "Go to start": the targets from the settings */
+#endif
   } else if (b == BLK_EPISODES) {
     airflow_oa_episodes_start();
   } else if (b == BLK_LAND) {
@@ -411,7 +438,7 @@ static void step(void)
       vz = 1.0f;
     }
   } else if (who == 2 || who == 5) {
-    vz = (FAKE_START_Z - pos.z) * 2.0f;  /* the flight plan holds the START height */
+    vz = (fake_wp[WP_START].z - pos.z) * 2.0f;  /* the flight plan holds the START height */
   } else if (who == 4) {
     vz = pos.z > 0.0f ? -1.0f : 0.0f;
   }
@@ -427,7 +454,7 @@ static void step(void)
 #if FAKE_TASK == 2
   {  /* east: the module's horizontal set-points, else the flight plan holds START (no lag) */
     float vx = who == 5 ? (hset_kind == 4 ? (hset_e - pos.x) * 5.0f : hset_kind == 5 ? hset_e : 0.0f)
-               : who == 2 ? (FAKE_START_X - pos.x) * 2.0f : 0.0f;
+               : who == 2 ? (fake_wp[WP_START].x - pos.x) * 2.0f : 0.0f;
     pos.x += vx * DT;
     speed_enu.x = vx;
     speed_ned.y = vx;
@@ -510,6 +537,15 @@ int main(int argc, char **argv)
   if (getenv("AOA_NO_POLICY_S")) {
     airflow_oa_no_policy_timeout = (float)atof(getenv("AOA_NO_POLICY_S"));
   }
+#if FAKE_TASK == 1
+  if (getenv("AOA_CEILING_Z")) {  /* the GCS setting ceiling_z, changed before the flight */
+    airflow_oa_ceiling_height = (float)atof(getenv("AOA_CEILING_Z"));
+  }
+#elif FAKE_TASK == 2
+  if (getenv("AOA_WALL_DIST")) {  /* the GCS setting wall_dist */
+    airflow_oa_wall_distance = (float)atof(getenv("AOA_WALL_DIST"));
+  }
+#endif
 
   run(100);                     /* module not started by the flight plan: hands off */
   uplink(argv[1]);              /* too early: BUSY */
@@ -1362,7 +1398,7 @@ def test_task_episode_flies_the_tasks_axis_and_saves_away(task_fake, tmp_path):
     assert _ev(events, "MODE") == []
     final = {e[0]: float(e[1]) for e in events if e[0] in ("Z", "X")}
     if task == "ceiling":
-        ceiling = params.flight.land_height
+        ceiling = load_params(ROOT / "params" / "bebop1_truth.toml").ceiling.height  # the one key of where it is
         assert _ev(events, "HSET") == []
         # (tick, kind, NED value): 1 z, 2 vz
         sets = [(int(t), int(k), float(v)) for t, k, v in _ev(events, "SET")]
@@ -1392,6 +1428,48 @@ def test_task_episode_flies_the_tasks_axis_and_saves_away(task_fake, tmp_path):
     else:
         assert final["X"] == pytest.approx(wall - ep.start_height, abs=0.01)
         assert final["Z"] == pytest.approx(1.5, abs=0.01)
+    # "Go to start" placed the targets from the settings' defaults: where the flight plan has them
+    wps = {int(e[1]): tuple(map(float, e[2:5])) for e in _ev(events, "WP")}
+    if task == "ceiling":
+        assert wps[1][2] == pytest.approx(ceiling - ep.start_height) and wps[2][2] == wps[1][2]  # START, CLIMB
+    else:
+        assert wps[1] == pytest.approx((wall - ep.start_height, 0.0, 1.5)) and wps[2] == pytest.approx((wall, 0.0, 1.5))
+
+
+#: a GCS setting of where the obstacle is, changed before the flight: (the fake's variable, value)
+SETTING = {"ceiling": ("AOA_CEILING_Z", 3.2), "wall": ("AOA_WALL_DIST", 3.0)}
+
+
+def test_task_setting_moves_what_the_flight_plan_flies_to(task_fake, tmp_path):
+    """The ceiling 0.3 m lower (ceiling_z) or the wall 0.5 m nearer (wall_dist) than the defaults:
+    "Go to start" moves START start_height from it (CLIMB with it; WALL onto it), the plan flies
+    the vehicle there, the episode crashes at z_term from the obstacle where the setting puts it,
+    and the return comes back to the moved START."""
+    task, exe, _logs, params = task_fake
+    ep = params.episode
+    var, value = SETTING[task]
+    run = subprocess.run([str(exe), _policy_payload(seq=1, episode=1, flags=0).hex()], capture_output=True, text=True,
+                         timeout=120, env={"AOA_LOG_DIR": str(tmp_path), var: str(value)})
+    assert run.returncode == 0, run.stderr
+    events = [line.split() for line in run.stdout.splitlines()]
+    wps = {int(e[1]): tuple(map(float, e[2:5])) for e in _ev(events, "WP")}
+    start = value - ep.start_height
+    final = {e[0]: float(e[1]) for e in events if e[0] in ("Z", "X")}
+    (rec,) = _ev(events, "RL_EPISODE")
+    assert int(rec[4]) == Outcome.CRASH and float(rec[6]) <= ep.z_term + 0.01
+    if task == "ceiling":
+        assert wps[1][2] == pytest.approx(start) and wps[2][2] == pytest.approx(start)
+        assert final["Z"] == pytest.approx(start, abs=0.01)
+    else:
+        assert wps[1] == pytest.approx((start, 0.0, 1.5)) and wps[2] == pytest.approx((value, 0.0, 1.5))
+        assert final["X"] == pytest.approx(start, abs=0.01)
+    # the Episodes block began at the moved START (the plan flew there), and the approach from it
+    # took the ticks from start_height to the crash distance
+    entered = [b for b in _ev(events, "BLOCK") if b[1] == "2"][0]       # BLK_EPISODES
+    assert float(entered[3 if task == "ceiling" else 2]) == pytest.approx(start, abs=0.01)
+    lag = 0.1 if task == "ceiling" else 0.0
+    assert int(rec[5]) == pytest.approx(((ep.start_height - ep.z_term) / params.guidance.descent_speed + lag) * 512,
+                                        rel=0.01)
 
 
 @pytest.mark.parametrize("scenario", ["home", "rc"])

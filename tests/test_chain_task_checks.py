@@ -59,9 +59,10 @@ def test_healthy_episodes_are_not_refused_and_the_ground_checks_would_refuse_the
     assert np.max(np.abs(r["z"][ep] - r["d"][ep])) < 0.06
     assert r["d"][ep].min() < 0.3 and r["d"][ep].max() > 0.9  # it approached from the start distance
     # the estimate follows the task's law at the true distance over the approach: a positive slope
-    # (measured 0.31 ceiling, 0.49 wall; seed 4: 0.21, 1.22: the filter's lag on the steep ceiling law,
-    # the wall's 0.1 N/kg bins of noise), and far from it the Eq 10 initialisation's offset (measured
-    # +0.19 ceiling: initialised in the ground's effect at the take-off height; -0.01 wall)
+    # (measured 0.23 ceiling, 0.49 wall; seed 4: 0.24, 1.22: the filter's lag on the steep ceiling law,
+    # the wall's 0.1 N/kg bins of noise), and far from it an offset (measured +0.18 ceiling, seed 4
+    # +0.12: the truth's propeller inflow, thrust per omega^2 1.7 % lower while climbing at 0.3 m/s,
+    # not the Eq 10 hover, which the ceiling flies at the start point as its flight plan does; -0.01 wall)
     act = r["phase"] == Phase.ACTIVE
     law = task_world.law(P, r["d"])
     slope = np.polyfit(law[act], r["sig"][act], 1)[0]

@@ -36,6 +36,8 @@ from sim.actor import bin_constants, state_bin
 from sim.groundeffect import GroundEffect, f_ext_eq18
 from sim.noise import butterworth2_coeffs, filtered_std_ratio
 from sim.rng import XorShift32
+from sim.task_world import law as task_law
+from sim.task_world import task_world
 from test_bebop_build import MODDIR, _build_fake, _ev, _policy_payload, _render  # noqa: F401
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,8 +50,9 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not ins
 
 
 def nps_signal_reference(z32: np.ndarray, seed: int = NPS_SEED, params=P, sigma: float | None = None) -> np.ndarray:
-    """Sample k of the module's NPS signal at float32 height z32[k], computed by the simulator's
-    own Eq 18 and noise filter on the stream's unit normals."""
+    """Sample k of the module's NPS signal at float32 height z32[k] (a ceiling or wall task: its
+    distance), computed by the simulator's own law (Eq 18; a task's: sim.task_world, the paper-mode
+    plant's) and noise filter on the stream's unit normals."""
     n = len(z32)
     st = XorShift32([seed])
     u = np.array([int(st.next()[0]) >> 8 for _ in range(2 * n)], dtype=np.float64)
@@ -58,8 +61,14 @@ def nps_signal_reference(z32: np.ndarray, seed: int = NPS_SEED, params=P, sigma:
     b0, b1, b2, a0, a1 = butterworth2_coeffs(params.filters.noise_cutoff, params.episode.freq)
     y = lfilter([b0, b1, b2], [1.0, a0, a1], normal)
     sigma = params.filters.noise_sigma if sigma is None else sigma
-    f = f_ext_eq18(np.asarray(z32, np.float64), GroundEffect.from_params(params))
-    return (f + params.filters.noise_mean + sigma * y).astype(np.float32)
+    return (_law(params, np.asarray(z32, np.float64)) + params.filters.noise_mean + sigma * y).astype(np.float32)
+
+
+def _law(params, d: np.ndarray) -> np.ndarray:
+    """The simulator's state signal at distance d: Eq 18 (ground), else the task's world's law."""
+    if params.task.obstacle == "ground":
+        return f_ext_eq18(d, GroundEffect.from_params(params))
+    return task_world(params).force(d)
 
 
 PROBE_C = r'''
@@ -74,7 +83,8 @@ int main(int argc, char **argv)
   airflow_oa_nps_init(&s, 0x2545F491u);
   for (k = 0; k < n; k++) {
     float z = 0.01f + 0.001f * (float)(k % 1190);
-    printf("%.9g %.9g %.17g\n", (double)z, (double)airflow_oa_nps_signal(&s, z), airflow_oa_nps_eq18((double)z));
+    printf("%.9g %.9g %.17g %.17g\n", (double)z, (double)airflow_oa_nps_signal(&s, z), airflow_oa_nps_eq18((double)z),
+           airflow_oa_nps_law((double)z));
   }
   return 0;
 }
@@ -95,8 +105,9 @@ def _probe(overlay, tmp_path, n):
                         "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     out = subprocess.run([str(exe), str(n)], capture_output=True, text=True, check=True).stdout
-    z, f, eq18 = np.array([ln.split() for ln in out.splitlines()], dtype=np.float64).T
-    return z.astype(np.float32).astype(np.float64), f, eq18  # the float32 heights the module had
+    z, f, eq18, law = np.array([ln.split() for ln in out.splitlines()], dtype=np.float64).T
+    assert np.array_equal(law, eq18) or overlay.name.startswith("nps_task")  # the ground's law is Eq 18
+    return z.astype(np.float32).astype(np.float64), f, law  # the float32 heights the module had
 
 
 def test_nps_signal_is_the_simulators_eq18_plus_its_noise(overlay, tmp_path):
@@ -203,3 +214,51 @@ def test_nps_episodes_are_paper_mode_and_the_ground_learns_them(overlay, tmp_pat
     ticks, z, f = ticks[order], z[order], f[order]
     assert np.array_equal(ticks, np.arange(len(ticks)))  # no tick lost between the files
     assert np.array_equal(f, nps_signal_reference(z))
+
+
+# ---- a ceiling or wall task (docs/nps.md): the NPS signal is the task's law at the distance ----
+TASK_P = {t: load_params(ROOT / "params" / "bebop1.toml", overlays=[f"tasks/{t}"]) for t in ("ceiling", "wall")}
+
+
+@pytest.fixture(scope="module", params=sorted(TASK_P))
+def task_overlay(tmp_path_factory, request):
+    task = request.param
+    return task, _render(tmp_path_factory.mktemp(f"nps_task_{task}"), task=task)
+
+
+def test_nps_signal_of_a_task_is_its_law_plus_the_noise(task_overlay, tmp_path):
+    """The module's law is sim.obstacles' (the independent owner of the ceiling's Eq 2 and the wall's
+    law) at the distance, and the signal equals the paper-mode plant's law (sim.task_world, the same
+    C) + sim.noise's filter on the same unit normals, bit for bit in float32."""
+    task, overlay = task_overlay
+    params = TASK_P[task]
+    d, f, law = _probe(overlay, tmp_path, 20000)
+    np.testing.assert_allclose(law, task_law(params, d), rtol=1e-12, atol=1e-15)
+    assert np.array_equal(law, task_world(params).force(d))                        # the plant's bits
+    assert np.array_equal(f.astype(np.float32), nps_signal_reference(d.astype(np.float32), params=params))
+    assert law[0] < -0.3 and abs(law[-1]) < 0.02      # steep near the obstacle, about 0 far from it
+
+
+def test_nps_task_episode_saves_where_its_law_crosses_the_learnt_bin(task_overlay, tmp_path):
+    """Noise off, the fake Paparazzi's NPS build of the task's glue flies an episode toward the
+    ceiling (up) or the wall (east): the save-below-the-top-bin policy saves at the distance where
+    the task's law + the noise mean crosses -0.25 N/kg (brentq on sim.obstacles' law), a correct
+    save; every logged signal is the law at the logged distance + the mean."""
+    task, overlay = task_overlay
+    params = TASK_P[task]
+    ep, mean = params.episode, params.filters.noise_mean
+    codes, pay = _save_policy()
+    events, logs = _fly(overlay, tmp_path, [pay], defines=[f"-DFAKE_TASK={1 if task == 'ceiling' else 2}",
+                                                           "-DAIRFLOW_OA_NPS_NOISE_SIGMA=0.0"])
+    low = 0.06 if task == "ceiling" else 0.156     # above the clamps (ceiling.c_min, the wall's d_min 0.155 m)
+    d_star = brentq(lambda d: float(task_law(params, d)[0]) + mean - SAVE_BELOW, low, 1.0)
+    (rec,) = _ev(events, "RL_EPISODE")
+    assert int(rec[4]) == Outcome.CORRECT_SAVE and d_star < ep.z_ge
+    rows = _rows(logs / f"ep{int(rec[8])}.csv")
+    save = np.flatnonzero(rows["action"] == int(Action.SAVE))[0]
+    step = params.guidance.descent_speed / params.episode.freq
+    assert d_star - 1.5 * step <= rows["z"][save] <= d_star + 1e-6
+    assert int(rows["state"][save]) // 3 == 7
+    z32 = rows["z"].astype(np.float32)
+    sig = rows["f_ext_z"].astype(np.float32)
+    assert np.array_equal(sig, (task_world(params).force(z32.astype(np.float64)) + mean).astype(np.float32))

@@ -13,6 +13,7 @@ import os
 import re
 import shutil
 import subprocess
+import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -390,6 +391,8 @@ def test_airframe_and_telemetry_validate_against_the_trees_dtds(out, rel, dtd):
 from codegen.paparazzi_context import FLIGHT_PLANS  # noqa: E402
 
 TASKS = ("ground", "ceiling", "wall")
+#: where the ceiling is: the one key ceiling.height, read here from the true world's file itself
+CEILING_Z = tomllib.loads((ROOT / "params" / "bebop1_truth.toml").read_text())["ceiling"]["height"]
 #: sha256 of the ground's rendered airflow_oa_training.xml (bebop1, master) before the ceiling and
 #: wall flight plans existed: the ground's flight plan is unchanged bit for bit
 GROUND_FLIGHT_PLAN_SHA256 = "cb1d716a7ec378ddeb020c0b56da5d1ba19e48600dfa3cdb1a95c5d32e481494"
@@ -457,7 +460,7 @@ def test_task_flight_plan_start_exceptions_and_handover(task_out):
     wps = {w.get("name"): w for w in root.findall("waypoints/waypoint")}
     start = wps["START"]
     if task == "ceiling":
-        assert float(start.get("height")) == pytest.approx(fl.land_height - ep.start_height)
+        assert float(start.get("height")) == pytest.approx(CEILING_Z - ep.start_height)
         assert float(wps["CLIMB"].get("height")) == float(start.get("height"))
     elif task == "wall":
         h = math.radians(params.task.heading)
@@ -490,7 +493,7 @@ def test_task_flight_plan_start_exceptions_and_handover(task_out):
     for el in root.iter():
         for attr in ("fun", "cond", "until", "post_call"):
             for name in re.findall(r"\b(airflow_oa_\w+)\(", el.get(attr) or ""):
-                assert re.search(rf"extern (bool|float) {name}\(void\);", glue_h), name
+                assert re.search(rf"extern (bool|float) {name}\((void|uint8_t \w+(, uint8_t \w+)*)\);", glue_h), name
     for var in re.findall(r"\b(airflow_oa_\w+)\b(?!\()", "".join(el.get("fun") or "" for el in root.iter())):
         assert re.search(rf"extern \w+ {var};", glue_h), var  # a GCS setting
 
@@ -516,7 +519,7 @@ def test_task_settings_in_the_module_xml(task_out):
             "wall": {"airflow_oa_wall_heading", "airflow_oa_wall_distance"}}
     assert {v for v in vars_ if any(v in w for w in want.values())} == want[task]
     config_h = (d / MODDIR / "aoa_config.h").read_text()
-    expect = {"ceiling": {"AIRFLOW_OA_CEILING_HEIGHT": params.flight.land_height},
+    expect = {"ceiling": {"AIRFLOW_OA_CEILING_HEIGHT": CEILING_Z},
               "wall": {"AIRFLOW_OA_WALL_HEADING": params.task.heading,
                        "AIRFLOW_OA_WALL_DISTANCE": params.flight.arena_x_max}}.get(task, {})
     for name, value in expect.items():

@@ -148,6 +148,7 @@ def test_attributes_are_views_updated_in_place_and_other_input_types():
 
 def test_c_source_is_warning_free_c99(tmp_path):
     src = cplant.SRC_DIR / "plant.c"
+    law = cplant.SRC_DIR.parent.parent / "codegen/templates/overlay/sw/airborne/modules/airflow_oa"  # aoa_obstacle_law.h
     res = subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off",
-                          "-c", str(src), "-o", str(tmp_path / "plant.o")], capture_output=True, text=True)
+                          f"-I{law}", "-c", str(src), "-o", str(tmp_path / "plant.o")], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "plant.h"
+#include "aoa_obstacle_law.h"  /* the rendered module's (sim.extension's include path) */
 
 #define G 9.81
 #define MAX_PPRZ 9600.0
@@ -110,26 +111,21 @@ double cplant_eq18(const cplant_t *pl, double z)
 
 /* the task's world (sim/task_world.py TaskWorld.force): the ceiling's Eq 2 for a level hover,
    -g quad_gain (1 / (1 - R^2/K1 / (c + K2)^2) - 1), c clamped at c_min; the wall's signal
-   amp exp(-(d - d_ref)/lam), d clamped at d_min */
+   amp exp(-(d - d_ref)/lam), d clamped at d_min; the C of both laws is the module's
+   aoa_obstacle_law.h (the NPS glue evaluates the same) */
 #define WORLD_GROUND 0
 #define WORLD_CEILING 1
 #define WORLD_WALL 2
 
 static inline double force(const cplant_t *pl, double d)
 {
-  double c, t;
   if (pl->world == WORLD_GROUND) {
     return eq18(pl, d);
   }
   if (pl->world == WORLD_CEILING) {
-    c = d < pl->cl_cmin ? pl->cl_cmin : d;
-    t = c + pl->cl_k2;
-    t = t * t;
-    t = 1.0 / (1.0 - pl->cl_r2_k1 / t);
-    return (t - 1.0) * pl->cl_neg_g_gain;
+    return aoa_ceiling_law(d, pl->cl_r2_k1, pl->cl_k2, pl->cl_neg_g_gain, pl->cl_cmin);
   }
-  c = d < pl->wl_dmin ? pl->wl_dmin : d;
-  return exp((c - pl->wl_dref) * pl->wl_neg_inv_lam) * pl->wl_amp;
+  return aoa_wall_law(d, pl->wl_dref, pl->wl_neg_inv_lam, pl->wl_dmin, pl->wl_amp);
 }
 
 double cplant_force(const cplant_t *pl, double d)

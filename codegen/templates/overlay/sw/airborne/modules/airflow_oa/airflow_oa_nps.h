@@ -1,6 +1,7 @@
 /*
  * airflow_oa_nps.h -- the state signal of a rehearsal in Paparazzi's simulator (NPS): F_ext,z/m
- * from the vehicle's fitted Eq 18 at the simulated height plus the profile's filtered noise
+ * from the vehicle's fitted Eq 18 at the simulated height (a ceiling or wall task: its own law at
+ * the distance, aoa_obstacle_law.h) plus the profile's filtered noise
  * (section V.A.1; the simulator's paper mode, sim/groundeffect.py and sim/noise.py), computed
  * inside the module as the authors' module did under USE_NPS. No Paparazzi include; double
  * precision and libm (an NPS build runs on the PC). Copied by codegen; do not edit.
@@ -21,9 +22,11 @@ typedef struct {
 void airflow_oa_nps_init(airflow_oa_nps_t *s, uint32_t seed);
 /* Eq 18: F_ext,z/m [N/kg] at height z [m] above the obstacle (clamped at AIRFLOW_OA_NPS_GE_Z_MIN) */
 double airflow_oa_nps_eq18(double z);
+/* the task's law at distance d [m]: Eq 18 (ground), the ceiling's or the wall's (AIRFLOW_OA_NPS_LAW) */
+double airflow_oa_nps_law(double d);
 /* one standard normal (Box-Muller on two draws of the stream) */
 double airflow_oa_nps_normal(uint32_t *rng);
-/* one tick: Eq 18 at z + NOISE_MEAN + NOISE_SIGMA * (Butterworth2-filtered unit normal) */
+/* one tick: the task's law at z (Eq 18 for the ground) + NOISE_MEAN + NOISE_SIGMA * (Butterworth2-filtered unit normal) */
 float airflow_oa_nps_signal(airflow_oa_nps_t *s, float z);
 
 #endif /* AIRFLOW_OA_NPS_H */
