@@ -16,7 +16,8 @@ SOURCES = ("README.md", "docs/authors_code.md", "docs/paper_headline.json", "ben
            "bench/results/chain_ceiling.json", "bench/results/authors_side_by_side.json",
            "bench/results/authors_side_by_side_100.json", "bench/results/differences.json",
            "docs/mcu.md", "bench/results/mcu_size.json", "docs/obstacles.md", "bench/results/obstacles.json",
-           "docs/obstacle_chain.md", "bench/results/obstacle_chain.json")
+           "docs/obstacle_chain.md", "bench/results/obstacle_chain.json",
+           "docs/ceiling_init.md", "bench/results/ceiling_init.json")
 
 
 @pytest.mark.parametrize("rel", sorted(readme.BLOCKS))

@@ -1,5 +1,5 @@
 """The docs' numbers, generated from committed results: a number copied by hand goes stale, so
-README.md, docs/authors_code.md, docs/mcu.md, docs/obstacles.md and docs/obstacle_chain.md each hold one generated block (``BLOCKS``) and
+README.md, docs/authors_code.md, docs/mcu.md, docs/obstacles.md, docs/obstacle_chain.md and docs/ceiling_init.md each hold one generated block (``BLOCKS``) and
 tests/test_readme_numbers.py fails when one differs from what this module renders.
 
 Sources (all committed): docs/paper_headline.json (the compact summary of the `make paper` run
@@ -9,7 +9,8 @@ bench/results/authors_side_by_side*.json (the authors' code beside this project)
 bench/results/differences.json (each difference's effect), bench/results/mcu_size.json
 (`make mcu`: the core's size on Cortex-M and its bare-metal replays) and bench/results/obstacles.json
 (the obstacle laws' SNR and detection distances, `python -m sim obstacles`), bench/results/obstacle_chain.json
-(the on-board estimates' SNR near each obstacle in the full chain, bench/bench_obstacle_chain.py) and
+(the on-board estimates' SNR near each obstacle in the full chain, bench/bench_obstacle_chain.py),
+bench/results/ceiling_init.json (the ceiling task's estimate offset, bench/bench_ceiling_init.py) and
 docs/task_<task>.json (`make tasks`: the ceiling's and wall's studies beside the ground's).
 
     python -m harness experiments readme            # rewrite the blocks
@@ -207,9 +208,25 @@ def render_obstacle_chain(root: Path = ROOT) -> str:
     return "\n".join(lines + ["", END])
 
 
+def render_ceiling_init(root: Path = ROOT) -> str:
+    """docs/ceiling_init.md's block: the ceiling task's estimate minus its law in the full chain, per
+    place of the Eq 10 hover and with the propeller inflow off."""
+    t = _load(root, "bench/results/ceiling_init.json")
+    lines = [BEGIN, "", f"`{t['command']}` (ceiling {t['ceiling_height_m']:g} m high, approach at "
+             f"{t['approach_speed']:g} m/s, truth chain.inflow {t['inflow']:g} 1/(m/s); {t['unit']}):", "",
+             "| Eq 10 hover | seed | at | signal - law, climbing toward | moving away | outcomes |",
+             "|---|---|---|---|---|---|"]
+    for r in t["cases"]:
+        away = "-" if r["offset_away"] is None else f"{r['offset_away']:+.3f}"
+        lines.append(f"| {r['case']} | {r['seed']} | {r['z_init_m']:.2f} m | {r['offset_toward']:+.3f} | {away} | "
+                     f"{', '.join(o.lower() for o in r['outcomes'])} |")
+    return "\n".join(lines + ["", END])
+
+
 #: the files with a generated block, and what renders it
 BLOCKS = {"README.md": render, "docs/authors_code.md": render_authors, "docs/mcu.md": render_mcu,
-          "docs/obstacles.md": render_obstacles, "docs/obstacle_chain.md": render_obstacle_chain}
+          "docs/obstacles.md": render_obstacles, "docs/obstacle_chain.md": render_obstacle_chain,
+          "docs/ceiling_init.md": render_ceiling_init}
 
 
 def splice(text: str, block: str, name: str = "README.md") -> str:
