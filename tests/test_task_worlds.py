@@ -237,3 +237,31 @@ def test_task_reaches_the_study_profile():
     ground = parser().parse_args(["train"])
     ground.changes = {}
     assert params_of(ground).to_dict() == P.to_dict()                  # the ground's key as before
+
+
+# ---------------------------------------------------------------- where the ceiling is: one key
+def _with_ceiling(height: float):
+    """The ceiling task with its own [ceiling]: the true world's law, the ceiling at `height`."""
+    from codegen.schema import Params
+    data = TASKS["ceiling"].to_dict()
+    data["ceiling"] = {**load_params("bebop1_truth").to_dict()["ceiling"], "height": height}
+    return Params(data, "ceiling at %g m" % height)
+
+
+def test_one_key_places_the_ceiling_for_the_world_the_module_and_the_flight_plan():
+    """ceiling.height moves the paper-mode world, the module's default (AIRFLOW_OA_CEILING_HEIGHT,
+    the GCS setting) and the flight plan's START together; flight.land_height moves none of them.
+    A ceiling so low that a save would descend into the ground's effect is refused by name."""
+    from codegen.module_config import task_defines
+    from codegen.paparazzi_context import task_context
+    truth_z = load_params("bebop1_truth").ceiling.height
+    assert task_world(TASKS["ceiling"]).ceil_z == truth_z                   # the law's profile's key
+    p = _with_ceiling(3.0)
+    assert task_world(p).ceil_z == 3.0
+    (d,) = task_defines(p)
+    assert d.name == "AIRFLOW_OA_CEILING_HEIGHT" and d.value == "3.0f" and d.key == "ceiling.height"
+    assert task_context(p)["start_height"] == pytest.approx(3.0 - p.episode.start_height)
+    q = p.replace(flight__land_height=3.2)
+    assert task_world(q).ceil_z == 3.0 and task_context(q)["ceiling_height"] == 3.0
+    with pytest.raises(ValueError, match="raise ceiling.height"):
+        task_context(_with_ceiling(1.6))    # a save down to 0.1 m: inside episode.z_ge of the ground
