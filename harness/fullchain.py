@@ -44,14 +44,11 @@ class ChainFlight:
         """loop: "c" (the engine) or "python" (its reference); wobble: the true vehicle's hover wobble
         (sim.chain_vehicle; Wobble().off() without the disturbance); defines: the core's build
         (sim.extension.NUMERIC_DEFINES['fixed']: the integer-only core); world: "ground", or "ceiling" /
-        "wall" (sim.chain_world; loop "python" only: the engine's C loop has the ground world only).
+        "wall" (sim.chain_world, in either loop).
         A ceiling or wall task (params [task]) flies its distance in its world (sim.chain_task)."""
         task = params.task.obstacle
-        if world != "ground" and loop != "python":
-            raise ValueError(f"world={world!r} needs loop='python' (the engine's C loop flies the ground world only)")
         if task != "ground" and world != task:
-            raise ValueError(f"a {task} task (params [task]) flies in the {task} world: pass world={task!r}, "
-                             f"loop='python'")
+            raise ValueError(f"a {task} task (params [task]) flies in the {task} world: pass world={task!r}")
         cls = engine_class(loop)
         params = as_flown(params)   # the save the vehicle flies (flight.save_as_flown)
         self.n, self.params, self.truth, self.ac_id = n, params, truth, ac_id
@@ -60,13 +57,13 @@ class ChainFlight:
         # on the core's extension (sim.extension: one per profile), as the engine needs
         self.chain = CFullChain(n, truth, sensors, ext=(self.core.ffi, self.core.lib), wobble=wobble, world=world)
         self.gens = [np.random.default_rng(np.random.SeedSequence([seed, i])) for i in range(n)]
+        self.z_init = init_height(truth) if z_init is None else float(z_init)
+        if task != "ground":  # the glue flying the task's axis (sim.chain_task), in either loop
+            self.chain.task = ChainTask(self.chain, params, seed, z_fly=self.z_init)
         self.engine = cls(self.core, "chain", chain=self.chain)
         for i, g in enumerate(self.gens):
             self.engine.set_stream(i, g)
-        self.z_init = init_height(truth) if z_init is None else float(z_init)
         self.chain.reset(None, self.z_init)
-        if task != "ground":  # the glue flying the task's axis (sim.chain_task), on the engine's Python loop
-            self.chain.task = ChainTask(self.chain, params, seed, z_fly=self.z_init)
         self._seq = np.zeros(n, np.int64)
         self.ticks = 0
 

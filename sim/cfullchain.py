@@ -52,8 +52,9 @@ def fill_struct(fc, ffi, chain: FullChain) -> None:
     # C's own trig cache (fullchain.h cfull_t.trig): NaN keys, so each vehicle's first step evaluates the polynomials
     chain.trig_cache = np.full((chain.n, 9), np.nan)
     fc.trig = ffi.cast("double *", chain.trig_cache.ctypes.data)
-    # the obstacle wrench (sim.chain_world), filled in numpy before each step; NULL: the ground world
+    # the obstacle world (sim.chain_world: its wrench computed in cfull_step_one); NULL: the ground world
     fc.wrench = ffi.NULL if chain.world is None else ffi.cast("double *", chain.world.wrench.ctypes.data)
+    fc.world = ffi.NULL if chain.world is None else chain.world.c
     # the horizontal loop's speed set-point (sim.chain_task: a wall task); NULL: the hover's zero speed
     fc.vn_sp = ffi.NULL if chain.vn_sp is None else ffi.cast("double *", chain.vn_sp.ctypes.data)
 
@@ -65,7 +66,7 @@ class CFullChain(FullChain):
                  wobble: Wobble = Wobble(), world: str = "ground"):
         self.ffi, self.lib = cplant.build() if ext is None else ext
         super().__init__(n, truth, sensors, plant=cplant.CVerticalPlant(n, truth, ext=(self.ffi, self.lib)),
-                         inflow=inflow, wobble=wobble, world=world)
+                         inflow=inflow, wobble=wobble, world=world, ext=(self.ffi, self.lib))
         self.plant.c_plant.inflow = self.inflow
         self.c_chain = self.ffi.new("cfull_t *")
         fill_struct(self.c_chain, self.ffi, self)
@@ -99,9 +100,6 @@ class CFullChain(FullChain):
     def step(self, mode, vz_sp, throttle, z_sp=None) -> None:
         np.copyto(self._mode, mode, casting="unsafe")
         zsp = self.ffi.NULL if z_sp is None else self._input(2, z_sp)
-        if self.world is not None:
-            self.world.update(self.plant.z, self.veh)
+        # a ceiling or wall world: cfull_step_one evaluates its wrench and advances its position
         self.lib.cfull_step(self.c_chain, self.plant.c_plant, self.ffi.cast("int64_t *", self._mode.ctypes.data),
                             self._input(0, vz_sp), self._input(1, throttle), zsp)
-        if self.world is not None:
-            self.world.advance(self.veh)

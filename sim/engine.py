@@ -2,6 +2,7 @@
 
     eng = Engine(core, "paper", plant=plant)          # Eq 18 + injected state noise (section V.A)
     eng = Engine(core, "chain", chain=chain)          # the full chain: true vehicle + sensors + glue
+                                                      # (chain.world, chain.task: a ceiling or wall task)
     eng.set_stream(i, generator)                      # vehicle i's noise: a numpy Generator's bit generator
     eng.run(ticks)
 
@@ -43,10 +44,8 @@ class Engine:
     def __init__(self, core, world: str, plant=None, chain=None):
         if world not in WORLDS or (world == "chain") != (chain is not None) or (world == "paper" and plant is None):
             raise ValueError(f"world {world!r}: 'paper' with plant=, or 'chain' with chain=")
-        if chain is not None and getattr(chain, "world", None) is not None:
-            raise ValueError(f"the engine flies the ground world only; this chain has a {chain.world.kind} world "
-                             "(its wrench is computed in numpy per step): use its Python reference, "
-                             "sim.reference (ChainFlight(loop='python'))")
+        if chain is not None and not hasattr(chain, "c_chain"):
+            raise ValueError("the chain world needs a sim.cfullchain.CFullChain (the engine steps its C struct)")
         self.ffi, self.lib = ffi, lib = core.ffi, core.lib
         self.core, self.world = core, world
         n = self.n = core.n
@@ -60,6 +59,14 @@ class Engine:
         self.pl = (plant if chain is None else chain.plant).c_plant
         self._keep: dict = {}
         self.faults: Faults | None = None
+        if chain is not None:
+            self.set_task(chain.task)
+
+    def set_task(self, task) -> None:
+        """The glue of a ceiling or wall task (a sim.chain_task.ChainTask on this extension; None: the
+        ground's height). Its world's wrench is the chain's (cfull_t.world, stepped in cfull_step_one)."""
+        self._keep["task"] = task
+        self.e.task = self.ffi.NULL if task is None else task.c
 
     def set_stream(self, i: int, gen) -> None:
         """Vehicle i's noise generator (a numpy Generator, kept alive by the caller)."""

@@ -11,6 +11,8 @@ here) and compiles into one module, cached in build/host/ by content (sim.cffi_b
   the core          build/host/overlay_*/sw/airborne/modules/airflow_oa/aoa_*.c (per profile)
   the plant         sim/cplant/plant.c        (sim.cplant.CVerticalPlant)
   the full chain    sim/cplant/fullchain.c    (sim.cfullchain.CFullChain)
+  its obstacles     sim/cplant/chainworld.c   (sim.chain_world.ChainWorld: the ceiling's, the wall's wrench)
+  a task's glue     sim/engine/chain_task.c   (sim.chain_task.ChainTask: the distance, the task's axis)
   the engine        sim/engine/engine.c       (sim.engine.Engine: the closed loop, both worlds)
   its noise, steps  sim/engine/episode_rng.c, sim/engine/episode_steps.c
   the critic        sim/engine/qlambda.c      (harness.critic.QLambdaCritic.c: Eq 3, 4 in C)
@@ -44,13 +46,15 @@ SIM_DIR = Path(__file__).resolve().parent
 PLANT_DIR = SIM_DIR / "cplant"
 ENGINE_DIR = SIM_DIR / "engine"
 #: the extension's own C (beside the rendered core), as (folder, file)
-SOURCES = ((PLANT_DIR, "plant.c"), (PLANT_DIR, "fullchain.c"), (ENGINE_DIR, "engine.c"), (ENGINE_DIR, "episode_rng.c"),
-           (ENGINE_DIR, "episode_steps.c"), (ENGINE_DIR, "qlambda.c"))
+SOURCES = ((PLANT_DIR, "plant.c"), (PLANT_DIR, "chainworld.c"), (PLANT_DIR, "fullchain.c"), (ENGINE_DIR, "chain_task.c"),
+           (ENGINE_DIR, "engine.c"), (ENGINE_DIR, "episode_rng.c"), (ENGINE_DIR, "episode_steps.c"),
+           (ENGINE_DIR, "qlambda.c"))
 #: its headers, in cdef order
-C_HEADERS = ((PLANT_DIR, "plant.h"), (PLANT_DIR, "fullchain.h"), (ENGINE_DIR, "engine.h"), (ENGINE_DIR, "episode_rng.h"),
-             (ENGINE_DIR, "episode_steps.h"), (ENGINE_DIR, "qlambda.h"))
+C_HEADERS = ((PLANT_DIR, "plant.h"), (PLANT_DIR, "chainworld.h"), (PLANT_DIR, "fullchain.h"), (ENGINE_DIR, "chain_task.h"),
+             (ENGINE_DIR, "engine.h"), (ENGINE_DIR, "episode_rng.h"), (ENGINE_DIR, "episode_steps.h"),
+             (ENGINE_DIR, "qlambda.h"))
 #: included by the sources only
-PRIVATE_HEADERS = ((ENGINE_DIR, "chain_glue.h"),)
+PRIVATE_HEADERS = ((ENGINE_DIR, "chain_glue.h"), (PLANT_DIR, "trig_poly.h"))
 #: defines of every simulation build (the core's, the cdef's): AOA_ACTOR_HOOK, the caller's actor at a
 #: decision (aoa_core.h aoa_step_act; sim.engine.Engine.act); the Bebop build has none of it
 SIM_DEFINES = {"AOA_ACTOR_HOOK": 1}

@@ -151,9 +151,10 @@ class FullChain:
     """
 
     def __init__(self, n: int, truth, sensors: ChainSensors | None = None, plant=None,
-                 inflow: float | None = None, wobble: Wobble = Wobble(), world: str = "ground"):
+                 inflow: float | None = None, wobble: Wobble = Wobble(), world: str = "ground", ext=None):
         """sensors, inflow: default the truth's [sensors] and chain.inflow; world: "ground" (Eq 18
-        only), "ceiling" or "wall" (sim.chain_world: that obstacle's wrench on top)."""
+        only), "ceiling" or "wall" (sim.chain_world: that obstacle's wrench on top, computed in C on
+        the extension ext, (ffi, lib), default sim.cplant's)."""
         check_world(world, truth)
         self.n = n
         self.truth = truth
@@ -162,7 +163,7 @@ class FullChain:
         # the true vehicle in Paparazzi's loop (the C port passes its CVerticalPlant)
         self.plant = VerticalPlant(n, truth) if plant is None else plant
         self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
-        self.world = None if world == "ground" else ChainWorld(n, truth, world)
+        self.world = None if world == "ground" else ChainWorld(n, truth, world, ext=ext)
         self.vn_sp = None      # (n, 2) NED speed set-point of the horizontal loop (speed_setpoints)
         self.task = None       # sim.chain_task.ChainTask: the glue of a ceiling or wall task (ChainFlight)
         acc_sigma = sensors.acc_sigma

@@ -68,6 +68,10 @@ class Reference:
         self._nzbuf = np.zeros(N_NOISE)
         self._nzptr = ffi.cast("double *", self._nzbuf.ctypes.data)
 
+    def set_task(self, task) -> None:
+        """As Engine.set_task (the loop reads chain.task; this sets it)."""
+        self.chain.task = task
+
     def set_stream(self, i: int, gen) -> None:
         """Vehicle i's noise generator (a numpy Generator)."""
         self.gen[i] = gen
@@ -135,7 +139,7 @@ class Reference:
                 for k, v in self.chain.glue(slice(i, i + 1)).items():
                     s[k][i] = v[0]
                 if self.chain.task is not None:   # a ceiling or wall task: its distance (sim.chain_task)
-                    self.chain.task.sense(i, s)
+                    self.chain.task.sense(i, si)
                 s["z_valid"][i] = 1
                 s["f_ext_inject"][i] = 0.0
                 if self.faults is not None:
@@ -158,15 +162,11 @@ class Reference:
             if self.hover_z and pl.loop.mode[i] == MODE_OF_COMMAND[CommandMode.HOVER]:
                 pl.loop.z_sp[i] = lib.cplant_hover_sp(self.pl, float(cmd["z_sp"][i]))
         else:
-            world, rows = self.chain.world, slice(i, i + 1)
-            if world is not None:         # a ceiling or wall world: its wrench in numpy (sim.chain_world)
-                world.update(self.plant.z, self.chain.veh, rows)
             vz_sp, z_sp = float(cmd["vz_sp"][i]), float(cmd["z_sp"][i])
             if self.chain.task is not None:      # the command on the task's axis (sim.chain_task)
                 mode, vz_sp, z_sp = self.chain.task.command(i, int(cmd["mode"][i]), mode, vz_sp, z_sp)
+            # a ceiling or wall world: cfull_step_one evaluates its wrench and advances its position
             lib.cfull_step_one(self.fc, self.pl, i, mode, vz_sp, self._thr, z_sp, 1)
-            if world is not None:
-                world.advance(self.chain.veh, rows)
             if self.faults is not None:
                 self._account(i)
 

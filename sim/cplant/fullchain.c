@@ -7,6 +7,7 @@
 
 #include "plant.h"
 #include "fullchain.h"
+#include "trig_poly.h"
 
 #define G 9.81
 #define HOVER 1
@@ -40,26 +41,6 @@ static inline double to_bfp(double a, double lsb, double lsb_bfp)
 {
   double counts = clip(rint_small(a / lsb), -32768.0, 32767.0);
   return rint_small(counts * lsb_bfp) + 0.0;
-}
-
-/* sin and cos as their Taylor polynomials (sim/chain_vehicle.py sin_poly, cos_poly) */
-static inline double sin_poly(double x)
-{
-  const double x2 = x * x;
-  double s = x2 * (1.0 / 362880.0) + (-1.0 / 5040.0);
-  s = s * x2 + 1.0 / 120.0;
-  s = s * x2 + (-1.0 / 6.0);
-  return x + x * x2 * s;
-}
-
-static inline double cos_poly(double x)
-{
-  const double x2 = x * x;
-  double c = x2 * (-1.0 / 3628800.0) + 1.0 / 40320.0;
-  c = c * x2 + (-1.0 / 720.0);
-  c = c * x2 + 1.0 / 24.0;
-  c = c * x2 + (-0.5);
-  return c * x2 + 1.0;
 }
 
 /* the trig cache (fullchain.h cfull_t.trig): its entry holds sin and cos of angle x when the key
@@ -390,7 +371,13 @@ void cfull_step_one(cfull_t *fc, cplant_t *pl, long i, int64_t mode, double vz_s
   const float an = ((float)m[2] * ax + (float)m[5] * ay) + (float)m[8] * az;
   const double zdd = (double)an + G;
   const double cmd = cplant_guidance(pl, i, mode, -vz_sp, throttle, -fc->ins_z[i], -fc->ins_vz[i], zdd);
+  if (fc->world) {   /* the obstacle's wrench from the state before the step (sim/chain_world.py) */
+    cworld_update_one(fc->world, i, pl->z[i], &fc->att[3 * i], &fc->omega4[4 * i]);
+  }
   vehicle_step(fc, pl, i, cmd);
+  if (fc->world) {
+    cworld_advance_one(fc->world, i, &fc->att[3 * i], &fc->vel[3 * i]);
+  }
   if (pl->airflow) {
     pl->f_ext[i] = cplant_eq18(pl, pl->z[i]);
   }

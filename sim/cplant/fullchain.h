@@ -18,6 +18,8 @@
 
 #include <stdint.h>
 
+#include "chainworld.h"
+
 /* normals per vehicle and tick: acc x y z, gyro p q r, mocap z vz (up) vx vy (NED), disturbance
    torque roll pitch yaw */
 #define CFULL_N_NOISE 13
@@ -54,6 +56,10 @@ typedef struct {
   /* n x 5 or NULL (the ground world): the obstacle wrench of this step, F_ext x y z / m and tau x y
      per inertia, body frame (sim.chain_world, from the true state before the step) */
   double *wrench;
+  /* the ceiling or wall world (chainworld.h; its wrench array is `wrench`), or NULL: cfull_step_one
+     evaluates the wrench before the vehicle's step and advances the position after it; NULL with a
+     wrench: the caller fills it */
+  cworld_t *world;
   /* n x 2 or NULL (none: hold the hover): the horizontal loop's NED speed set-point (north, east) of
      this step, a wall task's glue (sim.chain_task) */
   double *vn_sp;

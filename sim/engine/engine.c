@@ -10,6 +10,7 @@
 #include "aoa_core.h"
 #include "plant.h"
 #include "fullchain.h"
+#include "chain_task.h"
 #include "engine.h"
 #include "chain_glue.h"
 
@@ -116,9 +117,8 @@ static void inject(aoa_faults_t *f, long i, aoa_sensors_t *s)
 }
 
 /* after the tick: the true height seen under the active fault, then the fault counted down */
-static void account(aoa_faults_t *f, const cplant_t *pl, long i)
+static void account(aoa_faults_t *f, double z, long i)
 {
-  const double z = pl->z[i];
   double *lo = &f->z_min[i * AOA_N_FAULTS + f->kind[i]];
   if (z < *lo) {
     *lo = z;
@@ -164,10 +164,14 @@ static inline __attribute__((always_inline)) void tick_end(aoa_t *mi, aoa_sensor
       pl->z_sp[i] = cplant_hover_sp(pl, (double)AOA_OUT(ci->z_sp));   /* the core's distance, in the world */
     }
   } else {
-    cfull_step_one(fc, pl, i, e->mode_of_command[ci->mode], (double)AOA_OUT(ci->vz_sp), thr,
-                   (double)AOA_OUT(ci->z_sp), 1);
+    int64_t mode = e->mode_of_command[ci->mode];
+    double vz_sp = (double)AOA_OUT(ci->vz_sp), z_sp = (double)AOA_OUT(ci->z_sp);
+    if (e->task) {              /* the command on the task's axis */
+      aoa_task_command(e->task, fc, i, ci->mode, &mode, &vz_sp, &z_sp);
+    }
+    cfull_step_one(fc, pl, i, mode, vz_sp, thr, z_sp, 1);
     if (e->faults) {
-      account(e->faults, pl, i);
+      account(e->faults, e->task ? aoa_task_distance(e->task, fc, pl, i) : pl->z[i], i);
     }
   }
 }
@@ -210,6 +214,9 @@ static inline __attribute__((always_inline)) void run_vehicle(aoa_t *mi, aoa_sen
       }
       cfull_sense_one(fc, pl, i, nz);
       aoa_chain_glue(fc, i, si);
+      if (e->task) {
+        aoa_task_sense(e->task, fc, i, si);
+      }
       if (faults) {
         inject(faults, i, si);
       }

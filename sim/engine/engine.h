@@ -15,9 +15,10 @@
  *     point (harness/batch/cloop.py builds it; the same bits, about a third less time).
  *   AOA_WORLD_CHAIN (the full chain, docs/fullchain.md): CFULL_N_NOISE standard normals from the
  *     vehicle's generator (times scale[i] when scale is set), cfull_sense_one (sensors of the true
- *     vehicle), the sensor struct filled as airflow_oa.c does (chain_glue.h), aoa_step (estimate
- *     mode: the core's own Eq 10 / Eq 12), the command to cfull_step_one (Paparazzi's loop on the
- *     INS, the true vehicle, the HOVER set-point).
+ *     vehicle), the sensor struct filled as airflow_oa.c does (chain_glue.h; with a ceiling or wall
+ *     task its distance and rate by chain_task.h), aoa_step (estimate mode: the core's own Eq 10 /
+ *     Eq 12), the command (on the task's axis) to cfull_step_one (Paparazzi's loop on the INS, the
+ *     true vehicle in its world: fc->world's wrench, chainworld.h, the HOVER set-point).
  *
  * Options of the one loop (NULL: off, and the loop is bit-identical to one without them):
  *   episodes: the batch trainer's decision logs and episode ends (harness/batch/trainer.py):
@@ -30,7 +31,8 @@
  *     start resets; the full chain: time stands still for it).
  *   faults: sensor faults injected into the sensor struct after the glue (full chain), kinds
  *     AOA_FAULT_*; the caller starts one by setting kind and left, each tick applies it and counts
- *     left down to 0 (kind 0 again); the true height seen under it is recorded after the tick.
+ *     left down to 0 (kind 0 again); the true height (a task's true distance) seen under it is
+ *     recorded after the tick.
  *   active: vehicles with active[i] = 0 are skipped.
  *   the caller's actor (the core's hook, aoa_core.h aoa_step_act; switched on per vehicle by
  *     m[i].hook.on = 1): a vehicle whose core stops at a decision (hook.wait) stops there, before
@@ -103,6 +105,7 @@ typedef struct {
                                   height HOVER was entered at (the trainer teleports its vehicles back) */
   /* full chain */
   const double *scale;         /* n: factor on the vehicle's sensor normals, or NULL (none) */
+  struct aoa_task *task;       /* a ceiling or wall task's glue (chain_task.h), or NULL: the ground's height */
   /* options */
   const uint8_t *active;       /* n, or NULL (every vehicle) */
   aoa_episodes_t *episodes;    /* or NULL */
