@@ -134,10 +134,10 @@ def law(params, d) -> np.ndarray:
     return {"f_ext_x": wr.fx, "f_ext_y": wr.fy, "tau_x": wr.tx, "tau_y": wr.ty}[tk.signal]
 
 
-#: the tasks each chain has a world for: the full chain's ceiling and wall fly on the engine's Python
-#: loop (sim.chain_task, the drone process of harness.bus_session), not in its C loop (the batch)
+#: the tasks each chain has a world for: the full chain's ceiling and wall fly in both of the engine's
+#: loops (sim/cplant/chainworld.c, sim/engine/chain_task.c: the batch and the drone process)
 CHAIN_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground", "ceiling", "wall")}
-C_LOOP_TASKS = {"paper": ("ground", "ceiling", "wall"), "full": ("ground",)}
+C_LOOP_TASKS = CHAIN_TASKS
 
 
 def check_chain(params, chain: str, loop: str = "c", numeric: str = "float") -> None:

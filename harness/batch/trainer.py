@@ -164,8 +164,12 @@ class BatchTrainer:
             from sim.cfullchain import CFullChain
             from sim.fullchain import init_height
             truth = params if truth is None else truth
-            self.chain = CFullChain(n, truth, sensors, ext=ext)
+            task = params.task.obstacle        # a ceiling or wall task: its world and glue (sim.chain_task)
+            self.chain = CFullChain(n, truth, sensors, ext=ext, world=task)
             self.z_init = init_height(truth)
+            if task != "ground":
+                from sim.chain_task import ChainTask
+                self.chain.task = ChainTask(self.chain, params, self.seed, z_fly=self.z_init)
             self.plant = self.chain.plant
         else:
             self.plant = CVerticalPlant(n, params, ext=ext)
@@ -244,6 +248,8 @@ class BatchTrainer:
             if self.chain is not None:   # its own stream for its whole flight (harness.fullchain.ChainFlight)
                 self._gens[s] = np.random.default_rng(np.random.SeedSequence([self.seed, gid]))
                 self.cloop.set_stream(s, self._gens[s])
+                if self.chain.task is not None:   # the task glue's own stream (harness.fullchain.ChainFlight's)
+                    self.chain.task.restart(s, np.random.default_rng(np.random.SeedSequence([self.seed, gid, 21])))
                 self.chain_scale[s] = ag.noise_scale[j]
             take.append(s)
         if take:

@@ -36,8 +36,9 @@ static void ceiling_wrench(const cworld_t *w, double c, const double *att, const
     T = om[j] * om[j] * w->k;
     dT[j] = T * (ceiling_ratio(w, c - h) - 1.0);
   }
-  roll = ((dT[0] * w->roll_sign[0] + dT[1] * w->roll_sign[1]) + dT[2] * w->roll_sign[2]) + dT[3] * w->roll_sign[3];
-  pitch = ((dT[0] * w->pitch_sign[0] + dT[1] * w->pitch_sign[1]) + dT[2] * w->pitch_sign[2]) + dT[3] * w->pitch_sign[3];
+  /* dT @ sign as numpy's matmul of many rows sums (two lanes: rotors 1+3, 2+4) */
+  roll = (dT[0] * w->roll_sign[0] + dT[2] * w->roll_sign[2]) + (dT[1] * w->roll_sign[1] + dT[3] * w->roll_sign[3]);
+  pitch = (dT[0] * w->pitch_sign[0] + dT[2] * w->pitch_sign[2]) + (dT[1] * w->pitch_sign[1] + dT[3] * w->pitch_sign[3]);
   out[0] = 0.0;
   out[1] = 0.0;
   out[2] = -(((dT[0] + dT[1]) + dT[2]) + dT[3]);
