@@ -1,5 +1,7 @@
-"""The full chain's ceiling and wall worlds (sim.chain_world): the C twin bit-identical, the
-wrench where the obstacle is, and what it does to the vehicle (Newton, before the loops react)."""
+"""The full chain's ceiling and wall worlds (sim.chain_world, its laws in C: sim/cplant/chainworld.c):
+the C law equal to sim.obstacles' (which cites Sanchez-Cuevas and McKinnon), the C twin bit-identical,
+the engine's C loop bit-identical to its Python reference over ceiling and wall flights of a task,
+the wrench where the obstacle is, and what it does to the vehicle (Newton, before the loops react)."""
 from __future__ import annotations
 
 import math
@@ -10,9 +12,8 @@ import pytest
 from codegen.schema import load_params
 from sim.cfullchain import CFullChain
 from sim.chain_vehicle import Wobble
-from sim.engine import Engine
 from sim.fullchain import N_NOISE, ChainSensors, FullChain
-from sim.obstacles import ceiling_fz, wall_wrench
+from sim.obstacles import ceiling_fz, ceiling_wrench, wall_wrench
 from sim.vertical_loop import HOVER
 
 TRUTH = load_params("bebop1_truth")
@@ -56,12 +57,74 @@ def test_bad_world_names_the_choices():
         FullChain(1, load_params("bebop1"), world="ceiling")
 
 
-def test_engine_refuses_an_obstacle_world():
-    from harness.module import Core
-    core = Core(1, load_params("bebop1"), inject=False, log=False)
-    chain = CFullChain(1, TRUTH, ext=(core.ffi, core.lib), world="wall")
-    with pytest.raises(ValueError, match="ground world only"):
-        Engine(core, "chain", chain=chain)
+class _State:
+    """A true vehicle's state as ChainWorld.update reads it (sim.chain_vehicle.ChainVehicle's arrays)."""
+
+    def __init__(self, att, omega4):
+        self.att, self.omega4 = np.ascontiguousarray(att), np.ascontiguousarray(omega4)
+
+
+@pytest.mark.parametrize("world", ["ceiling", "wall"])
+def test_the_c_law_is_sim_obstacles_law(world):
+    """chainworld.c against sim.obstacles over random states (a dense cloud: distance from the crash to
+    past the onset, +-0.4 rad attitudes, rotor speeds from idle to full): the same numbers, to the bit
+    on this machine's numpy (numpy's sin, cos, exp and the batched matmul's sums are libm's and C's);
+    at worst 2 ulp of the column's size elsewhere."""
+    rng = np.random.default_rng(11)
+    n = 20000
+    w = CFullChain(n, TRUTH, world=world).world
+    st = _State(rng.uniform(-0.4, 0.4, (n, 3)), rng.uniform(200.0, 800.0, (n, 4)))
+    if world == "ceiling":
+        z = TRUTH.ceiling.height - rng.uniform(0.0, 1.5, n)
+        w.update(z, st)
+        d = TRUTH.ceiling.height - z
+        law = ceiling_wrench(d, TRUTH, st.att[:, 0], st.att[:, 1], st.omega4 * st.omega4 * TRUTH.vehicle.k_over_m)
+    else:
+        w.pos[:] = rng.uniform(-0.6, 0.95, (n, 2))
+        w.update(np.ones(n), st)
+        d = TRUTH.wall.distance - w.pos @ np.array(w.normal)
+        law = wall_wrench(d, TRUTH, bearing=TRUTH.wall.bearing - st.att[:, 2])
+    np.testing.assert_allclose(w.dist, d, rtol=0, atol=1e-15)
+    ref = np.column_stack([law.fx, law.fy, law.fz, law.tx, law.ty])
+    tol = 2 * np.spacing(np.abs(ref).max(axis=0))
+    assert np.all(np.abs(w.wrench - ref) <= tol)
+    assert np.abs(ref).max() > 0.1           # the cloud reaches the obstacle's effect
+    # the same law seen from the distance alone (level hover / wall ahead): Eq 2's g quad_gain form
+    if world == "ceiling":
+        st0 = _State(np.zeros((n, 3)), np.full((n, 4), np.sqrt(9.81 / 4 / TRUTH.vehicle.k_over_m)))
+        w.update(z, st0)
+        np.testing.assert_allclose(w.wrench[:, 2], ceiling_fz(d, TRUTH), rtol=1e-12, atol=1e-15)
+
+
+def _task_flight(task, loop, n=2, episodes=2):
+    """Episodes of a threshold policy in the task's full chain; per tick every vehicle's wrench, true
+    state (height, body speed, attitude, position) and what the core read and did."""
+    from harness.fullchain import ChainFlight
+    from sim.reference_policies import reference_policies
+    P = load_params("bebop1", overlays=[f"tasks/{task}"])
+    fl = ChainFlight(n, P, TRUTH, seed=3, loop=loop, world=task)
+    rows = []
+
+    def on_tick(f):
+        ch, c = f.chain, f.core
+        rows.append(np.concatenate([ch.world.wrench.ravel(), ch.plant.z, ch.veh.vel.ravel(), ch.veh.att.ravel(),
+                                    ch.world.pos.ravel(), np.asarray(c.sensors["z"], float),
+                                    np.asarray(c.sensors["vz"], float), np.asarray(c.out["state_sig"], float),
+                                    np.asarray(c.cmd["vz_sp"], float)]))
+    fl.run_until_waiting()
+    eps = fl.run_episodes(reference_policies(threshold_bin=7)["threshold"], episodes, on_tick=on_tick)
+    return np.array(rows), [[e["outcome"] for e in v] for v in eps]
+
+
+@pytest.mark.parametrize("task", ["ceiling", "wall"])
+def test_engine_c_loop_equals_the_python_loop_in_a_task_flight(task):
+    """The engine's C loop (chainworld.c in cfull_step_one, chain_task.c's glue) and its Python reference
+    (sim.reference) fly the same ceiling / wall episodes: every tick's wrench and state, to the bit."""
+    c, out_c = _task_flight(task, "c")
+    py, out_py = _task_flight(task, "python")
+    assert out_c == out_py and c.shape == py.shape
+    assert np.array_equal(c.view(np.uint64), py.view(np.uint64))
+    assert np.abs(c[:, :10]).max() > 0.1     # the obstacle acted on the vehicles
 
 
 def _quiet():
@@ -100,14 +163,13 @@ def test_the_ceiling_wrench_follows_the_true_height():
     assert ch.world.wrench[0, 2] < -0.05          # pulled up (-0.086 N/kg at 0.3 m)
 
 
-def test_chain_flight_in_a_wall_world_with_the_python_loop():
-    """ChainFlight(world="wall") runs on the engine's Python reference (the C loop refuses it): each
-    vehicle's wrench is its own, the one near the wall is pushed, the far one is not."""
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_chain_flight_in_a_wall_world(loop):
+    """ChainFlight(world="wall") runs on either loop: each vehicle's wrench is its own, the one near the
+    wall is pushed, the far one is not."""
     from harness.fullchain import ChainFlight
     P = load_params("bebop1")
-    with pytest.raises(ValueError, match="loop='python'"):
-        ChainFlight(1, P, TRUTH, world="wall")
-    fl = ChainFlight(2, P, TRUTH, seed=3, loop="python", world="wall")
+    fl = ChainFlight(2, P, TRUTH, seed=3, loop=loop, world="wall")
     w = fl.chain.world
     w.pos[0] = (TRUTH.wall.distance - TRUTH.wall.d_ref) * np.array(w.normal)
     fl.run(200)

@@ -178,6 +178,22 @@ def test_trainer_in_each_world_equals_the_reference(task):
         assert py[g].ticks == c[g].ticks
 
 
+@pytest.mark.parametrize("task", ["ceiling", "wall"])
+def test_full_chain_trainer_in_each_world_equals_the_reference(task):
+    """The batch trainer's full chain (the study's and `experiments --chain full`'s path) flies a ceiling
+    or wall task on the engine's C loop (sim/cplant/chainworld.c, sim/engine/chain_task.c) with the
+    same Q tables, rewards, outcomes and ticks as on its Python reference; the agents' episodes end."""
+    p, truth = TASKS[task], load_params("bebop1_truth")
+    ag = Agents.table1(np.array([3, 10]), 2, 1, p)
+    py = BatchTrainer(p, ag, seed=21, loop="python", chain="full", truth=truth).run()
+    c = BatchTrainer(p, ag, seed=21, loop="c", chain="full", truth=truth).run()
+    for g in py:
+        for k in ("q", "train_reward", "train_outcome", "eval_outcome", "eval_reward"):
+            np.testing.assert_array_equal(getattr(py[g], k), getattr(c[g], k), err_msg=f"{g} {k}")
+        assert py[g].ticks == c[g].ticks
+        assert np.all(c[g].train_outcome > 0) and np.all(c[g].eval_outcome > 0)
+
+
 def test_rewards_use_the_tasks_distances():
     """Eq 20 by distance: a wall save at 0.25 m (inside its z_ge 0.3) is correct and scaled between its
     z_term 0.17 and z_ge; at 0.31 m it is false; the ground's edge stays 0.25 m."""
@@ -196,19 +212,15 @@ def _cli(main, argv, capsys) -> tuple[int, str]:
     return rc, capsys.readouterr().err
 
 
-def test_the_full_chain_flies_a_ceiling_or_wall_task_only_on_the_python_loop(capsys, tmp_path):
-    """The batch (the engine's C loop) refuses a ceiling or wall task naming why; the drone process
-    (make episodes, harness.bus_session: the engine's Python loop, sim.chain_task) takes it."""
+def test_the_full_chain_flies_a_ceiling_or_wall_task_on_both_loops():
+    """The batch (the engine's C loop) and the drone process (its Python loop) both take a ceiling or
+    wall task in the full chain; the fixed core only where it has the signal."""
     from codegen.schema import UsageError
-    from harness.experiments.cli import main as experiments
     from sim.task_world import check_chain
-    rc, err = _cli(experiments, ["train", "--task", "ceiling", "--chain", "full", "--out", str(tmp_path)], capsys)
-    assert rc == 2 and "the batch engine's C loop flies the ground world only" in err and err.count("\n") == 1
     for t in ("ceiling", "wall"):
         check_chain(TASKS[t], "full", loop="python")
+        check_chain(TASKS[t], "full")
         check_chain(TASKS[t], "paper")
-        with pytest.raises(UsageError, match=f"make episodes TASK={t}"):
-            check_chain(TASKS[t], "full")
     check_chain(TASKS["ceiling"], "full", loop="python", numeric="fixed")     # F_ext,z/m: the fixed core has it
     with pytest.raises(UsageError, match="fixed core estimates F_ext,z/m only"):
         check_chain(TASKS["wall"], "full", loop="python", numeric="fixed")
