@@ -163,7 +163,7 @@ def _main(argv: list[str] | None) -> int:
     if args.task:                    # --task: its overlay, for both processes
         args.overlays, args.task = list(args.overlays) + [f"tasks/{args.task}"], None
     from sim.task_world import check_chain
-    check_chain(profile_from_args(args), args.chain, loop="python")   # the drone: the Python loop; a bad profile stops here
+    check_chain(profile_from_args(args), args.chain)   # the drone's loop (the engine's C loop); a bad profile stops here
     if args.chain == "full":
         load_truth(args.params, args.truth)     # and a missing true vehicle
     out = output_folder(args.out) / datetime.now().strftime("%Y%m%d-%H%M%S")

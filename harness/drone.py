@@ -164,10 +164,10 @@ class Drone:
         # (docs/actor.md: agent_seed; a raw small seed starts xorshift32 at a few set bits)
         core_seed = np.array([agent_seed(seed, 0)], np.uint32)
         if chain == "full":  # the true vehicle and its sensors; the module estimates the state itself
-            task = params.task.obstacle   # a ceiling or wall task: its world and glue on the Python loop
+            task = params.task.obstacle   # a ceiling or wall task: its world and glue (the engine's C loop)
             self.flight = ChainFlight(1, params, truth, seed=noise_seed, core_seeds=core_seed,
                                       log=self.transport == "ftp", ac_id=ac_id, defines=defines,
-                                      **({} if task == "ground" else {"world": task, "loop": "python"}))
+                                      **({} if task == "ground" else {"world": task}))
             self.core, self.engine = self.flight.core, self.flight.engine
         elif chain == "paper":
             self.core = Core(1, params, seeds=core_seed, ac_id=ac_id, inject=True, log=self.transport == "ftp",
@@ -505,7 +505,7 @@ def _main(argv: list[str] | None) -> int:
     logging.basicConfig(level=logging.WARNING, format="drone: %(message)s")
     params = profile_from_args(args)
     from sim.task_world import check_chain
-    check_chain(params, args.chain, loop="python", numeric=args.numeric)   # the drone flies the engine's Python loop
+    check_chain(params, args.chain, loop="c", numeric=args.numeric)   # the drone flies the engine's C loop
     if args.noise_seed is None:
         args.noise_seed = args.seed
     truth = load_truth(args.params, args.truth) if args.chain == "full" else None
