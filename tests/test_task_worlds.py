@@ -213,8 +213,8 @@ def _cli(main, argv, capsys) -> tuple[int, str]:
 
 
 def test_the_full_chain_flies_a_ceiling_or_wall_task_on_both_loops():
-    """The batch (the engine's C loop) and the drone process (its Python loop) both take a ceiling or
-    wall task in the full chain; the fixed core only where it has the signal."""
+    """Both of the engine's loops (the batch's and the drone's C loop, its Python reference) take a
+    ceiling or wall task in the full chain; the fixed core only where it has the signal."""
     from codegen.schema import UsageError
     from sim.task_world import check_chain
     for t in ("ceiling", "wall"):
