@@ -125,3 +125,28 @@ def test_detection_distances_agree_with_the_obstacle_table():
 def test_the_ground_alone_is_refused(tmp_path, capsys):
     assert cli.main(["task", "--task", "ground", "--out", str(tmp_path)] + TINY) == 2
     assert "--task ceiling or --task wall" in capsys.readouterr().err
+
+
+def test_the_full_chain_study_flies_the_task_in_the_full_chain(tmp_path):
+    """`experiments task --chain full`: every part's agents run in BatchTrainer's full chain (the true
+    vehicle of bebop1_truth in the task's world, tests/test_task_worlds.py), and the report, generated from
+    its JSON, says so and carries the command."""
+    from codegen.schema import parse_changes
+    tiny = ["--agents", "2", "--episodes", "2", "--eval-episodes", "1", "--levels", "2", "--ns", "2",
+            "--workers", "1", "--no-progress", "--seed", "3", "--chain", "full"]
+    argv = ["task", "--task", "ceiling", "--out", str(tmp_path)] + tiny
+    assert cli.main(argv) == 0
+    d = tmp_path / "tasks" / "ceiling"
+    data = json.loads((d / "task_ceiling.json").read_text())
+    text = (d / "REPORT.md").read_text()
+    assert text == task_study.report(data)
+    assert text.startswith("# The ceiling task against the ground (full chain)") and "--chain full" in text
+    assert data["scale"]["chain"] == "full"
+    args = cli.parser().parse_args(argv)
+    args.changes = parse_changes(args.set_)
+    truth = load_truth("bebop1").to_dict()
+    for task in ("ceiling", "ground"):
+        for job in task_study.jobs(task_study.study_args(args, task)):
+            for t in job.tasks:
+                assert (t.chain, t.truth) == ("full", truth)
+    assert data["task"]["train"]["n_agents"] == 2 and len(data["task"]["snr"]["levels"]) == 2

@@ -100,8 +100,9 @@ def parser() -> argparse.ArgumentParser:
                    choices=["train", "evaluate", "snr", "episodes", "flight", "grid", "variants", "reconciled"],
                    help="run only these parts")
     p = sub.add_parser("task", help="a ceiling's or wall's study (train, snr, episodes) beside the ground's, "
-                                    "into results/tasks/<task>/REPORT.md (--task ceiling|wall)")
-    _common(p, 100, 500, 100)
+                                    "into results/tasks/<task>/REPORT.md (--task ceiling|wall; --chain full: "
+                                    "results/fullchain/tasks/<task>/)")
+    _common(p, 100, 500, 100, chain=True)
     p.add_argument("--levels", type=integer(1, 26), default=26, help="how many of the 26 noise levels (default 26)")
     p.add_argument("--ns", nargs="+", type=COUNT, default=[25, 50, 100, 500, 1000], help="training lengths")
     p = sub.add_parser("reconcile", help="every combination of the paper's open choices, judged on all claims at once")

@@ -1,6 +1,7 @@
-"""`task`: one task's study in paper mode against the ground's (issue 21; docs/task_study.md).
+"""`task`: one task's study against the ground's (issue 21; docs/task_study.md), in paper mode or
+(``--chain full``) in the full chain (the true vehicle in the task's world, the core's own estimate).
 
-    python -m harness experiments task --task ceiling|wall [--seed N] [--agents 100 --episodes 500]
+    python -m harness experiments task --task ceiling|wall [--seed N] [--agents 100 --episodes 500] [--chain full]
 
 For the task and for the ground (``--task ground``, the paper's task), at the same seed and
 scale: the training study (train: agents x episodes, greedy evaluation episodes each), the noise
@@ -90,7 +91,7 @@ def study(a) -> tuple[dict, dict]:
 def scale_of(args) -> dict:
     return {"agents": args.agents, "episodes": args.episodes, "eval_episodes": args.eval_episodes,
             "seed": args.seed, "levels": args.levels, "ns": [int(n) for n in args.ns], "profile": args.params,
-            "changes": args.changes}
+            "changes": args.changes, "chain": getattr(args, "chain", "paper")}
 
 
 def run(args) -> dict:
@@ -116,6 +117,8 @@ def command_of(args) -> str:
         extra += f" --levels {args.levels}"
     if [int(n) for n in args.ns] != [25, 50, 100, 500, 1000]:
         extra += " --ns " + " ".join(str(n) for n in args.ns)
+    if getattr(args, "chain", "paper") == "full":
+        extra += " --chain full" + (f" --truth {args.truth}" if args.truth else "")
     return f"python -m harness experiments task --task {args.task} --seed {args.seed}{extra}"
 
 
@@ -246,12 +249,18 @@ def report(data: dict) -> str:
              f"{fmt(gc['top_reward'])}, {fmt(gc['top_correct'])}", f"{gc['key_state']}: {gc['key_state_label']}",
              t["save_form"]]
     fig = f"task_{name}"
-    return f"""# The {name} task against the ground (paper mode)
+    full = sc.get("chain", "paper") == "full"
+    mode = "full chain" if full else "paper mode"
+    chain_note = ("\n\nThe full chain (docs/fullchain.md): the true vehicle flies in the task's world and the core "
+                  "estimates its state signal itself. The signal numbers (the verdict's and the signal section's) are the paper-mode "
+                  "law's and noise's, and the noise sweep's levels scale the chain's sensor noise by the paper-mode "
+                  "level's factor.") if full else ""
+    return f"""# The {name} task against the ground ({mode})
 
 `{data['command']}`: {sc['agents']} agents x {sc['episodes']} training episodes, {sc['eval_episodes']} greedy
 evaluation episodes each, seed {sc['seed']}, profile {sc['profile']} with `--task {name}` and, beside it, the
 same study with `--task ground`. Definitions as the ground study's (harness/experiments/metrics.py); the
-reference distance, the SNR and the detection distance in docs/task_study.md.
+reference distance, the SNR and the detection distance in docs/task_study.md.{chain_note}
 
 ## Verdict
 
