@@ -102,6 +102,16 @@ def init_height(truth, mean: float | None = None, bias: float | None = None) -> 
     return float(brentq(lambda z: float(f_ext_eq18(z, ge)) + (mean - bias) - ge.e, 0.08, 5.0, xtol=1e-9))
 
 
+def eq10_height(params, truth) -> float:
+    """Where a flight of task params does its Eq 10 hover: a ceiling task at its start point,
+    ceiling.height - episode.start_height below the ceiling, as its flight plan does (the take-off
+    height would put the start 3 m under a 3.5 m ceiling with the ground's effect in its estimate);
+    every other task at init_height(truth)."""
+    if params.task.obstacle == "ceiling":
+        return float(truth.ceiling.height - params.episode.start_height)
+    return init_height(truth)
+
+
 def filter_noise_gain(params, shape_hz: float = 0.0) -> float:
     """Std of the module's Butterworth4 output per unit std of white input: sqrt(sum h^2); with
     shape_hz > 0 the white input first passes the shaping Butterworth2 at shape_hz
@@ -151,9 +161,10 @@ class FullChain:
     """
 
     def __init__(self, n: int, truth, sensors: ChainSensors | None = None, plant=None,
-                 inflow: float | None = None, wobble: Wobble = Wobble(), world: str = "ground"):
+                 inflow: float | None = None, wobble: Wobble = Wobble(), world: str = "ground", ext=None):
         """sensors, inflow: default the truth's [sensors] and chain.inflow; world: "ground" (Eq 18
-        only), "ceiling" or "wall" (sim.chain_world: that obstacle's wrench on top)."""
+        only), "ceiling" or "wall" (sim.chain_world: that obstacle's wrench on top, computed in C on
+        the extension ext, (ffi, lib), default sim.cplant's)."""
         check_world(world, truth)
         self.n = n
         self.truth = truth
@@ -162,7 +173,7 @@ class FullChain:
         # the true vehicle in Paparazzi's loop (the C port passes its CVerticalPlant)
         self.plant = VerticalPlant(n, truth) if plant is None else plant
         self.veh = ChainVehicle(n, truth, self.plant, wobble, self.inflow)
-        self.world = None if world == "ground" else ChainWorld(n, truth, world)
+        self.world = None if world == "ground" else ChainWorld(n, truth, world, ext=ext)
         self.vn_sp = None      # (n, 2) NED speed set-point of the horizontal loop (speed_setpoints)
         self.task = None       # sim.chain_task.ChainTask: the glue of a ceiling or wall task (ChainFlight)
         acc_sigma = sensors.acc_sigma
