@@ -101,7 +101,10 @@ def _task_flight(task, loop, n=2, episodes=2):
     state (height, body speed, attitude, position) and what the core read and did."""
     from harness.fullchain import ChainFlight
     from sim.reference_policies import reference_policies
-    P = load_params("bebop1", overlays=[f"tasks/{task}"])
+    # the paper's bins, whose bin 7 ends at -0.25 N/kg: the wall's fitted bins' lowest edges are crossed by the
+    # full chain's estimate far from the wall (tests/test_chain_task_checks.py), and the flight would not near it
+    P = load_params("bebop1", overlays=[f"tasks/{task}"]).replace(
+        state__bin_first_centre=-1.0, state__bin_width=0.1, state__n_bins=9)
     fl = ChainFlight(n, P, TRUTH, seed=3, loop=loop, world=task)
     rows = []
 

@@ -242,7 +242,7 @@ def test_nps_signal_of_a_task_is_its_law_plus_the_noise(task_overlay, tmp_path):
 def test_nps_task_episode_saves_where_its_law_crosses_the_learnt_bin(task_overlay, tmp_path):
     """Noise off, the fake Paparazzi's NPS build of the task's glue flies an episode toward the
     ceiling (up) or the wall (east): the save-below-the-top-bin policy saves at the distance where
-    the task's law + the noise mean crosses -0.25 N/kg (brentq on sim.obstacles' law), a correct
+    the task's law + the noise mean crosses its top bin's lower edge (brentq on sim.obstacles' law), a correct
     save; every logged signal is the law at the logged distance + the mean."""
     task, overlay = task_overlay
     params = TASK_P[task]
@@ -251,7 +251,9 @@ def test_nps_task_episode_saves_where_its_law_crosses_the_learnt_bin(task_overla
     events, logs = _fly(overlay, tmp_path, [pay], defines=[f"-DFAKE_TASK={1 if task == 'ceiling' else 2}",
                                                            "-DAIRFLOW_OA_NPS_NOISE_SIGMA=0.0"])
     low = 0.06 if task == "ceiling" else 0.156     # above the clamps (ceiling.c_min, the wall's d_min 0.155 m)
-    d_star = brentq(lambda d: float(task_law(params, d)[0]) + mean - SAVE_BELOW, low, 1.0)
+    st = params.state          # the task's bins (the wall's are fitted to its signal, docs/task_bins.md)
+    edge = st.bin_first_centre + (st.n_bins - 1.5) * st.bin_width   # the top bin's lower edge (ground: -0.25)
+    d_star = brentq(lambda d: float(task_law(params, d)[0]) + mean - edge, low, 1.0)
     (rec,) = _ev(events, "RL_EPISODE")
     assert int(rec[4]) == Outcome.CORRECT_SAVE and d_star < ep.z_ge
     rows = _rows(logs / f"ep{int(rec[8])}.csv")
