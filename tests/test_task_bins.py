@@ -110,8 +110,9 @@ def test_bad_input_is_refused(capsys):
 
 def _data(kind: str, leave: float, share0: float) -> tuple[dict, dict]:
     """A wall study's JSON (docs/task_wall.json's shape) with its bins, leave distance and sigma-0 share set."""
-    data = json.loads((ROOT / "docs" / "task_wall.json").read_text())
-    t, g = data["task"], data["ground"]
+    data = json.loads((ROOT / "docs" / "task_wall.json").read_text())   # the study over seeds: its first seed's
+    s = str(data["seeds"][0])
+    t, g = (data["per_seed"][s][k] | {"signal": data["signal"][k]} for k in ("task", "ground"))
     t["bins"] = {"used": PAPER if kind == "ground" else rounded(fit_bins(task_params("wall"))),
                  "rule": rounded(fit_bins(task_params("wall"))), "kind": kind, "ground_bins_leave_m": 0.1725}
     g["bins"] = {"used": PAPER, "rule": rounded(fit_bins(load_params("bebop1"))), "kind": "paper"}
@@ -132,7 +133,8 @@ def test_the_verdict_says_which_bins_and_why():
     assert "state bins are the ground's (9 bins from -1.0 N/kg, 0.1 N/kg wide), not fitted" in text
     assert "leaves it only 2.5 mm before the crash distance" in text and "The noise hides it" not in text
     rest = json.loads((ROOT / "docs" / "task_wall.json").read_text())
-    report = task_study.report({**rest, "task": t, "ground": g})
+    scale = rest["scale"] | {"seed": rest["seeds"][0]}
+    report = task_study.report({"scale": scale, "command": rest["command"], "task": t, "ground": g})
     assert "The ground's state bins are the paper's" in report and "the same to within the paper's rounding" in report
 
 
