@@ -62,6 +62,8 @@ def command_of(args, seeds: list[int]) -> str:
         extra += f" --levels {args.levels}"
     if [int(n) for n in args.ns] != [25, 50, 100, 500, 1000]:
         extra += " --ns " + " ".join(str(n) for n in args.ns)
+    if getattr(args, "chain", "paper") == "full":
+        extra += " --chain full" + (f" --truth {args.truth}" if args.truth else "")
     return f"python -m harness experiments task --task {args.task} --seeds {' '.join(map(str, seeds))}{extra}"
 
 
@@ -193,7 +195,8 @@ def report(data: dict) -> str:
         ep.append(f"| {n} | {spread(a['share_optimal'])} | {spread(a['median_reward'])} | "
                   f"{spread(b['share_optimal'])} | {spread(b['median_reward'])} |")
     fig = f"task_{name}"
-    return f"""# The {name} task against the ground over seeds {', '.join(map(str, seeds))} (paper mode)
+    mode = "full chain" if sc.get("chain", "paper") == "full" else "paper mode"
+    return f"""# The {name} task against the ground over seeds {', '.join(map(str, seeds))} ({mode})
 
 `{data['command']}`: per seed {sc['agents']} agents x {sc['episodes']} training episodes, {sc['eval_episodes']}
 greedy evaluation episodes each, profile {sc['profile']} with `--task {name}` and, beside it, the same study
