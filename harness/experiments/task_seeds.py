@@ -16,8 +16,8 @@ from pathlib import Path
 from harness.experiments import task_seed_figures, task_study
 from harness.experiments.paper import seeds_of
 from harness.experiments.report import fmt, over_seeds, write_json
-from harness.experiments.task_study import (LAW_NOTE, cache_note, check_task, jobs, none_line, one_seed, scale_of,
-                                            signal_lines, signal_rows, study, study_args, write)
+from harness.experiments.task_study import (LAW_NOTE, cache_note, check_task, command_of, jobs, none_line, one_seed,
+                                            scale_of, signal_lines, signal_rows, study, study_args, write)
 from harness.experiments.tasks import runner_of
 
 #: the training study's numbers given over the seeds
@@ -54,17 +54,6 @@ def run_seeds(args, seeds: list[int]) -> dict:
     task_seed_figures.draw(data, d)
     (d / "REPORT.md").write_text(report(data))
     return data
-
-
-def command_of(args, seeds: list[int]) -> str:
-    extra = f" --agents {args.agents} --episodes {args.episodes} --eval-episodes {args.eval_episodes}"
-    if args.levels != 26:
-        extra += f" --levels {args.levels}"
-    if [int(n) for n in args.ns] != [25, 50, 100, 500, 1000]:
-        extra += " --ns " + " ".join(str(n) for n in args.ns)
-    if getattr(args, "chain", "paper") == "full":
-        extra += " --chain full" + (f" --truth {args.truth}" if args.truth else "")
-    return f"python -m harness experiments task --task {args.task} --seeds {' '.join(map(str, seeds))}{extra}"
 
 
 def combine(args, seeds: list[int], parts: dict) -> dict:

@@ -166,7 +166,8 @@ def write(data: dict, got: dict, d: Path) -> None:
     (d / "REPORT.md").write_text(report(data))
 
 
-def command_of(args) -> str:
+def command_of(args, seeds: list[int] | None = None) -> str:
+    """The command of one seed's study, or (seeds) of the study over those seeds."""
     extra = f" --agents {args.agents} --episodes {args.episodes} --eval-episodes {args.eval_episodes}"
     if args.levels != 26:
         extra += f" --levels {args.levels}"
@@ -174,7 +175,8 @@ def command_of(args) -> str:
         extra += " --ns " + " ".join(str(n) for n in args.ns)
     if getattr(args, "chain", "paper") == "full":
         extra += " --chain full" + (f" --truth {args.truth}" if args.truth else "")
-    return f"python -m harness experiments task --task {args.task} --seed {args.seed}{extra}"
+    which = f"--seed {args.seed}" if seeds is None else "--seeds " + " ".join(map(str, seeds))
+    return f"python -m harness experiments task --task {args.task} {which}{extra}"
 
 
 # ------------------------------------------------------------------ the report, from the JSON alone
