@@ -21,7 +21,6 @@ Usage: python bench/bench_ceiling_init.py [--seeds 3 4] [--episodes 3]
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -62,6 +61,7 @@ def fly(params, truth, seed: int, episodes: int, z_init):
 
 def main(argv=None) -> int:
     from codegen.schema import load_params
+    from harness.experiments.report import write_json
     from sim.fullchain import init_height
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -86,9 +86,7 @@ def main(argv=None) -> int:
            "inflow": truth.chain.inflow, "episodes": a.episodes, "cases": rows, "runtime_s": time.time() - t0,
            "command": "python bench/bench_ceiling_init.py --seeds %s --episodes %d"
                       % (" ".join(map(str, a.seeds)), a.episodes)}
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {a.out}")
+    print(f"wrote {write_json(Path(a.out), out)}")
     return 0
 
 

@@ -48,15 +48,20 @@ def noise(name: str, task: dict, ground: dict, path: Path) -> Path:
         x = db[fin]
         ax[0].plot(x, [p["mean_reward"] for p, f in zip(lv, fin) if f], "o-", ms=3, color=col, label=lab)
         ax[1].plot(x, [p["mean_correct"] for p, f in zip(lv, fin) if f], "o-", ms=3, color=col, label=lab)
+    noise_axes(ax)
+    return _save(fig, path)
+
+
+def noise_axes(ax, over: str = "") -> None:
+    """The noise sweep's two panels' references, labels and titles (Figs 12, 13); over: e.g. " over 3 seeds"."""
     _refs(ax[0])
     ax[0].set_ylabel("mean average reward")
     ax[1].set_ylabel("mean % correct saves")
     for a in ax:
         a.set_xlabel("SNR [dB] (each task's own Eq 22 A_signal)")
         a.legend(loc="lower right")
-    ax[0].set_title("noise sweep: reward (Fig 12)")
-    ax[1].set_title("noise sweep: correct saves (Fig 13)")
-    return _save(fig, path)
+    ax[0].set_title(f"noise sweep: reward{over} (Fig 12)")
+    ax[1].set_title(f"{'' if over else 'noise sweep: '}correct saves{over} (Fig 13)")
 
 
 def episodes(name: str, task: dict, ground: dict, path: Path) -> Path:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.experiments.figures import _refs, _save, plt
+from harness.experiments.task_figures import noise_axes
 
 COLOURS = ("C3", "C0", "C2")
 
@@ -51,15 +52,7 @@ def noise(data: dict, path: Path) -> Path:
         for a, key in ((ax[0], "mean_reward"), (ax[1], "mean_correct")):
             a.plot(db, [p[key]["mean"] for p in lv], "o-", ms=3, color=col, label=f"{lab}, mean")
             a.fill_between(db, [p[key]["min"] for p in lv], [p[key]["max"] for p in lv], color=col, alpha=0.2)
-    _refs(ax[0])
-    ax[0].set_ylabel("mean average reward")
-    ax[1].set_ylabel("mean % correct saves")
-    for a in ax:
-        a.set_xlabel("SNR [dB] (each task's own Eq 22 A_signal)")
-        a.legend(loc="lower right")
-    n = len(data["seeds"])
-    ax[0].set_title(f"noise sweep: reward over {n} seeds (Fig 12)")
-    ax[1].set_title(f"correct saves over {n} seeds (Fig 13)")
+    noise_axes(ax, f" over {len(data['seeds'])} seeds")
     return _save(fig, path)
 
 
